@@ -1,0 +1,42 @@
+"""Physics backends behind one protocol (see backends.base)."""
+from __future__ import annotations
+
+from .base import ActuatorSpec, Backend, BackendError, BackendUnavailable, Simulation, Trajectory, WorldSpec
+
+
+def _mujoco():
+    from .mujoco_backend import MujocoBackend
+
+    return MujocoBackend()
+
+
+REGISTRY = {"mujoco": _mujoco}
+
+
+def known() -> tuple:
+    return tuple(REGISTRY)
+
+
+def get(name: str) -> Backend:
+    """The backend called ``name``; a clear error for an unknown one."""
+    try:
+        factory = REGISTRY[name]
+    except KeyError:
+        raise BackendError(f"unknown backend {name!r}; known: {', '.join(known())}") from None
+    return factory()
+
+
+def available() -> list[dict]:
+    """Each engine, whether it can be used here, and its version or install hint."""
+    rows = []
+    for name in known():
+        backend = get(name)
+        try:
+            rows.append({"name": name, "available": True, "version": backend.version()})
+        except BackendUnavailable as exc:
+            rows.append({"name": name, "available": False, "version": None, "hint": str(exc)})
+    return rows
+
+
+__all__ = ["ActuatorSpec", "Backend", "BackendError", "BackendUnavailable", "Simulation", "Trajectory",
+           "WorldSpec", "get", "known", "available"]

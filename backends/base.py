@@ -1,0 +1,181 @@
+"""The one protocol every physics engine implements.
+
+A backend knows URDFs, worlds, actuators and joint commands; it knows nothing of
+genomes, networks or fitness. Shapes are explicit: B is the batch (individuals),
+T the number of physics steps, J the number of actuated joints.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+WORLDS = ("3d", "planar")
+ACTUATOR_MODELS = ("velocity", "spring")
+
+
+class BackendError(Exception):
+    """A problem the user can fix (bad input, missing engine); the message says how."""
+
+
+class BackendUnavailable(BackendError):
+    """The engine's Python package or library is not installed."""
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """The world a robot is loaded into.
+
+    world: '3d' (floating base) or 'planar' (the URDF's own sagittal constraint).
+    dt: physics step (s). slope_deg: ground slope, uphill along +x, made by
+    rotating gravity (the floor stays the plane z = 0, so "forward" is along the
+    slope on every engine). friction: Coulomb coefficient robot-floor; restitution 0.
+    """
+
+    world: str = "planar"
+    dt: float = 0.01
+    gravity: float = 9.81
+    slope_deg: float = 0.0
+    friction: float = 1.0
+
+    def __post_init__(self):
+        if self.world not in WORLDS:
+            raise BackendError(f"unknown world {self.world!r}; known: {', '.join(WORLDS)}")
+        if not (0.0 < self.dt <= 0.05):
+            raise BackendError(f"world.dt must be in (0, 0.05] s, got {self.dt}")
+        if not (-45.0 < self.slope_deg < 45.0):
+            raise BackendError(f"world.slope_deg must be in (-45, 45), got {self.slope_deg}")
+        if not (self.friction > 0.0):
+            raise BackendError(f"world.friction must be > 0, got {self.friction}")
+
+    def gravity_vector(self) -> np.ndarray:
+        a = math.radians(self.slope_deg)
+        return np.array([-self.gravity * math.sin(a), 0.0, -self.gravity * math.cos(a)])
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """What a joint command means. Torques are capped by each joint's URDF effort.
+
+    model 'velocity': command is a target joint velocity (rad/s); the servo applies
+      tau = clip(kv * (v_target - qdot), +-effort).
+    model 'spring': command is a target joint angle (rad); a stiff damped torsional
+      spring tau = clip(kp * (q_target - q) - kd * qdot, +-effort).
+    """
+
+    model: str = "spring"
+    kv: float = 200.0  # N m s / rad (velocity servo gain)
+    kp: float = 200.0  # N m / rad (spring stiffness)
+    kd: float = 10.0  # N m s / rad (spring damping)
+
+    def __post_init__(self):
+        if self.model not in ACTUATOR_MODELS:
+            raise BackendError(f"unknown actuator model {self.model!r}; known: {', '.join(ACTUATOR_MODELS)}")
+        for name in ("kv", "kp", "kd"):
+            if not getattr(self, name) >= 0.0:
+                raise BackendError(f"actuator.{name} must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    name: str
+    axis: tuple[float, float, float]
+    lower: float
+    upper: float
+    effort: float
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """What the engine actually built, read back from the engine's own model."""
+
+    link_masses: dict  # link name -> kg
+    principal_inertias: dict  # link name -> sorted principal moments (kg m^2)
+    joints: tuple  # JointInfo of the actuated joints, in motor order
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(self.link_masses.values()))
+
+
+@dataclass
+class Trajectory:
+    """Read-outs of a batch rollout, sampled at every physics step, t = 0 .. T.
+
+    base_pos (B, T+1, 3) m; base_quat (B, T+1, 4) w, x, y, z; com (B, T+1, 3) m,
+    the whole robot's centre of mass; joint_pos (B, T+1, J) rad in motor order.
+    diverged (B,) bool with a reason per individual ('' when fine).
+    """
+
+    dt: float
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    com: np.ndarray
+    joint_pos: np.ndarray
+    diverged: np.ndarray
+    reasons: list = field(default_factory=list)
+
+    @property
+    def batch(self) -> int:
+        return self.base_pos.shape[0]
+
+    @property
+    def steps(self) -> int:
+        return self.base_pos.shape[1] - 1
+
+
+@dataclass
+class Observation:
+    """One sample of the stepping path (for controllers with sensors)."""
+
+    time: float
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    com: np.ndarray
+    joint_pos: np.ndarray
+    joint_vel: np.ndarray
+
+
+@runtime_checkable
+class Simulation(Protocol):
+    """A loaded robot in a world, ready to roll out batches of joint commands."""
+
+    joint_names: tuple
+    dt: float
+
+    def model_info(self) -> ModelInfo: ...
+
+    def rollout(self, commands: np.ndarray) -> Trajectory:
+        """Run B episodes from the standing pose: commands (B, T, J) -> Trajectory."""
+        ...
+
+    def reset(self) -> Observation: ...
+
+    def step(self, command: np.ndarray) -> Observation: ...
+
+    def close(self) -> None: ...
+
+
+@runtime_checkable
+class Backend(Protocol):
+    name: str
+    install_hint: str
+
+    def version(self) -> str: ...
+
+    def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None) -> Simulation: ...
+
+
+def check_commands(commands, n_joints: int) -> np.ndarray:
+    """Validate a (B, T, J) command batch; return it as a C-contiguous float64 array."""
+    arr = np.ascontiguousarray(np.asarray(commands, dtype=np.float64))
+    if arr.ndim != 3:
+        raise ValueError(f"commands must have shape (batch, steps, joints), got {arr.shape}")
+    if arr.shape[2] != n_joints:
+        raise ValueError(f"trailing dimension of commands must be {n_joints}, got {arr.shape[2]}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("commands contain non-finite values")
+    return arr

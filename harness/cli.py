@@ -1,0 +1,224 @@
+"""gaitbench: the command line. Every subcommand has --help; --json prints machine output.
+
+Errors a user can fix (bad input, unknown or missing engine, out-of-range
+parameters) print one line naming the file, field or option and exit with 2.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import click
+
+import backends
+from backends.base import ActuatorSpec, BackendError, WorldSpec
+
+from . import genome as genome_mod
+from .config import ConfigError, ControllerConfig, EvalConfig, GAConfig, RunConfig, from_dict
+from .genome import STRATEGIES, GenomeError
+from .store import DEFAULT_DB, Store, StoreError
+
+USER_ERRORS = (BackendError, ConfigError, GenomeError, StoreError)
+
+
+def _fail(message: str) -> None:
+    click.echo(f"gaitbench: error: {message}", err=True)
+    sys.exit(2)
+
+
+class _Group(click.Group):
+    """Turns the user-fixable errors of any subcommand into one line and exit status 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except USER_ERRORS as exc:
+            _fail(str(exc))
+
+
+def _emit(obj, as_json: bool, text: str) -> None:
+    click.echo(json.dumps(obj, indent=2, default=_jsonable) if as_json else text)
+
+
+def _jsonable(x):
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    if dataclasses.is_dataclass(x):
+        return dataclasses.asdict(x)
+    raise TypeError(f"not serialisable: {type(x).__name__}")
+
+
+def _check_backend(name: str) -> str:
+    if name not in backends.known():
+        raise BackendError(f"unknown backend {name!r}; known: {', '.join(backends.known())}")
+    return name
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+def main():
+    """Evolve CTRNN gaits for a URDF biped and compare them across physics engines."""
+
+
+@main.command("backends")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON list.")
+def backends_cmd(as_json):
+    """List each engine, whether it is available here, and its version."""
+    rows = backends.available()
+    lines = [f"{r['name']:<8} {'yes' if r['available'] else 'no ':<4} {r['version'] or r.get('hint', '')}"
+             for r in rows]
+    _emit(rows, as_json, "engine   ok   version\n" + "\n".join(lines))
+
+
+def _eval_options(f):
+    f = click.option("--world", type=click.Choice(["planar", "3d"]), default=None,
+                     help="Sagittal-plane (planar) or floating-base (3d) robot.")(f)
+    f = click.option("--actuator", type=click.Choice(["spring", "velocity"]), default=None,
+                     help="Joint actuator model (README: Actuators).")(f)
+    f = click.option("--slope", type=float, default=None, help="Ground slope in degrees, uphill along +x.")(f)
+    return f
+
+
+def _eval_config(base: EvalConfig, world, actuator, slope) -> EvalConfig:
+    w = base.world
+    w = dataclasses.replace(w, world=world or w.world, slope_deg=w.slope_deg if slope is None else slope)
+    a = base.actuator if actuator is None else dataclasses.replace(base.actuator, model=actuator)
+    return dataclasses.replace(base, world=w, actuator=a)
+
+
+@main.command()
+@click.option("--backend", default="mujoco", show_default=True, help="Physics engine.")
+@click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
+@_eval_options
+@click.option("--generations", type=int, default=GAConfig.generations, show_default=True)
+@click.option("--population", type=int, default=GAConfig.population, show_default=True)
+@click.option("--seed", type=int, default=RunConfig.seed, show_default=True)
+@click.option("--coef", type=float, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
+@click.option("--mutation-probability", type=float, default=GAConfig.mutation_probability, show_default=True)
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+              show_default=True, help="Folder for champion genome files.")
+@click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def evolve(backend, strategy, world, actuator, slope, generations, population, seed, coef,
+           mutation_probability, db, out, threads, as_json, quiet):
+    """Run the paper's GA on one engine; store every generation; write the champion."""
+    from .evolve import evolve as run_evolution
+
+    _check_backend(backend)
+    ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
+                  mutation_probability=mutation_probability)
+    cfg = RunConfig(backend=backend, seed=seed, ga=ga, eval=_eval_config(EvalConfig(), world, actuator, slope))
+    with Store(db) as store:
+        try:
+            summary = run_evolution(cfg, store, out, progress=not quiet and not as_json, threads=threads)
+        except KeyboardInterrupt:
+            _fail(f"interrupted; finished generations are in {db}: resume with 'gaitbench runs --db {db}' "
+                  "and 'gaitbench resume RUN_ID'")
+    _emit(summary.to_json(), as_json, _summary_text(summary))
+
+
+def _summary_text(s) -> str:
+    c = s.champion_scores
+    verdict = "WALKER" if c["walker"] else "not a walker"
+    return (f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): "
+            f"best fitness {s.best_fitness:.3f} in {len(s.history)} generations, {s.seconds:.1f} s, "
+            f"{s.evaluations_per_second:.0f} evaluations/s\n"
+            f"champion: {c['distance']:.2f} m, fell={c['fell']}, hip sign changes {c['hip_sign_changes']}, "
+            f"halves {c['half_distances'][0]:.2f}/{c['half_distances'][1]:.2f} m, "
+            f"height error {c['height_error']:.3f} m -> {verdict}\n"
+            f"results: {s.db}\nchampion: {s.champion}")
+
+
+@main.command()
+@click.argument("run_id", type=int)
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+@click.option("--quiet", is_flag=True)
+def resume(run_id, db, out, as_json, quiet):
+    """Continue an interrupted run from its last finished generation."""
+    from .evolve import resume as resume_run
+
+    with Store(db) as store:
+        summary = resume_run(store, run_id, out, progress=not quiet and not as_json)
+    _emit(summary.to_json(), as_json, _summary_text(summary))
+
+
+@main.command()
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def runs(db, as_json):
+    """List the runs in the store."""
+    if not Path(db).exists():
+        raise StoreError(f"{db}: no such store")
+    with Store(db) as store:
+        rows = store.runs()
+    lines = [f"{r['id']:>4} {r['status']:<9} {r['backend']:<7} {r['strategy']:<16} {r['world']:<7} "
+             f"seed {r['seed']:<5} gens {r['generations']:<5} best {r['best'] if r['best'] is None else round(r['best'], 3)}"
+             for r in rows]
+    _emit(rows, as_json, "\n".join(lines) or "no runs")
+
+
+@main.command("eval")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="mujoco", show_default=True)
+@_eval_options
+@click.option("--json", "as_json", is_flag=True)
+def eval_cmd(genome_file, backend, world, actuator, slope, as_json):
+    """Walk a saved genome with the evaluation settings stored in it (options override them)."""
+    from .evaluate import Evaluator
+
+    _check_backend(backend)
+    g = genome_mod.load(genome_file)
+    try:
+        base = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
+    except (ConfigError, TypeError) as exc:
+        raise GenomeError(f"{genome_file}: evaluation: {exc}") from None
+    if world is None and not g.evaluation:
+        world = g.world
+    cfg = _eval_config(base, world, actuator, slope)
+    with Evaluator(backend, cfg) as ev:
+        row = ev.evaluate_genome(g).scores.row(0)
+        out = {"backend": backend, "engine_version": ev.version(), "genome": str(genome_file),
+               "world": cfg.world.world, **row}
+    text = (f"{backend} {out['engine_version']}: fitness {row['fitness']:.3f}, distance {row['distance']:.3f} m, "
+            f"fell={row['fell']}, diverged={row['diverged']}, walker={row['walker']}")
+    _emit(out, as_json, text)
+
+
+@main.group()
+def experiment():
+    """Multi-run experiments."""
+
+
+@experiment.command("walkers")
+@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True,
+              help="Repeatable; default: all four.")
+@_eval_options
+@click.option("--runs", "n_runs", type=int, default=10, show_default=True, help="Seeds 1..N per strategy.")
+@click.option("--generations", type=int, default=GAConfig.generations, show_default=True)
+@click.option("--population", type=int, default=GAConfig.population, show_default=True)
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def walkers(backend, strategies, world, actuator, slope, n_runs, generations, population, db, out, as_json):
+    """Fraction of seeded runs whose champion is a walker, per strategy."""
+    from .experiments import walker_census
+
+    _check_backend(backend)
+    ev = _eval_config(EvalConfig(), world, actuator, slope)
+    with Store(db) as store:
+        table = walker_census(backend, strategies or STRATEGIES, n_runs, generations, population, ev, store, out,
+                              progress=not as_json)
+    lines = [f"{r['strategy']:<16} walkers {r['walkers']}/{r['runs']} ({100 * r['fraction']:.0f} %, "
+             f"95% CI {100 * r['ci'][0]:.0f}-{100 * r['ci'][1]:.0f} %), median best fitness {r['median_best']:.3f}"
+             for r in table]
+    _emit(table, as_json, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,195 @@
+"""Genes in [-1, 1] <-> CTRNN parameters, and the genome file.
+
+Mapping (linear, as in Beer's TSearch): weights and biases = 16 * g, time constants
+= 0.5 + 4.5 * (g + 1) / 2. Gene order: the N*N weights row-major (w_ji at j*N + i),
+then N biases when they are free (bias mode 'fixed'), then N time constants.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .ctrnn import center_crossing_biases
+
+WEIGHT_RANGE = 16.0
+BIAS_RANGE = 16.0
+TAU_RANGE = (0.5, 5.0)
+FORMAT = "gaitbench-genome"
+VERSION = 1
+STRATEGIES = ("random", "center-crossing", "cc-seeded", "adaptive")
+
+
+class GenomeError(ValueError):
+    """A genome file that cannot be used; the message names the file and field."""
+
+
+def bias_mode_of(strategy: str) -> str:
+    """How the network treats biases for a GA strategy."""
+    return {"random": "fixed", "cc-seeded": "fixed", "center-crossing": "center-crossing",
+            "adaptive": "adaptive"}[strategy]
+
+
+def n_genes(n_neurons: int, strategy: str) -> int:
+    """48 for six neurons with free biases, 42 when they are derived or adapted."""
+    free_biases = bias_mode_of(strategy) == "fixed"
+    return n_neurons * n_neurons + (n_neurons if free_biases else 0) + n_neurons
+
+
+def decode(genes, n_neurons: int, strategy: str):
+    """genes (*batch, G) -> (weights (*batch, N, N), biases (*batch, N), taus (*batch, N)).
+
+    For 'center-crossing' and 'adaptive' the biases are Eq. 2's (for 'adaptive' they
+    are the initial biases that Eq. 3 then moves).
+    """
+    g = np.asarray(genes, dtype=np.float64)
+    n = n_neurons
+    expected = n_genes(n, strategy)
+    if g.shape[-1] != expected:
+        raise ValueError(f"strategy {strategy!r} with {n} neurons needs {expected} genes, got {g.shape[-1]}")
+    weights = WEIGHT_RANGE * g[..., : n * n].reshape(g.shape[:-1] + (n, n))
+    if bias_mode_of(strategy) == "fixed":
+        biases = BIAS_RANGE * g[..., n * n : n * n + n]
+    else:
+        biases = center_crossing_biases(weights)
+    lo, hi = TAU_RANGE
+    taus = lo + (hi - lo) * (g[..., -n:] + 1.0) / 2.0
+    return weights, biases, taus
+
+
+def center_crossing_genes(genes, n_neurons: int) -> np.ndarray:
+    """Set the bias genes of 48-gene genomes to Eq. 2's biases (clipped to +-16): 'cc-seeded'."""
+    g = np.array(genes, dtype=np.float64, copy=True)
+    n = n_neurons
+    weights = WEIGHT_RANGE * g[..., : n * n].reshape(g.shape[:-1] + (n, n))
+    g[..., n * n : n * n + n] = np.clip(center_crossing_biases(weights) / BIAS_RANGE, -1.0, 1.0)
+    return g
+
+
+@dataclass
+class Genome:
+    """A decoded network plus what it was evolved for and where it came from."""
+
+    weights: np.ndarray  # (N, N), weights[j, i] = w_ji
+    biases: np.ndarray  # (N,), initial biases for 'adaptive'
+    taus: np.ndarray  # (N,)
+    bias_mode: str  # 'fixed' | 'center-crossing' | 'adaptive'
+    coef: float = 0.0
+    dt: float = 0.1
+    strategy: str = "random"
+    robot: str = ""
+    world: str = "planar"
+    evaluation: dict = field(default_factory=dict)  # the EvalConfig it was scored with
+    provenance: dict = field(default_factory=dict)  # engine, version, seed, generation, fitness, run_id
+
+    def to_json(self) -> dict:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "network": {
+                "neurons": int(self.weights.shape[0]),
+                "weights_convention": "weights[j][i] is w_ji, from neuron j to neuron i",
+                "weights": self.weights.tolist(),
+                "biases": self.biases.tolist(),
+                "taus": self.taus.tolist(),
+                "bias_mode": self.bias_mode,
+                "coef": self.coef,
+                "dt": self.dt,
+            },
+            "strategy": self.strategy,
+            "robot": self.robot,
+            "world": self.world,
+            "evaluation": self.evaluation,
+            "provenance": self.provenance,
+        }
+
+    def save(self, path: Path | str) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(self.to_json(), indent=2))
+        tmp.replace(path)
+        return path
+
+
+def _field(doc: dict, key: str, where: str, kind=None):
+    if key not in doc:
+        raise GenomeError(f"{where}: missing field '{key}'")
+    value = doc[key]
+    if kind is not None and not isinstance(value, kind):
+        raise GenomeError(f"{where}.{key}: expected {getattr(kind, '__name__', kind)}, got {type(value).__name__}")
+    return value
+
+
+def _array(doc: dict, key: str, where: str, shape: tuple) -> np.ndarray:
+    raw = _field(doc, key, where)
+    try:
+        arr = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise GenomeError(f"{where}.{key}: not an array of numbers") from None
+    if arr.shape != shape:
+        raise GenomeError(f"{where}.{key}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise GenomeError(f"{where}.{key}: contains non-finite values")
+    return arr
+
+
+def load(path: Path | str) -> Genome:
+    """Read and validate a genome file; errors name the file and the offending field."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise GenomeError(f"{path}: no such genome file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise GenomeError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise GenomeError(f"{path}: top level must be an object")
+    where = str(path)
+    if doc.get("format") != FORMAT:
+        raise GenomeError(f"{where}.format: expected {FORMAT!r}, got {doc.get('format')!r}")
+    if doc.get("version") != VERSION:
+        raise GenomeError(f"{where}.version: this gaitbench reads version {VERSION}, got {doc.get('version')!r}")
+    net = _field(doc, "network", where, dict)
+    nw = f"{where}.network"
+    n = _field(net, "neurons", nw, int)
+    if not 1 <= n <= 64:
+        raise GenomeError(f"{nw}.neurons: must be in [1, 64], got {n}")
+    weights = _array(net, "weights", nw, (n, n))
+    biases = _array(net, "biases", nw, (n,))
+    taus = _array(net, "taus", nw, (n,))
+    bias_mode = _field(net, "bias_mode", nw, str)
+    if bias_mode not in ("fixed", "center-crossing", "adaptive"):
+        raise GenomeError(f"{nw}.bias_mode: must be fixed, center-crossing or adaptive, got {bias_mode!r}")
+    if np.any(np.abs(weights) > WEIGHT_RANGE + 1e-9):
+        raise GenomeError(f"{nw}.weights: values must lie in +-{WEIGHT_RANGE:g}")
+    if bias_mode == "fixed" and np.any(np.abs(biases) > BIAS_RANGE + 1e-9):
+        raise GenomeError(f"{nw}.biases: values must lie in +-{BIAS_RANGE:g}")
+    if bias_mode != "fixed" and not np.allclose(biases, center_crossing_biases(weights), atol=1e-9):
+        raise GenomeError(f"{nw}.biases: bias mode {bias_mode!r} needs Eq. 2's center-crossing biases")
+    lo, hi = TAU_RANGE
+    if np.any(taus < lo - 1e-9) or np.any(taus > hi + 1e-9):
+        raise GenomeError(f"{nw}.taus: values must lie in [{lo:g}, {hi:g}]")
+    coef = _field(net, "coef", nw, (int, float))
+    dt = _field(net, "dt", nw, (int, float))
+    if not (0.0 <= coef <= 1.0):
+        raise GenomeError(f"{nw}.coef: must be in [0, 1], got {coef}")
+    if not (0.0 < dt <= 1.0):
+        raise GenomeError(f"{nw}.dt: must be in (0, 1], got {dt}")
+    strategy = _field(doc, "strategy", where, str)
+    if strategy not in STRATEGIES:
+        raise GenomeError(f"{where}.strategy: must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+    world = _field(doc, "world", where, str)
+    if world not in ("3d", "planar"):
+        raise GenomeError(f"{where}.world: must be 3d or planar, got {world!r}")
+    return Genome(weights, biases, taus, bias_mode, float(coef), float(dt), strategy,
+                  str(_field(doc, "robot", where, str)), world,
+                  dict(_field(doc, "evaluation", where, dict)), dict(doc.get("provenance", {})))
+
+
+def genome_from_genes(genes, n_neurons: int, strategy: str, coef: float, dt: float, **meta) -> Genome:
+    w, b, t = decode(genes, n_neurons, strategy)
+    return Genome(w, b, t, bias_mode_of(strategy), float(coef) if strategy == "adaptive" else 0.0, dt,
+                  strategy, **meta)

@@ -1,0 +1,152 @@
+"""The results store: one SQLite file.
+
+Tables: ``runs`` (full resolved config, engine and version, seed, git commit, the
+GA state after the last finished generation), ``generations`` (best, mean, std,
+walkers, diverged, seconds per generation) and ``individuals`` (genes as float64
+bytes, fitness and its terms). Each generation is one transaction: a killed run
+loses at most the generation in progress, and resumes from the stored GA state.
+"""
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from contextlib import closing
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_DB = Path("results") / "gaitbench.sqlite"
+SCHEMA_VERSION = 1
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    created TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('running', 'finished')),
+    backend TEXT NOT NULL,
+    engine_version TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    strategy TEXT NOT NULL,
+    world TEXT NOT NULL,
+    git_commit TEXT NOT NULL,
+    config TEXT NOT NULL,
+    ga_state TEXT,
+    champion TEXT
+);
+CREATE TABLE IF NOT EXISTS generations (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    generation INTEGER NOT NULL,
+    best REAL NOT NULL, mean REAL NOT NULL, std REAL NOT NULL,
+    walkers INTEGER NOT NULL, diverged INTEGER NOT NULL, seconds REAL NOT NULL,
+    PRIMARY KEY (run_id, generation)
+);
+CREATE TABLE IF NOT EXISTS individuals (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    generation INTEGER NOT NULL,
+    idx INTEGER NOT NULL,
+    genes BLOB NOT NULL,
+    fitness REAL NOT NULL, distance REAL NOT NULL,
+    fell INTEGER NOT NULL, diverged INTEGER NOT NULL, walker INTEGER NOT NULL,
+    status TEXT NOT NULL,
+    PRIMARY KEY (run_id, generation, idx)
+);
+"""
+
+
+class StoreError(Exception):
+    pass
+
+
+class Store:
+    def __init__(self, path: Path | str = DEFAULT_DB):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.conn = sqlite3.connect(self.path)
+            self.conn.executescript(SCHEMA)
+            with self.conn:
+                self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{self.path}: not a gaitbench SQLite store ({exc})") from None
+
+    def close(self):
+        self.conn.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def create_run(self, *, backend, engine_version, seed, strategy, world, git_commit, config: dict) -> int:
+        with self.conn:
+            cur = self.conn.execute(
+                "INSERT INTO runs (created, status, backend, engine_version, seed, strategy, world, git_commit, config)"
+                " VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?)",
+                (time.strftime("%Y-%m-%dT%H:%M:%S%z"), backend, engine_version, seed, strategy, world, git_commit,
+                 json.dumps(config)),
+            )
+        return int(cur.lastrowid)
+
+    def commit_generation(self, run_id: int, generation: int, genes: np.ndarray, scores, ga_state: dict,
+                          seconds: float) -> None:
+        """Write one generation (summary, individuals, GA state after tell) atomically."""
+        f = scores.fitness
+        rows = [
+            (run_id, generation, i, np.asarray(genes[i], dtype="<f8").tobytes(), float(f[i]),
+             float(scores.distance[i]), int(scores.fell[i]), int(scores.diverged[i]), int(scores.walker[i]),
+             scores.reasons[i] or "ok")
+            for i in range(len(f))
+        ]
+        with self.conn:
+            self.conn.execute(
+                "INSERT INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (run_id, generation, float(f.max()), float(f.mean()), float(f.std()), int(scores.walker.sum()),
+                 int(scores.diverged.sum()), float(seconds)),
+            )
+            self.conn.executemany("INSERT INTO individuals VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
+            self.conn.execute("UPDATE runs SET ga_state = ? WHERE id = ?", (json.dumps(ga_state), run_id))
+
+    def finish_run(self, run_id: int, champion: str) -> None:
+        with self.conn:
+            self.conn.execute("UPDATE runs SET status = 'finished', champion = ? WHERE id = ?", (champion, run_id))
+
+    def run(self, run_id: int) -> dict:
+        with closing(self.conn.execute("SELECT * FROM runs WHERE id = ?", (run_id,))) as cur:
+            row = cur.fetchone()
+            if row is None:
+                raise StoreError(f"{self.path}: no run with id {run_id}")
+            names = [d[0] for d in cur.description]
+        rec = dict(zip(names, row))
+        rec["config"] = json.loads(rec["config"])
+        rec["ga_state"] = json.loads(rec["ga_state"]) if rec["ga_state"] else None
+        return rec
+
+    def runs(self) -> list[dict]:
+        cur = self.conn.execute(
+            "SELECT r.id, r.created, r.status, r.backend, r.strategy, r.world, r.seed, "
+            "(SELECT COUNT(*) FROM generations g WHERE g.run_id = r.id), "
+            "(SELECT MAX(best) FROM generations g WHERE g.run_id = r.id) FROM runs r ORDER BY r.id")
+        keys = ("id", "created", "status", "backend", "strategy", "world", "seed", "generations", "best")
+        return [dict(zip(keys, row)) for row in cur.fetchall()]
+
+    def history(self, run_id: int) -> list[dict]:
+        cur = self.conn.execute(
+            "SELECT generation, best, mean, std, walkers, diverged, seconds FROM generations WHERE run_id = ? "
+            "ORDER BY generation", (run_id,))
+        keys = ("generation", "best", "mean", "std", "walkers", "diverged", "seconds")
+        return [dict(zip(keys, row)) for row in cur.fetchall()]
+
+    def best_individual(self, run_id: int) -> dict | None:
+        """The highest-fitness individual of the run (earliest on ties)."""
+        row = self.conn.execute(
+            "SELECT generation, idx, genes, fitness, distance, fell, diverged, walker, status FROM individuals "
+            "WHERE run_id = ? ORDER BY fitness DESC, generation ASC, idx ASC LIMIT 1", (run_id,)).fetchone()
+        if row is None:
+            return None
+        keys = ("generation", "idx", "genes", "fitness", "distance", "fell", "diverged", "walker", "status")
+        rec = dict(zip(keys, row))
+        rec["genes"] = np.frombuffer(rec["genes"], dtype="<f8").copy()
+        return rec
