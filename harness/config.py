@@ -38,7 +38,7 @@ class ControllerConfig:
     network_dt: float = 0.1
     physics_per_network_step: int = 1
     reach_time: float = 1.0  # s, velocity model
-    spring_band: float = 0.8  # rad, spring model
+    spring_band: float = 0.5  # rad, spring model
 
     def __post_init__(self):
         if not 0 <= self.warmup <= 100000:
@@ -60,12 +60,16 @@ class FitnessConfig:
 
     Fall: the centre of mass drops below fall_height * its standing height, or the
     base tilts more than fall_tilt rad from upright. The episode is scored up to the
-    fall. Fitness = max(0, forward distance of the base up to the fall)
+    fall. Fitness = max(0, forward distance of the base up to the fall; with
+    progress 'halves' and no fall, twice the smaller of the two half-episode distances,
+    which gives nothing for a lunge at the start or the end)
     * (1 if it stayed up, else fall_factor * the fraction of the episode it was up)
     * max(0, 1 - low_penalty * fraction of the episode with the centre of mass below
     low_height * standing height) (the paper's penalty for a sagging centre of gravity)
     * min(1, (1 + c) / (1 + alternation_target)), c the sign changes of (left hip -
-    right hip) (a stepping factor against shuffles and scoots; 0 disables it).
+    right hip) (a stepping factor against shuffles and scoots; 0 disables it)
+    * clip(2 - e / end_height_tolerance, 0, 1), e = |final - standing base height|
+    (full credit within the tolerance, none beyond twice it; 0 disables it).
     """
 
     fall_height: float = 0.7
@@ -74,6 +78,8 @@ class FitnessConfig:
     low_penalty: float = 1.0
     fall_factor: float = 0.5
     alternation_target: int = 4
+    progress: str = "halves"
+    end_height_tolerance: float = 0.1
     hip_joints: tuple = ("left_hip", "right_hip")
 
     def __post_init__(self):
@@ -83,6 +89,10 @@ class FitnessConfig:
             raise ConfigError(f"fitness.fall_tilt must be in (0, pi], got {self.fall_tilt}")
         if not self.fall_height <= self.low_height <= 1:
             raise ConfigError(f"fitness.low_height must be in [fall_height, 1], got {self.low_height}")
+        if self.progress not in ("total", "halves"):
+            raise ConfigError(f"fitness.progress must be 'total' or 'halves', got {self.progress!r}")
+        if not self.end_height_tolerance >= 0:
+            raise ConfigError(f"fitness.end_height_tolerance must be >= 0, got {self.end_height_tolerance}")
         if not 0 <= self.fall_factor <= 1:
             raise ConfigError(f"fitness.fall_factor must be in [0, 1], got {self.fall_factor}")
         if not self.low_penalty >= 0:

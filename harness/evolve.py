@@ -76,8 +76,11 @@ class _Progress:
 
 
 def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = None, progress: bool = True,
-           threads: int | None = None) -> RunSummary:
-    """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations."""
+           threads: int | None = None, on_generation=None) -> RunSummary:
+    """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations.
+
+    ``on_generation(generation, scores)`` is called after each stored generation.
+    """
     started = time.perf_counter()
     evaluator = Evaluator(cfg.backend, cfg.eval, threads=threads)
     try:
@@ -107,6 +110,8 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                 eval_secs += secs
                 bar.update(float(scores.fitness.max()), float(scores.fitness.mean()), evals / eval_secs,
                            int(scores.walker.sum()))
+                if on_generation is not None:
+                    on_generation(generation, scores)
         finally:
             bar.close()
         champion_path, champion_scores = _write_champion(cfg, store, run_id, evaluator, version, out_dir)

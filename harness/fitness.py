@@ -121,7 +121,10 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, rule: WalkerRu
     survival = np.where(fell, cfg.fall_factor * alive, 1.0)
     upright = np.maximum(0.0, 1.0 - cfg.low_penalty * low_fraction)
     stepping = np.minimum(1.0, (1.0 + changes) / (1.0 + cfg.alternation_target))
-    fitness = np.maximum(distance, 0.0) * survival * upright * stepping
+    credited = distance if cfg.progress == "total" else np.where(fell, distance, 2.0 * halves.min(axis=1))
+    tol = cfg.end_height_tolerance
+    posture = np.clip(2.0 - height_error / tol, 0.0, 1.0) if tol > 0 else 1.0
+    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture
     fitness = np.where(diverged, worst_fitness(cfg), fitness)
     walker = (~diverged & ~fell & (height_error <= rule.max_height_error)
               & (pos[:, T, 0] - pos[:, 0, 0] >= rule.min_distance)
