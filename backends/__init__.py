@@ -10,7 +10,13 @@ def _mujoco():
     return MujocoBackend()
 
 
-REGISTRY = {"mujoco": _mujoco}
+def _ode():
+    from .ode_backend import OdeBackend
+
+    return OdeBackend()
+
+
+REGISTRY = {"mujoco": _mujoco, "ode": _ode}
 
 
 def known() -> tuple:

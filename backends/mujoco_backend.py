@@ -193,6 +193,12 @@ class MujocoSimulation:
             reasons=reasons,
         )
 
+    def bare_rollout(self, commands: np.ndarray) -> None:
+        """The engine alone: one mujoco.rollout of the same model and controls, no read-out
+        processing. The speed baseline of ``gaitbench bench``."""
+        self._pool.rollout(self.model, self._datas, self._initial_state[None, :], commands,
+                           nstep=commands.shape[1])
+
     # -- stepping path ------------------------------------------------------
     def _observe(self) -> Observation:
         s, J = self._data.sensordata, len(self.joint_names)

@@ -189,6 +189,26 @@ def eval_cmd(genome_file, backend, world, actuator, slope, as_json):
     _emit(out, as_json, text)
 
 
+@main.command("bench")
+@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--population", type=int, default=100, show_default=True)
+@click.option("--repeats", type=int, default=5, show_default=True)
+@click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@click.option("--json", "as_json", is_flag=True)
+def bench_cmd(backend, population, repeats, threads, as_json):
+    """Population evaluation speed as a ratio to the bare engine, measured in the same run."""
+    from .bench import bench
+
+    _check_backend(backend)
+    r = bench(backend, population, repeats, threads=threads)
+    text = (f"{backend} {r['engine_version']}, population {population} x {r['steps']} steps, median of {repeats}:\n"
+            f"  bare engine rollout   {r['bare_steps_per_s']:>10.0f} steps/s\n"
+            f"  full evaluation       {r['evaluation_steps_per_s']:>10.0f} steps/s  "
+            f"(ratio {r['ratio']:.2f}, {r['populations_per_s']:.2f} populations/s)\n"
+            f"  network (CTRNN) only  {r['network_steps_per_s']:>10.0f} steps/s")
+    _emit(r, as_json, text)
+
+
 @main.group()
 def experiment():
     """Multi-run experiments."""

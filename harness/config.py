@@ -69,7 +69,9 @@ class FitnessConfig:
     * min(1, (1 + c) / (1 + alternation_target)), c the sign changes of (left hip -
     right hip) (a stepping factor against shuffles and scoots; 0 disables it)
     * clip(2 - e / end_height_tolerance, 0, 1), e = |final - standing base height|
-    (full credit within the tolerance, none beyond twice it; 0 disables it).
+    (full credit within the tolerance, none beyond twice it; 0 disables it)
+    + alive_bonus * the fraction of the episode it was up (a gradient toward
+    staying up while nobody walks yet).
     """
 
     fall_height: float = 0.7
@@ -80,6 +82,7 @@ class FitnessConfig:
     alternation_target: int = 4
     progress: str = "halves"
     end_height_tolerance: float = 0.1
+    alive_bonus: float = 0.2
     hip_joints: tuple = ("left_hip", "right_hip")
 
     def __post_init__(self):
@@ -91,6 +94,8 @@ class FitnessConfig:
             raise ConfigError(f"fitness.low_height must be in [fall_height, 1], got {self.low_height}")
         if self.progress not in ("total", "halves"):
             raise ConfigError(f"fitness.progress must be 'total' or 'halves', got {self.progress!r}")
+        if not self.alive_bonus >= 0:
+            raise ConfigError(f"fitness.alive_bonus must be >= 0, got {self.alive_bonus}")
         if not self.end_height_tolerance >= 0:
             raise ConfigError(f"fitness.end_height_tolerance must be >= 0, got {self.end_height_tolerance}")
         if not 0 <= self.fall_factor <= 1:
@@ -134,7 +139,7 @@ class GAConfig:
 
     strategy: str = "adaptive"
     population: int = 100
-    generations: int = 30
+    generations: int = 100
     truncation: float = 0.25
     mutation_variance: float = 0.05
     mutation_probability: float = 0.2

@@ -23,18 +23,21 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 def walker_census(backend: str, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig,
                   store: Store, out_dir, progress: bool = True) -> list[dict]:
-    """For each strategy, seeds 1..n_runs: is the champion a walker (WalkerRule)?"""
+    """For each strategy, seeds 1..n_runs: is the champion a walker (WalkerRule)? Also counts
+    the runs in which any individual of any generation was one."""
     table = []
     for strategy in strategies:
-        bests, walkers, run_ids = [], 0, []
+        bests, walkers, any_walker, run_ids = [], 0, 0, []
         for seed in range(1, n_runs + 1):
             cfg = RunConfig(backend=backend, seed=seed, eval=ev,
                             ga=GAConfig(strategy=strategy, generations=generations, population=population))
             s = evolve(cfg, store, out_dir, progress=progress)
             bests.append(s.best_fitness)
             walkers += int(s.champion_scores["walker"])
+            any_walker += int(any(h["walkers"] > 0 for h in store.history(s.run_id)))
             run_ids.append(s.run_id)
         table.append({"strategy": strategy, "runs": n_runs, "walkers": walkers, "fraction": walkers / n_runs,
-                      "ci": wilson_interval(walkers, n_runs), "median_best": float(np.median(bests)),
+                      "ci": wilson_interval(walkers, n_runs), "runs_with_any_walker": any_walker,
+                      "median_best": float(np.median(bests)),
                       "run_ids": run_ids})
     return table

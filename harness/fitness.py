@@ -43,14 +43,12 @@ def tilt(quat: np.ndarray) -> np.ndarray:
 def sign_changes(signal: np.ndarray, deadband: float) -> np.ndarray:
     """Sign changes along the last axis of (..., T), ignoring excursions within +-deadband."""
     s = np.where(signal > deadband, 1, np.where(signal < -deadband, -1, 0))
-    out = np.zeros(s.shape[:-1], dtype=int)
-    last = np.zeros(s.shape[:-1], dtype=int)
-    for k in range(s.shape[-1]):
-        cur = s[..., k]
-        flip = (cur != 0) & (last != 0) & (cur != last)
-        out += flip
-        last = np.where(cur != 0, cur, last)
-    return out
+    # Carry the last nonzero sign forward over the dead band, then count flips.
+    idx = np.where(s != 0, np.arange(s.shape[-1]), 0)
+    np.maximum.accumulate(idx, axis=-1, out=idx)
+    held = np.take_along_axis(s, idx, axis=-1)
+    flips = (held[..., 1:] != held[..., :-1]) & (held[..., :-1] != 0)
+    return flips.sum(axis=-1)
 
 
 @dataclass
@@ -124,7 +122,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, rule: WalkerRu
     credited = distance if cfg.progress == "total" else np.where(fell, distance, 2.0 * halves.min(axis=1))
     tol = cfg.end_height_tolerance
     posture = np.clip(2.0 - height_error / tol, 0.0, 1.0) if tol > 0 else 1.0
-    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture
+    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture + cfg.alive_bonus * alive
     fitness = np.where(diverged, worst_fitness(cfg), fitness)
     walker = (~diverged & ~fell & (height_error <= rule.max_height_error)
               & (pos[:, T, 0] - pos[:, 0, 0] >= rule.min_distance)

@@ -11,6 +11,7 @@ from harness.config import FitnessConfig
 from harness.fitness import score, sign_changes, tilt, worst_fitness
 
 T, DT = 800, 0.01
+BONUS = FitnessConfig().alive_bonus  # added for the fraction of the episode spent up
 t = np.arange(T + 1) * DT
 
 
@@ -34,7 +35,7 @@ def test_steady_walk_is_a_walker():
     s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3))
     assert s.walker[0] and not s.fell[0]
     assert s.distance[0] == pytest.approx(1.6)
-    assert s.fitness[0] == pytest.approx(1.6)  # 2 * min(half) = 1.6, every factor 1
+    assert s.fitness[0] == pytest.approx(1.6 + BONUS)  # 2 * min(half) = 1.6, every factor 1
     assert s.hip_sign_changes[0] == 15
 
 
@@ -42,13 +43,13 @@ def test_late_lunge_is_not():
     x = np.where(t < 6.5, 0.0, (t - 6.5) * 1.0)
     s = score(traj(x, hips=ALTERNATE), FitnessConfig(), (0, 3))
     assert not s.walker[0]
-    assert s.fitness[0] == 0.0  # halves progress: nothing in the first half
+    assert s.fitness[0] == pytest.approx(BONUS)  # halves progress: nothing in the first half
 
 
 def test_scoot_without_alternation_is_not_and_scores_a_fifth():
     s = score(traj(0.2 * t, hips=np.zeros(T + 1)), FitnessConfig(), (0, 3))
     assert not s.walker[0] and s.hip_sign_changes[0] == 0
-    assert s.fitness[0] == pytest.approx(1.6 / 5)
+    assert s.fitness[0] == pytest.approx(1.6 / 5 + BONUS)
 
 
 def test_fall_by_tilt_ends_the_episode():
@@ -56,7 +57,7 @@ def test_fall_by_tilt_ends_the_episode():
     s = score(traj(0.2 * t, hips=ALTERNATE, pitch=pitch), FitnessConfig(), (0, 3))
     assert s.fell[0] and s.fall_time[0] == pytest.approx(4.0)
     assert s.distance[0] == pytest.approx(0.8)
-    assert s.fitness[0] == pytest.approx(0.8 * 0.5 * 0.5)  # fall_factor * alive fraction
+    assert s.fitness[0] == pytest.approx(0.8 * 0.5 * 0.5 + 0.5 * BONUS)  # fall_factor * alive fraction
     assert not s.walker[0]
 
 
@@ -64,12 +65,12 @@ def test_crouch_at_the_end_is_not_a_walker():
     z = np.where(t < 7.0, 0.9, 0.75)
     s = score(traj(0.2 * t, z=z, hips=ALTERNATE), FitnessConfig(), (0, 3))
     assert not s.walker[0] and s.height_error[0] == pytest.approx(0.15)
-    assert s.fitness[0] == pytest.approx(1.6 * 0.5)  # posture factor 2 - 0.15 / 0.1
+    assert s.fitness[0] == pytest.approx(1.6 * 0.5 + BONUS)  # posture factor 2 - 0.15 / 0.1
 
 
 def test_backward_walking_gets_nothing():
     s = score(traj(-0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3))
-    assert s.fitness[0] == 0.0 and not s.walker[0]
+    assert s.fitness[0] == pytest.approx(BONUS) and not s.walker[0]
 
 
 def test_blow_up_is_diverged_with_worst_fitness():

@@ -1,0 +1,163 @@
+"""ODE adapter: the harness's URDF model handed to a C shim that runs whole episodes.
+
+- ODE 0.16 (Debian's libode, double precision), compiled into ``backends/_ode_shim``
+  by the package's own build (setup.py, pkg-config). Called through ctypes once per
+  population: the batch of episodes runs in C.
+- Stepper: ``dWorldStep`` (the direct, deterministic solver). QuickStep shuffles
+  constraints with ODE's global random generator and is known to be unreliable for
+  legged robots on the ground; the shim seeds it with ``dRandSetSeed`` when asked.
+- Actuators: hinge velocity motors (``dParamVel``, ``dParamFMax`` = effort); the spring
+  commands dParamVel = (kp / kd) (q* - q) each step, a hard servo whose error decays
+  with time constant kd / kp.
+- Contacts: floor plane, ``dContactApprox1`` friction pyramid with mu = friction,
+  restitution 0, world ERP 0.2 and CFM 1e-6, robot geoms against the floor only.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+from pathlib import Path
+
+import numpy as np
+
+from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Trajectory, WorldSpec,
+                   check_commands)
+from .urdf_info import read_tree
+
+HERE = Path(__file__).resolve().parent
+INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
+           "(pip install -e . builds backends/_ode_shim)")
+
+FUDGE = 0.0  # dParamFudgeFactor: ODE's default 1 makes a joint resting on a stop jump (see README)
+D = ctypes.POINTER(ctypes.c_double)
+I = ctypes.POINTER(ctypes.c_int)
+
+
+class _Model(ctypes.Structure):
+    _fields_ = [
+        ("nbody", ctypes.c_int), ("ngeom", ctypes.c_int), ("njoint", ctypes.c_int), ("nmotor", ctypes.c_int),
+        ("body_mass", D), ("body_inertia", D), ("body_pos", D), ("body_quat", D), ("body_com_weight", D),
+        ("geom_body", I), ("geom_size", D), ("geom_pos", D), ("geom_quat", D),
+        ("joint_type", I), ("joint_parent", I), ("joint_child", I), ("joint_anchor", D), ("joint_axis", D),
+        ("joint_lower", D), ("joint_upper", D), ("joint_effort", D), ("joint_limited", I), ("joint_motor", I),
+        ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
+        ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("gravity", ctypes.c_double * 3),
+        ("model", ctypes.c_int), ("stepper", ctypes.c_int), ("quick_iterations", ctypes.c_int),
+        ("seed", ctypes.c_ulong), ("fudge", ctypes.c_double),
+    ]
+
+
+_LIB = None
+
+
+def _lib():
+    global _LIB
+    if _LIB is None:
+        found = glob.glob(str(HERE / "_ode_shim*.so"))
+        if not found:
+            raise BackendUnavailable(INSTALL)
+        try:
+            lib = ctypes.CDLL(found[0])
+        except OSError as exc:
+            raise BackendUnavailable(f"{INSTALL} ({exc})") from None
+        lib.gb_init.restype = ctypes.c_int
+        lib.gb_version.restype = ctypes.c_char_p
+        lib.gb_rollout.restype = ctypes.c_int
+        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I]
+        if lib.gb_init() != 1:
+            raise BackendUnavailable("libode is not built with double precision (need dDOUBLE)")
+        _LIB = lib
+    return _LIB
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(I if a.dtype == np.int32 else D)
+
+
+class OdeBackend:
+    name = "ode"
+    install_hint = "apt-get install -y libode-dev; pip install -e ."
+
+    def version(self) -> str:
+        lib = _lib()
+        cfg = lib.gb_version().decode()
+        return "0.16 (" + cfg.split()[0] + ")" if cfg else "0.16"
+
+    def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
+        return OdeSimulation(Path(urdf), world, actuator)
+
+
+class OdeSimulation:
+    def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, stepper: str = "world"):
+        from .urdf_model import rigid_model
+
+        self._lib = _lib()
+        self.tree = read_tree(urdf)
+        if (world.world == "planar") != self.tree.fixed_to_world:
+            raise BackendError(f"{urdf}: world {world.world!r} does not match the URDF's root "
+                               f"('{self.tree.root}')")
+        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base)
+        self.joint_names = self.tree.actuated
+        self.dt, self.world, self.actuator = world.dt, world, actuator
+        if actuator.model == "spring" and actuator.kd <= 0:
+            raise BackendError("actuator.kd must be > 0 for the spring model on ODE")
+        r = self.rigid
+        self._keep = []
+        m = _Model()
+        m.nbody, m.ngeom, m.njoint, m.nmotor = len(r.body_mass), len(r.geom_body), len(r.joint_type), len(
+            self.joint_names)
+        for name in ("body_mass", "body_inertia", "body_pos", "body_quat", "body_com_weight", "geom_body",
+                     "geom_size", "geom_pos", "geom_quat", "joint_type", "joint_parent", "joint_child",
+                     "joint_anchor", "joint_axis", "joint_lower", "joint_upper", "joint_effort", "joint_limited",
+                     "joint_motor"):
+            a = np.ascontiguousarray(getattr(r, name))
+            self._keep.append(a)
+            setattr(m, name, _ptr(a))
+        m.base_body = r.base_body
+        m.dt, m.friction, m.kp, m.kd = world.dt, world.friction, actuator.kp, actuator.kd
+        m.gravity[:] = list(world.gravity_vector())
+        m.model = 0 if actuator.model == "velocity" else 1
+        m.stepper = 0 if stepper == "world" else 1
+        m.quick_iterations = 50
+        m.seed = 0
+        m.fudge = FUDGE
+        self._model = m
+
+    def model_info(self) -> ModelInfo:
+        r = self.rigid
+        masses = {n: float(m) for n, m in zip(r.body_names, r.body_mass)}
+        inertias = {n: tuple(sorted(np.linalg.eigvalsh(I))) for n, I in zip(r.body_names, r.body_inertia)}
+        joints = []
+        for k, name in enumerate(self.joint_names):
+            j = r.joint_names.index(name)
+            joints.append(JointInfo(name, tuple(float(v) for v in r.joint_axis[j]), float(r.joint_lower[j]),
+                                    float(r.joint_upper[j]), float(r.joint_effort[j])))
+        return ModelInfo(masses, inertias, tuple(joints))
+
+    def rollout(self, commands: np.ndarray) -> Trajectory:
+        cmd = check_commands(commands, len(self.joint_names))
+        B, T, J = cmd.shape
+        pos = np.empty((B, T + 1, 3))
+        quat = np.empty((B, T + 1, 4))
+        com = np.empty((B, T + 1, 3))
+        q = np.empty((B, T + 1, J))
+        status = np.zeros(B, dtype=np.int32)
+        rc = self._lib.gb_rollout(ctypes.byref(self._model), B, T, _ptr(cmd), _ptr(pos), _ptr(quat), _ptr(com),
+                                  _ptr(q), _ptr(status))
+        if rc != 0:
+            raise RuntimeError(f"ODE shim failed with code {rc}")
+        diverged = status != 0
+        return Trajectory(self.dt, pos, quat, com, q, diverged,
+                          ["non-finite state" if d else "" for d in diverged])
+
+    def bare_rollout(self, commands: np.ndarray) -> None:
+        self.rollout(commands)
+
+    def reset(self):
+        raise NotImplementedError("the ODE adapter has no stepping path yet (whole episodes run in C)")
+
+    def step(self, command):
+        raise NotImplementedError("the ODE adapter has no stepping path yet (whole episodes run in C)")
+
+    def close(self) -> None:
+        self._keep = []

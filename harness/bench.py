@@ -1,0 +1,51 @@
+"""Speed of a population evaluation against the bare engine, measured in the same run.
+
+Figures are physics steps per second (B individuals x T steps per call); the
+ratio is what the harness keeps of the engine's own batch speed.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from .config import EvalConfig, GAConfig
+from .evaluate import Evaluator
+from .genome import n_genes
+
+
+def _median_rate(fn, steps: int, repeats: int) -> float:
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        rates.append(steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str = "adaptive",
+          threads: int | None = None, cfg: EvalConfig = EvalConfig()) -> dict:
+    rng = np.random.default_rng(0)
+    genes = rng.uniform(-1, 1, (population, n_genes(6, strategy)))
+    coef = GAConfig().coef
+    with Evaluator(backend, cfg, threads=threads) as ev:
+        if not hasattr(ev.sim, "bare_rollout"):
+            raise NotImplementedError(f"backend {backend!r} has no bare_rollout baseline")
+        T = cfg.physics_steps
+        from .controller import Networks, command_sequences
+        from .genome import bias_mode_of, decode
+
+        w, b, tau = decode(genes, 6, strategy)
+        nets = Networks(w, b, tau, bias_mode_of(strategy), coef)
+        commands, _ = command_sequences(nets, cfg.controller, ev.motor, T)
+        steps = population * T
+        ev.evaluate_genes(genes, strategy, coef)  # warm-up (thread pool, caches)
+        bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats)
+        full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
+        net = _median_rate(lambda: command_sequences(nets, cfg.controller, ev.motor, T), steps, repeats)
+        version = ev.version()
+    return {"backend": backend, "engine_version": version, "population": population, "steps": T,
+            "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,
+            "ratio": full / bare, "network_steps_per_s": net,
+            "populations_per_s": full / steps}
