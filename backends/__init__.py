@@ -16,7 +16,19 @@ def _ode():
     return OdeBackend()
 
 
-REGISTRY = {"mujoco": _mujoco, "ode": _ode}
+def _bullet():
+    from .bullet_backend import BulletBackend
+
+    return BulletBackend()
+
+
+def _dart():
+    from .dart_backend import DartBackend
+
+    return DartBackend()
+
+
+REGISTRY = {"mujoco": _mujoco, "bullet": _bullet, "dart": _dart, "ode": _ode}
 
 
 def known() -> tuple:

@@ -169,6 +169,17 @@ class Backend(Protocol):
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None) -> Simulation: ...
 
 
+def servo_velocity(actuator: ActuatorSpec, command: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Target joint velocity for engines whose motors are hard velocity servos.
+
+    velocity: the command itself. spring: (kp / kd) (q* - q), the velocity at which a
+    spring-damper kp, kd closes its error; the motor's torque cap is the joint effort.
+    """
+    if actuator.model == "velocity":
+        return command
+    return (actuator.kp / actuator.kd) * (command - q)
+
+
 def check_commands(commands, n_joints: int) -> np.ndarray:
     """Validate a (B, T, J) command batch; return it as a C-contiguous float64 array."""
     arr = np.ascontiguousarray(np.asarray(commands, dtype=np.float64))

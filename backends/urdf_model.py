@@ -48,6 +48,8 @@ class RigidModel:
     joint_limited: np.ndarray  # int
     joint_motor: np.ndarray  # motor index or -1
     base_body: int
+    lift: float  # m added to every z so the lowest collision point is `clearance` above the floor
+    subtree: tuple  # links of the base's subtree: the robot's centre of mass
 
 
 def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3) -> RigidModel:
@@ -131,5 +133,5 @@ def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3)
         arr([_quat_from_matrix(T[:3, :3]) for T in g_T]).reshape(-1, 4),
         jn, arr(jt, np.int32), arr(jp, np.int32), arr(jc, np.int32), arr(ja).reshape(-1, 3),
         arr(jx).reshape(-1, 3), arr(lo), arr(hi), arr(eff), arr(lim, np.int32), arr(mot, np.int32),
-        index[base],
+        index[base], float(lift), tuple(l.name for l in links if l.name in subtree),
     )

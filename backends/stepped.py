@@ -1,0 +1,68 @@
+"""Batch rollout for engines whose API steps one world at a time (Bullet, DART).
+
+The subclass provides ``_start_episode()``, ``_joint_positions()``, ``_command(v)``
+(target joint velocities of the actuated joints), ``_advance()`` and ``_read()``
+(base position, base quaternion w-x-y-z, centre of mass). The episode loop, the
+spring law and divergence checks live here, once.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Observation, Trajectory, check_commands, servo_velocity
+
+ABSURD = 1e6  # m: a read-out beyond this ends the episode as diverged
+
+
+class SteppedRollout:
+    joint_names: tuple
+    dt: float
+
+    def rollout(self, commands: np.ndarray) -> Trajectory:
+        cmd = check_commands(commands, len(self.joint_names))
+        B, T, J = cmd.shape
+        pos = np.full((B, T + 1, 3), np.nan)
+        quat = np.full((B, T + 1, 4), np.nan)
+        com = np.full((B, T + 1, 3), np.nan)
+        q = np.full((B, T + 1, J), np.nan)
+        diverged = np.zeros(B, dtype=bool)
+        for b in range(B):
+            self._start_episode()
+            for t in range(T + 1):
+                q[b, t] = self._joint_positions()
+                pos[b, t], quat[b, t], com[b, t] = self._read()
+                if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
+                    diverged[b] = True
+                    pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
+                    break
+                if t == T:
+                    break
+                self._command(servo_velocity(self.actuator, cmd[b, t], q[b, t]))
+                self._advance()
+        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged])
+
+    def bare_rollout(self, commands: np.ndarray) -> None:
+        """The engine's own loop: command + step + read joints, nothing else (speed baseline)."""
+        B, T, _ = commands.shape
+        for b in range(B):
+            self._start_episode()
+            for t in range(T):
+                self._command(commands[b, t])
+                self._advance()
+                self._joint_positions()
+
+    def reset(self) -> Observation:
+        self._start_episode()
+        self._t = 0
+        return self._observe()
+
+    def step(self, command: np.ndarray) -> Observation:
+        q = self._joint_positions()
+        self._command(servo_velocity(self.actuator, np.asarray(command, float), q))
+        self._advance()
+        self._t += 1
+        return self._observe()
+
+    def _observe(self) -> Observation:
+        pos, quat, com = self._read()
+        return Observation(self._t * self.dt, pos, quat, com, self._joint_positions(), self._joint_velocities())
