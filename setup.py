@@ -33,6 +33,8 @@ ext = []
 if libs is not None:
     precision = (pkg_config("--variable=precision") or [""])[0]
     define = [("dDOUBLE", None)] if precision == "dDOUBLE" else [("dSINGLE", None)]
+    version = (pkg_config("--modversion") or ["unknown"])[0]
+    define.append(("GB_ODE_VERSION", f'"{version}"'))
     ext.append(Extension("backends._ode_shim", sources=["backends/ode_shim.c"], define_macros=define,
                          extra_compile_args=["-O2", "-std=c99", *(cflags or [])], extra_link_args=libs))
 else:

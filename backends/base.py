@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-WORLDS = ("3d", "planar")
+WORLDS = ("3d", "planar", "fixed")
 ACTUATOR_MODELS = ("velocity", "spring")
 
 
@@ -29,7 +29,9 @@ class BackendUnavailable(BackendError):
 class WorldSpec:
     """The world a robot is loaded into.
 
-    world: '3d' (floating base) or 'planar' (the URDF's own sagittal constraint).
+    world: '3d' (floating base), 'planar' (the URDF's own sagittal constraint) or
+    'fixed' (a floating-base URDF with its base welded where it starts: hanging tests).
+    drop: extra height (m) of the robot at t = 0 above standing on the floor.
     dt: physics step (s). slope_deg: ground slope, uphill along +x, made by
     rotating gravity (the floor stays the plane z = 0, so "forward" is along the
     slope on every engine). friction: Coulomb coefficient robot-floor; restitution 0.
@@ -40,6 +42,7 @@ class WorldSpec:
     gravity: float = 9.81
     slope_deg: float = 0.0
     friction: float = 1.0
+    drop: float = 0.0
 
     def __post_init__(self):
         if self.world not in WORLDS:
@@ -48,6 +51,8 @@ class WorldSpec:
             raise BackendError(f"world.dt must be in (0, 0.05] s, got {self.dt}")
         if not (-45.0 < self.slope_deg < 45.0):
             raise BackendError(f"world.slope_deg must be in (-45, 45), got {self.slope_deg}")
+        if not (0.0 <= self.drop <= 100.0):
+            raise BackendError(f"world.drop must be in [0, 100] m, got {self.drop}")
         if not (self.friction > 0.0):
             raise BackendError(f"world.friction must be > 0, got {self.friction}")
 
@@ -167,6 +172,13 @@ class Backend(Protocol):
     def version(self) -> str: ...
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None) -> Simulation: ...
+
+
+def check_world_matches(urdf, world: WorldSpec, tree) -> None:
+    """A planar world needs a URDF rooted at 'world'; '3d' and 'fixed' a floating-base one."""
+    if (world.world == "planar") != tree.fixed_to_world:
+        need = "a URDF rooted at a link named 'world'" if world.world == "planar" else "a floating-base URDF"
+        raise BackendError(f"{urdf}: world {world.world!r} needs {need} (root link is '{tree.root}')")
 
 
 def servo_velocity(actuator: ActuatorSpec, command: np.ndarray, q: np.ndarray) -> np.ndarray:

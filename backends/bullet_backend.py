@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
+from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec, check_world_matches
 from .stepped import SteppedRollout
 from .urdf_info import read_tree
 
@@ -49,9 +49,8 @@ class BulletSimulation(SteppedRollout):
 
         self.p = _import()
         self.tree = read_tree(urdf)
-        if (world.world == "planar") != self.tree.fixed_to_world:
-            raise BackendError(f"{urdf}: world {world.world!r} does not match the URDF's root ('{self.tree.root}')")
-        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base)
+        check_world_matches(urdf, world, self.tree)
+        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base, drop=world.drop)
         self.urdf, self.world, self.actuator, self.dt = urdf, world, actuator, world.dt
         self.joint_names = self.tree.actuated
         self.client = self.p.connect(self.p.DIRECT)
@@ -65,7 +64,7 @@ class BulletSimulation(SteppedRollout):
         p.setGravity(*self.world.gravity_vector(), physicsClientId=c)
         plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
         p.changeDynamics(plane, -1, lateralFriction=self.world.friction, restitution=0.0, physicsClientId=c)
-        fixed = self.tree.fixed_to_world
+        fixed = self.tree.fixed_to_world or self.world.world == "fixed"
         try:
             body = p.loadURDF(str(self.urdf), basePosition=[0, 0, self.rigid.lift], useFixedBase=fixed,
                               flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
+from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec, check_world_matches
 from .stepped import SteppedRollout
 from .urdf_info import read_tree
 
@@ -47,16 +47,20 @@ class DartSimulation(SteppedRollout):
 
         self.dart = _import()
         self.tree = read_tree(urdf)
-        if (world.world == "planar") != self.tree.fixed_to_world:
-            raise BackendError(f"{urdf}: world {world.world!r} does not match the URDF's root ('{self.tree.root}')")
-        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base)
+        check_world_matches(urdf, world, self.tree)
+        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base, drop=world.drop)
         self.urdf, self.world_spec, self.actuator, self.dt = urdf, world, actuator, world.dt
         self.joint_names = self.tree.actuated
         self._build()
 
     def _build(self) -> None:
         dart = self.dart
-        skel = dart.utils.DartLoader().parseSkeleton(str(self.urdf.resolve()))  # relative paths fail
+        loader = dart.utils.DartLoader()
+        if self.world_spec.world == "fixed":
+            options = loader.getOptions()
+            options.mDefaultRootJointType = dart.utils.DartLoader.RootJointType.FIXED
+            loader.setOptions(options)
+        skel = loader.parseSkeleton(str(self.urdf.resolve()))  # relative paths fail
         if skel is None:
             raise BackendError(f"{self.urdf}: DART's URDF loader rejected the file (it names no element)")
         world = dart.simulation.World()
@@ -85,7 +89,7 @@ class DartSimulation(SteppedRollout):
         self.com_mass = np.array([bn.getMass() for bn in self.com_bns])
         # Standing pose: zero joints, lifted like every other engine.
         q0 = np.zeros(skel.getNumDofs())
-        if self.tree.fixed_to_world:
+        if self.tree.fixed_to_world or self.world_spec.world == "fixed":
             root = skel.getJoint(0)
             T = root.getTransformFromParentBodyNode()
             T.set_translation(T.translation() + np.array([0, 0, self.rigid.lift]))

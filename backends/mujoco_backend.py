@@ -30,6 +30,7 @@ from .base import (
     Trajectory,
     WorldSpec,
     check_commands,
+    check_world_matches,
 )
 from .urdf_info import read_tree
 
@@ -62,10 +63,7 @@ class MujocoSimulation:
         mujoco, rollout = _import()
         self._mj = mujoco
         self.tree = read_tree(urdf)
-        if world.world == "planar" and not self.tree.fixed_to_world:
-            raise BackendError(f"{urdf}: world 'planar' needs a URDF rooted at a link named 'world'")
-        if world.world == "3d" and self.tree.fixed_to_world:
-            raise BackendError(f"{urdf}: world '3d' needs a floating-base URDF (root link not 'world')")
+        check_world_matches(urdf, world, self.tree)
         try:
             spec = mujoco.MjSpec.from_file(str(urdf))
         except Exception as exc:
@@ -135,9 +133,11 @@ class MujocoSimulation:
                 continue
             corners = d.geom_xpos[g] + (signs * m.geom_size[g]) @ d.geom_xmat[g].reshape(3, 3).T
             lowest = min(lowest, corners[:, 2].min())
-        lift = CLEARANCE - lowest
+        lift = CLEARANCE - lowest + self.world.drop
         if self.world.world == "3d":
             d.qpos[2] += lift
+        elif self.world.world == "fixed":
+            m.body_pos[m.body(self.tree.base).id][2] += lift
         else:
             jz = self._vertical_slide()
             d.qpos[m.jnt_qposadr[jz]] += lift

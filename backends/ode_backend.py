@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Trajectory, WorldSpec,
-                   check_commands)
+                   check_commands, check_world_matches)
 from .urdf_info import read_tree
 
 HERE = Path(__file__).resolve().parent
@@ -43,7 +43,7 @@ class _Model(ctypes.Structure):
         ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
         ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("gravity", ctypes.c_double * 3),
         ("model", ctypes.c_int), ("stepper", ctypes.c_int), ("quick_iterations", ctypes.c_int),
-        ("seed", ctypes.c_ulong), ("fudge", ctypes.c_double),
+        ("seed", ctypes.c_ulong), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
     ]
 
 
@@ -79,9 +79,7 @@ class OdeBackend:
     install_hint = "apt-get install -y libode-dev; pip install -e ."
 
     def version(self) -> str:
-        lib = _lib()
-        cfg = lib.gb_version().decode()
-        return "0.16 (" + cfg.split()[0] + ")" if cfg else "0.16"
+        return _lib().gb_version().decode()
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
         return OdeSimulation(Path(urdf), world, actuator)
@@ -93,10 +91,8 @@ class OdeSimulation:
 
         self._lib = _lib()
         self.tree = read_tree(urdf)
-        if (world.world == "planar") != self.tree.fixed_to_world:
-            raise BackendError(f"{urdf}: world {world.world!r} does not match the URDF's root "
-                               f"('{self.tree.root}')")
-        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base)
+        check_world_matches(urdf, world, self.tree)
+        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base, drop=world.drop)
         self.joint_names = self.tree.actuated
         self.dt, self.world, self.actuator = world.dt, world, actuator
         if actuator.model == "spring" and actuator.kd <= 0:
@@ -121,6 +117,7 @@ class OdeSimulation:
         m.quick_iterations = 50
         m.seed = 0
         m.fudge = FUDGE
+        m.weld_base = 1 if world.world == "fixed" else 0
         self._model = m
 
     def model_info(self) -> ModelInfo:

@@ -46,6 +46,7 @@ typedef struct {
     int quick_iterations;
     unsigned long seed;
     double fudge; /* dParamFudgeFactor of the hinges */
+    int weld_base; /* 1: the base body is fixed to the world where it starts */
 } gb_model;
 
 typedef struct {
@@ -67,12 +68,12 @@ int gb_init(void) {
     return dCheckConfiguration("ODE_double_precision") ? 1 : 0;
 }
 
-const char *gb_version(void) {
-    static char buf[128];
-    const char *cfg = dGetConfiguration();
-    strncpy(buf, cfg ? cfg : "", sizeof buf - 1);
-    return buf;
-}
+#ifndef GB_ODE_VERSION
+#define GB_ODE_VERSION "unknown"
+#endif
+
+/* The libode version seen by pkg-config at build time. */
+const char *gb_version(void) { return GB_ODE_VERSION; }
 
 static void near_callback(void *data, dGeomID a, dGeomID b) {
     gb_ctx *ctx = (gb_ctx *)data;
@@ -180,6 +181,11 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
             joints[j] = jt;
         }
 
+        if (m->weld_base) {
+            dJointID weld = dJointCreateFixed(ctx.world, 0);
+            dJointAttach(weld, bodies[m->base_body], 0);
+            dJointSetFixed(weld);
+        }
         int ok = 1;
         for (int t = 0; t <= steps; t++) {
             /* Read-out of the state at time t * dt. */

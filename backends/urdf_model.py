@@ -52,7 +52,7 @@ class RigidModel:
     subtree: tuple  # links of the base's subtree: the robot's centre of mass
 
 
-def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3) -> RigidModel:
+def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3, drop: float = 0.0) -> RigidModel:
     import yourdfpy
 
     try:
@@ -92,8 +92,8 @@ def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3)
         W = body_T[b] @ T
         corners = W[:3, 3] + (signs * size) @ W[:3, :3].T
         lowest = min(lowest, corners[:, 2].min())
-    body_T[:, 2, 3] += clearance - lowest
-    lift = clearance - lowest
+    lift = clearance - lowest + drop
+    body_T[:, 2, 3] += lift
     # Joints, and the subtree of the base for the centre of mass.
     children = {}
     jn, jt, jp, jc, ja, jx, lo, hi, eff, lim, mot = ([] for _ in range(11))

@@ -19,8 +19,9 @@ from . import genome as genome_mod
 from .config import ConfigError, ControllerConfig, EvalConfig, GAConfig, RunConfig, from_dict
 from .genome import STRATEGIES, GenomeError
 from .store import DEFAULT_DB, Store, StoreError
+from .urdf_check import UrdfError
 
-USER_ERRORS = (BackendError, ConfigError, GenomeError, StoreError)
+USER_ERRORS = (BackendError, ConfigError, GenomeError, StoreError, UrdfError)
 
 
 def _fail(message: str) -> None:
@@ -50,10 +51,14 @@ def _jsonable(x):
     raise TypeError(f"not serialisable: {type(x).__name__}")
 
 
-def _check_backend(name: str) -> str:
+def _check_backend(name: str, allow_all: bool = False) -> list:
+    """The engines a --backend value names ('all' = every known engine, where allowed)."""
+    if allow_all and name == "all":
+        return list(backends.known())
     if name not in backends.known():
-        raise BackendError(f"unknown backend {name!r}; known: {', '.join(backends.known())}")
-    return name
+        extra = " (or all)" if allow_all else ""
+        raise BackendError(f"unknown backend {name!r}; known: {', '.join(backends.known())}{extra}")
+    return [name]
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -72,6 +77,8 @@ def backends_cmd(as_json):
 
 
 def _eval_options(f):
+    f = click.option("--robot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+                     help="Any URDF that passes check-urdf (default: the paper's biped).")(f)
     f = click.option("--world", type=click.Choice(["planar", "3d"]), default=None,
                      help="Sagittal-plane (planar) or floating-base (3d) robot.")(f)
     f = click.option("--actuator", type=click.Choice(["spring", "velocity"]), default=None,
@@ -80,11 +87,12 @@ def _eval_options(f):
     return f
 
 
-def _eval_config(base: EvalConfig, world, actuator, slope) -> EvalConfig:
+def _eval_config(base: EvalConfig, robot, world, actuator, slope) -> EvalConfig:
     w = base.world
     w = dataclasses.replace(w, world=world or w.world, slope_deg=w.slope_deg if slope is None else slope)
     a = base.actuator if actuator is None else dataclasses.replace(base.actuator, model=actuator)
-    return dataclasses.replace(base, world=w, actuator=a)
+    r = base.robot if robot is None else str(robot)
+    return dataclasses.replace(base, robot=r, world=w, actuator=a)
 
 
 @main.command()
@@ -102,7 +110,7 @@ def _eval_config(base: EvalConfig, world, actuator, slope) -> EvalConfig:
 @click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def evolve(backend, strategy, world, actuator, slope, generations, population, seed, coef,
+def evolve(backend, strategy, robot, world, actuator, slope, generations, population, seed, coef,
            mutation_probability, db, out, threads, as_json, quiet):
     """Run the paper's GA on one engine; store every generation; write the champion."""
     from .evolve import evolve as run_evolution
@@ -110,7 +118,7 @@ def evolve(backend, strategy, world, actuator, slope, generations, population, s
     _check_backend(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
                   mutation_probability=mutation_probability)
-    cfg = RunConfig(backend=backend, seed=seed, ga=ga, eval=_eval_config(EvalConfig(), world, actuator, slope))
+    cfg = RunConfig(backend=backend, seed=seed, ga=ga, eval=_eval_config(EvalConfig(), robot, world, actuator, slope))
     with Store(db) as store:
         try:
             summary = run_evolution(cfg, store, out, progress=not quiet and not as_json, threads=threads)
@@ -164,14 +172,14 @@ def runs(db, as_json):
 
 @main.command("eval")
 @click.argument("genome_file", type=click.Path(path_type=Path))
-@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
 @_eval_options
-@click.option("--json", "as_json", is_flag=True)
-def eval_cmd(genome_file, backend, world, actuator, slope, as_json):
+@click.option("--json", "as_json", is_flag=True, help="One object; a list of them with --backend all.")
+def eval_cmd(genome_file, backend, robot, world, actuator, slope, as_json):
     """Walk a saved genome with the evaluation settings stored in it (options override them)."""
     from .evaluate import Evaluator
 
-    _check_backend(backend)
+    engines = _check_backend(backend, allow_all=True)
     g = genome_mod.load(genome_file)
     try:
         base = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
@@ -179,14 +187,59 @@ def eval_cmd(genome_file, backend, world, actuator, slope, as_json):
         raise GenomeError(f"{genome_file}: evaluation: {exc}") from None
     if world is None and not g.evaluation:
         world = g.world
-    cfg = _eval_config(base, world, actuator, slope)
-    with Evaluator(backend, cfg) as ev:
-        row = ev.evaluate_genome(g).scores.row(0)
-        out = {"backend": backend, "engine_version": ev.version(), "genome": str(genome_file),
-               "world": cfg.world.world, **row}
-    text = (f"{backend} {out['engine_version']}: fitness {row['fitness']:.3f}, distance {row['distance']:.3f} m, "
-            f"fell={row['fell']}, diverged={row['diverged']}, walker={row['walker']}")
-    _emit(out, as_json, text)
+    cfg = _eval_config(base, robot, world, actuator, slope)
+    results = []
+    for name in engines:
+        with Evaluator(name, cfg) as ev:
+            row = ev.evaluate_genome(g).scores.row(0)
+            results.append({"backend": name, "engine_version": ev.version(), "genome": str(genome_file),
+                            "world": cfg.world.world, **row})
+    text = "\n".join(f"{r['backend']:<7} {r['engine_version']:<12} fitness {r['fitness']:7.3f}  distance "
+                     f"{r['distance']:6.3f} m  fell={r['fell']!s:<5} diverged={r['diverged']!s:<5} "
+                     f"walker={r['walker']}" for r in results)
+    _emit(results if backend == "all" else results[0], as_json, text)
+
+
+@main.command("check-urdf")
+@click.argument("urdf", type=click.Path(path_type=Path))
+def check_urdf(urdf):
+    """Validate a URDF: one line per problem (file, element, attribute); exit 1 if any."""
+    from backends.urdf_info import read_tree
+
+    from .urdf_check import check
+
+    problems = check(urdf)
+    if problems:
+        for p in problems:
+            click.echo(p, err=True)
+        sys.exit(1)
+    tree = read_tree(urdf)
+    click.echo(f"{urdf}: ok; root '{tree.root}', base '{tree.base}'; motor order (one neuron each): "
+               f"{', '.join(tree.actuated)}")
+
+
+@main.command("conformance")
+@click.option("--backend", default="all", show_default=True, help="An engine, or all.")
+@click.option("--robot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="A floating-base URDF (default: the paper's biped).")
+@click.option("--json", "as_json", is_flag=True)
+def conformance_cmd(backend, robot, as_json):
+    """Cross-engine checks (import parity, free fall, hanging open loop, limits, standing,
+    determinism); exit status 1 when any check fails."""
+    from . import conformance
+
+    engines = _check_backend(backend, allow_all=True)
+    if robot is not None:
+        from .urdf_check import validate
+
+        validate(robot)
+    rows = conformance.run(engines, robot)
+    width = max(len(r["name"]) for r in rows)
+    text = "\n".join(f"{r['name']:<{width}}  {r['backends']:<14} {r['value']:>10.3g}  <= {r['limit']:<8.3g} "
+                     f"{'ok' if r['passed'] else 'FAIL'}" for r in rows)
+    _emit({"checks": rows}, as_json, text)
+    if not all(r["passed"] for r in rows):
+        sys.exit(1)
 
 
 @main.command("bench")
@@ -225,12 +278,12 @@ def experiment():
 @click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True)
 @click.option("--json", "as_json", is_flag=True)
-def walkers(backend, strategies, world, actuator, slope, n_runs, generations, population, db, out, as_json):
+def walkers(backend, strategies, robot, world, actuator, slope, n_runs, generations, population, db, out, as_json):
     """Fraction of seeded runs whose champion is a walker, per strategy."""
     from .experiments import walker_census
 
     _check_backend(backend)
-    ev = _eval_config(EvalConfig(), world, actuator, slope)
+    ev = _eval_config(EvalConfig(), robot, world, actuator, slope)
     with Store(db) as store:
         table = walker_census(backend, strategies or STRATEGIES, n_runs, generations, population, ev, store, out,
                               progress=not as_json)

@@ -83,7 +83,7 @@ class FitnessConfig:
     progress: str = "halves"
     end_height_tolerance: float = 0.1
     alive_bonus: float = 0.2
-    hip_joints: tuple = ("left_hip", "right_hip")
+    hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
 
     def __post_init__(self):
         if not 0 < self.fall_height < 1:
@@ -109,7 +109,7 @@ class FitnessConfig:
 class EvalConfig:
     """Everything that decides the fitness of one genome on one engine."""
 
-    robot: str = ""  # URDF path; '' = the paper's biped for the world
+    robot: str = ""  # URDF path; '' = the paper's biped for the world ('fixed' uses the 3d one)
     world: WorldSpec = field(default_factory=WorldSpec)
     actuator: ActuatorSpec = field(default_factory=ActuatorSpec)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -130,7 +130,9 @@ class EvalConfig:
         return int(round(self.duration / self.world.dt))
 
     def robot_path(self) -> Path:
-        return Path(self.robot) if self.robot else ROBOTS_DIR / f"biped_{self.world.world}.urdf"
+        if self.robot:
+            return Path(self.robot)
+        return ROBOTS_DIR / ("biped_planar.urdf" if self.world.world == "planar" else "biped_3d.urdf")
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from .config import EvalConfig
 from .controller import MotorMap, Networks, command_sequences
 from .fitness import Scores, score
 from .genome import Genome, bias_mode_of, decode
+from .urdf_check import validate
 
 
 @dataclass
@@ -26,21 +27,30 @@ class Evaluation:
     outputs: np.ndarray  # (T, B, N) network outputs during the episode
 
 
+def default_hips(names: list) -> tuple:
+    """The two joints whose alternation counts as stepping: the first two named '*hip*',
+    else the first two actuated joints."""
+    hips = [n for n in names if "hip" in n.lower()]
+    return tuple(hips[:2]) if len(hips) >= 2 else tuple(names[:2])
+
+
 class Evaluator:
     def __init__(self, backend: str, cfg: EvalConfig, threads: int | None = None):
         self.cfg = cfg
         self.backend_name = backend
         self.backend = backends.get(backend)
         self.urdf = cfg.robot_path()
+        validate(self.urdf)
         self.tree = read_tree(self.urdf)
         self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
         self.motor = MotorMap.build(cfg.actuator.model, self.tree.limits, cfg.controller)
         names = list(self.tree.actuated)
-        missing = [h for h in cfg.fitness.hip_joints if h not in names]
+        hips = cfg.fitness.hip_joints or default_hips(names)
+        missing = [h for h in hips if h not in names]
         if missing:
             raise backends.BackendError(f"{self.urdf}: fitness.hip_joints {missing} are not actuated joints "
                                         f"(actuated: {', '.join(names)})")
-        self.hip_index = tuple(names.index(h) for h in cfg.fitness.hip_joints)
+        self.hip_index = tuple(names.index(h) for h in hips)
 
     @property
     def n_joints(self) -> int:
