@@ -1,20 +1,29 @@
-# The two set-up commands of the README. Both create .venv at the repository root first.
+# The two set-up commands of the README. Both install what is missing first: Debian's
+# libode-dev (the ODE shim is compiled against it; needs root for apt-get) and .venv
+# at the repository root with gaitbench and its Python dependencies.
 PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-$(STAMP): pyproject.toml setup.py backends/ode_shim.c
+.PHONY: evolve test bench system
+
+system:
+	@pkg-config --exists ode 2>/dev/null || { \
+	  echo "installing libode-dev and pkg-config with apt-get"; \
+	  DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libode-dev pkg-config; }
+
+$(STAMP): pyproject.toml setup.py backends/ode_shim.c | system
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
 	$(VENV)/bin/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: evolve test bench
-evolve: $(STAMP)  ## the main job: evolve a gait with the embedded defaults
+evolve: system $(STAMP)  ## the main job: evolve a gait with the embedded defaults, then walk it on every engine
 	$(VENV)/bin/gaitbench evolve
 
-test: $(STAMP)  ## the whole test suite (real engines, a few minutes)
+test: system $(STAMP)  ## the whole test suite (real engines, a few minutes)
 	$(VENV)/bin/pytest
 
-bench: $(STAMP)  ## speed ratios against the bare engine
-	$(VENV)/bin/gaitbench bench
+bench: system $(STAMP)  ## speed ratios against each bare engine
+	$(VENV)/bin/gaitbench bench --backend all

@@ -44,6 +44,7 @@ class _Model(ctypes.Structure):
         ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("gravity", ctypes.c_double * 3),
         ("model", ctypes.c_int), ("stepper", ctypes.c_int), ("quick_iterations", ctypes.c_int),
         ("seed", ctypes.c_ulong), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
+        ("bare", ctypes.c_int),
     ]
 
 
@@ -148,7 +149,12 @@ class OdeSimulation:
                           ["non-finite state" if d else "" for d in diverged])
 
     def bare_rollout(self, commands: np.ndarray) -> None:
-        self.rollout(commands)
+        """The shim stepping the same episodes, reading joint angles only (speed baseline)."""
+        self._model.bare = 1
+        try:
+            self.rollout(commands)
+        finally:
+            self._model.bare = 0
 
     def reset(self):
         raise NotImplementedError("the ODE adapter has no stepping path yet (whole episodes run in C)")

@@ -47,6 +47,7 @@ typedef struct {
     unsigned long seed;
     double fudge; /* dParamFudgeFactor of the hinges */
     int weld_base; /* 1: the base body is fixed to the world where it starts */
+    int bare;      /* 1: read joint angles only (the speed baseline of the benchmark) */
 } gb_model;
 
 typedef struct {
@@ -198,7 +199,7 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
             for (int k = 0; k < 3; k++) bp[k] = p[k];
             for (int k = 0; k < 4; k++) bq[k] = q[k];
             cm[0] = cm[1] = cm[2] = 0.0;
-            for (int i = 0; i < m->nbody; i++) {
+            for (int i = 0; i < m->nbody && !m->bare; i++) {
                 const dReal *bpos = dBodyGetPosition(bodies[i]);
                 for (int k = 0; k < 3; k++) cm[k] += m->body_com_weight[i] * bpos[k] / total_w;
             }

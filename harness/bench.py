@@ -26,6 +26,11 @@ def _median_rate(fn, steps: int, repeats: int) -> float:
 
 def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str = "adaptive",
           threads: int | None = None, cfg: EvalConfig = EvalConfig()) -> dict:
+    """Median steps/s of the bare engine and of the full evaluation, same model and controls.
+
+    Bare: MuJoCo's rollout with no read-out processing; Bullet and DART their own Python
+    loop of command + step + read joints; ODE its C shim reading joint angles only.
+    """
     rng = np.random.default_rng(0)
     genes = rng.uniform(-1, 1, (population, n_genes(6, strategy)))
     coef = GAConfig().coef

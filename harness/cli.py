@@ -243,7 +243,7 @@ def conformance_cmd(backend, robot, as_json):
 
 
 @main.command("bench")
-@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
 @click.option("--population", type=int, default=100, show_default=True)
 @click.option("--repeats", type=int, default=5, show_default=True)
 @click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
@@ -252,14 +252,12 @@ def bench_cmd(backend, population, repeats, threads, as_json):
     """Population evaluation speed as a ratio to the bare engine, measured in the same run."""
     from .bench import bench
 
-    _check_backend(backend)
-    r = bench(backend, population, repeats, threads=threads)
-    text = (f"{backend} {r['engine_version']}, population {population} x {r['steps']} steps, median of {repeats}:\n"
-            f"  bare engine rollout   {r['bare_steps_per_s']:>10.0f} steps/s\n"
-            f"  full evaluation       {r['evaluation_steps_per_s']:>10.0f} steps/s  "
-            f"(ratio {r['ratio']:.2f}, {r['populations_per_s']:.2f} populations/s)\n"
-            f"  network (CTRNN) only  {r['network_steps_per_s']:>10.0f} steps/s")
-    _emit(r, as_json, text)
+    rows = [bench(name, population, repeats, threads=threads) for name in _check_backend(backend, allow_all=True)]
+    head = (f"population {population} x {rows[0]['steps']} physics steps, median of {repeats}\n"
+            f"{'engine':<8}{'version':<10}{'bare steps/s':>14}{'eval steps/s':>14}{'ratio':>7}{'pop/s':>8}")
+    lines = [f"{r['backend']:<8}{r['engine_version']:<10}{r['bare_steps_per_s']:>14.0f}"
+             f"{r['evaluation_steps_per_s']:>14.0f}{r['ratio']:>7.2f}{r['populations_per_s']:>8.3f}" for r in rows]
+    _emit(rows if backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
 
 
 @main.group()

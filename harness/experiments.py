@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .config import EvalConfig, GAConfig, RunConfig
+from .config import EvalConfig, GAConfig, RunConfig, to_dict
 from .evolve import evolve
 from .store import Store
 
@@ -31,7 +31,8 @@ def walker_census(backend: str, strategies, n_runs: int, generations: int, popul
         for seed in range(1, n_runs + 1):
             cfg = RunConfig(backend=backend, seed=seed, eval=ev,
                             ga=GAConfig(strategy=strategy, generations=generations, population=population))
-            s = evolve(cfg, store, out_dir, progress=progress)
+            previous = store.find_run(to_dict(cfg))  # re-running the command continues where it stopped
+            s = evolve(cfg, store, out_dir, progress=progress, run_id=previous and previous["id"])
             bests.append(s.best_fitness)
             walkers += int(s.champion_scores["walker"])
             any_walker += int(any(h["walkers"] > 0 for h in store.history(s.run_id)))

@@ -64,10 +64,13 @@ class Store:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self.conn = sqlite3.connect(self.path)
-            self.conn.executescript(SCHEMA)
-            with self.conn:
-                self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            self.conn = sqlite3.connect(self.path, timeout=60.0)
+            self.conn.execute("PRAGMA journal_mode=WAL")  # readers never block the writer
+            if self.conn.execute("SELECT name FROM sqlite_master WHERE name = 'runs'").fetchone() is None:
+                self.conn.executescript(SCHEMA)
+                with self.conn:
+                    self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
+                                      (str(SCHEMA_VERSION),))
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path}: not a gaitbench SQLite store ({exc})") from None
 
@@ -123,6 +126,12 @@ class Store:
         rec["config"] = json.loads(rec["config"])
         rec["ga_state"] = json.loads(rec["ga_state"]) if rec["ga_state"] else None
         return rec
+
+    def find_run(self, config: dict) -> dict | None:
+        """The newest run with exactly this resolved configuration, as {id, status}."""
+        row = self.conn.execute("SELECT id, status FROM runs WHERE config = ? ORDER BY id DESC LIMIT 1",
+                                (json.dumps(config),)).fetchone()
+        return None if row is None else {"id": row[0], "status": row[1]}
 
     def runs(self) -> list[dict]:
         cur = self.conn.execute(

@@ -62,7 +62,7 @@ def _one_error_line(r, *fragments):
 
 def test_unknown_backend_lists_known(tmp_path):
     r = gaitbench("evolve", "--backend", "havok", "--db", str(tmp_path / "db.sqlite"))
-    _one_error_line(r, "unknown backend 'havok'", "known: mujoco")
+    _one_error_line(r, "unknown backend 'havok'", "known: mujoco, bullet, dart, ode")
 
 
 def test_out_of_range_parameter_writes_nothing(tmp_path):
@@ -82,3 +82,61 @@ def test_broken_genome_file(tmp_path):
 def test_resume_unknown_run(tmp_path):
     r = gaitbench("resume", "42", "--db", str(tmp_path / "db.sqlite"))
     _one_error_line(r, "no run with id 42")
+
+
+BROKEN_URDF = """<robot name="broken">
+  <link name="base"><inertial><mass value="-1.57."/><inertia ixx="1" iyy="1" izz="1"/></inertial></link>
+  <link name="leg"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>
+    <collision><geometry><mesh filename="nowhere.stl"/></geometry></collision></link>
+  <link name="stray"/>
+  <joint name="hip" type="revolute"><parent link="base"/><child link="leg"/>
+    <limit lower="1" upper="-1" effort="10" velocity="1"/></joint>
+  <joint name="spin" type="floating"><parent link="leg"/><child link="ghost"/></joint>
+</robot>
+"""
+
+
+def test_check_urdf_names_file_element_attribute(tmp_path):
+    bad = tmp_path / "broken.urdf"
+    bad.write_text(BROKEN_URDF)
+    r = gaitbench("check-urdf", str(bad))
+    assert r.returncode == 1
+    lines = r.stderr.strip().splitlines()
+    expected = [
+        "link 'base': mass value: malformed number '-1.57.'",
+        "link 'leg': inertia: violates the triangle inequality",
+        "link 'leg': collision[0]: mesh filename: 'nowhere.stl' not found",
+        "joint 'hip': limit: lower 1 > upper -1",
+        "joint 'spin': type 'floating' is not supported",
+        "joint 'spin': child link: 'ghost' is not a link of this robot",
+        "links are not connected into one tree (roots: base, stray)",
+    ]
+    for e in expected:
+        assert any(line.startswith(str(bad)) and e in line for line in lines), (e, lines)
+    r = gaitbench("evolve", "--robot", str(bad), "--db", str(tmp_path / "db.sqlite"))
+    _one_error_line(r, str(bad), "malformed number")
+
+
+def test_check_urdf_prints_motor_order():
+    r = gaitbench("check-urdf", "robots/biped_3d.urdf")
+    assert r.returncode == 0
+    assert "left_hip, left_knee, left_ankle, right_hip, right_knee, right_ankle" in r.stdout
+
+
+def test_eval_on_every_engine(evolved):
+    _, s = evolved
+    r = gaitbench("eval", s["champion"], "--backend", "all", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    assert [row["backend"] for row in rows] == ["mujoco", "bullet", "dart", "ode"]
+    assert rows[0]["fitness"] == s["best_fitness"]
+    assert all({"fitness", "distance", "fell", "engine_version"} <= set(row) for row in rows)
+
+
+def test_conformance_json_and_exit_status():
+    r = gaitbench("conformance", "--backend", "all", "--json")
+    checks = json.loads(r.stdout)["checks"]
+    assert {"name", "backends", "value", "limit", "passed"} <= set(checks[0])
+    names = {c["name"].split(":")[0] for c in checks}
+    assert {"import parity (max rel. error)", "hanging open loop", "determinism"} <= names
+    assert r.returncode == (0 if all(c["passed"] for c in checks) else 1)

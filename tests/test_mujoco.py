@@ -119,5 +119,5 @@ def test_world_mismatch_is_a_clear_error():
 
 
 def test_unknown_backend():
-    with pytest.raises(BackendError, match="unknown backend 'havok'; known: mujoco"):
+    with pytest.raises(BackendError, match="unknown backend .havok.; known: mujoco, bullet, dart, ode"):
         backends.get("havok")

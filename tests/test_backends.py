@@ -1,0 +1,106 @@
+"""Every engine behind the same protocol, and the conformance checks as tests.
+
+Findings (an engine outside a tolerance chosen from physics) are strict xfails: the
+test documents the finding and fails loudly if the engine starts to conform.
+"""
+import numpy as np
+import pytest
+
+import backends
+from backends.base import ActuatorSpec, Simulation, WorldSpec
+from harness import conformance as C
+from robots.biped import urdf_path
+
+from conftest import ENGINES, require
+
+
+def _load(engine, world="planar", **kw):
+    return backends.get(engine).load(urdf_path("planar" if world == "planar" else "3d"), WorldSpec(world=world),
+                                     ActuatorSpec(**kw))
+
+
+def test_protocol_shapes(engine):
+    sim = _load(engine)
+    try:
+        assert isinstance(sim, Simulation)
+        assert sim.joint_names == ("left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle")
+        tr = sim.rollout(np.zeros((2, 30, 6)))
+        assert tr.base_pos.shape == (2, 31, 3) and tr.base_quat.shape == (2, 31, 4)
+        assert tr.com.shape == (2, 31, 3) and tr.joint_pos.shape == (2, 31, 6)
+        np.testing.assert_allclose(np.linalg.norm(tr.base_quat, axis=-1), 1.0, atol=1e-6)
+        assert tr.base_pos[0, 0, 2] == pytest.approx(0.901, abs=1e-6)  # 1 mm above the floor
+        with pytest.raises(ValueError, match="trailing dimension of commands must be 6, got 5"):
+            sim.rollout(np.zeros((1, 10, 5)))
+    finally:
+        sim.close()
+
+
+def test_import_parity(engine):
+    for world in ("3d", "planar"):
+        (row,) = C.import_parity([engine], urdf_path(world), world)
+        assert row["passed"], row
+
+
+def test_free_fall(engine):
+    (row,) = C.free_fall([engine], urdf_path("3d"))
+    assert row["passed"], row
+
+
+def test_standing(engine):
+    (row,) = C.standing([engine], urdf_path("planar"))
+    assert row["passed"], row
+
+
+@pytest.mark.parametrize("engine_name", ENGINES)
+def test_limits(engine_name):
+    require(engine_name)
+    if engine_name == "mujoco":
+        pytest.xfail("finding: MuJoCo's saturated velocity damper whips the ankles 0.7 rad past their soft "
+                     "limits at dt 0.01 (README, Engines)")
+    (row,) = C.limits([engine_name], urdf_path("3d"))
+    assert row["passed"], row
+
+
+def test_limits_mujoco_finding_still_holds():
+    require("mujoco")
+    (row,) = C.limits(["mujoco"], urdf_path("3d"))
+    assert not row["passed"] and row["value"] > 0.3
+
+
+def test_hanging_open_loop_matrix():
+    for e in ENGINES:
+        require(e)
+    rows, _ = C.hanging(list(ENGINES), urdf_path("3d"))
+    for row in rows:
+        if "mujoco" in row["backends"]:
+            # Finding: MuJoCo's velocity servo is a damper kv (v* - qdot) capped at the effort; saturated at
+            # the start of each swing it overshoots, where the hard motors of the others do not.
+            assert not row["passed"], row
+        else:
+            assert row["passed"], row
+
+
+def test_determinism(engine):
+    (row,) = C.determinism([engine])
+    assert row["passed"], row
+
+
+@pytest.mark.parametrize("engine_name", ["bullet", "dart"])
+def test_stepping_path_matches_rollout(engine_name):
+    require(engine_name)
+    sim = _load(engine_name)
+    try:
+        t = np.arange(80) * 0.01
+        cmd = (0.3 * np.sin(2 * np.pi * t))[None, :, None] * np.ones((1, 1, 6))
+        tr = sim.rollout(cmd)
+        obs = [sim.reset()] + [sim.step(cmd[0, k]) for k in range(80)]
+        # Bullet: bit for bit. DART: within 4e-7 rad (reading poses between steps refreshes DART's
+        # lazily cached kinematics in another order; measured 3.6e-7 after 0.8 s).
+        np.testing.assert_allclose(np.array([o.joint_pos for o in obs]), tr.joint_pos[0], atol=1e-6)
+    finally:
+        sim.close()
+
+
+def test_world_mismatch_names_the_file(engine):
+    with pytest.raises(backends.BackendError, match="biped_3d.urdf: world 'planar' needs a URDF rooted"):
+        backends.get(engine).load(urdf_path("3d"), WorldSpec(world="planar"), ActuatorSpec())
