@@ -260,6 +260,41 @@ def bench_cmd(backend, population, repeats, threads, as_json):
     _emit(rows if backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
 
 
+@main.command("census")
+@click.option("--mode", type=click.Choice(["random", "center-crossing", "adaptive"]), default="center-crossing",
+              show_default=True)
+@click.option("--n", "n", type=click.IntRange(1, 10**7), default=10000, show_default=True, help="Circuits.")
+@click.option("--neurons", type=click.IntRange(1, 64), default=5, show_default=True)
+@click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True, help="Eq. 3 (adaptive).")
+@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def census_cmd(mode, n, neurons, coef, seed, db, as_json):
+    """Oscillation census of random circuits (Beer's protocol; reference [3]: 26.6 % of
+    center-crossing and 1.2 % of random 5-neuron circuits oscillate). Stored; a rerun with
+    the same settings prints the stored result."""
+    from dataclasses import asdict
+
+    from .oscillation import CensusConfig, census
+
+    cfg = CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed)
+    key = asdict(cfg)
+    with Store(db) as store:
+        result = store.experiment("census", key)
+        if result is None:
+            result = census(cfg)
+            store.save_experiment("census", key, result)
+    pct = lambda f, ci: f"{100 * f:5.1f} % (95% CI {100 * ci[0]:.1f}-{100 * ci[1]:.1f})"  # noqa: E731
+    text = (f"{mode}, {n} circuits of {neurons} neurons:\n"
+            f"  active (Beer's criterion)       {pct(result['active_fraction'], result['active_ci95'])}\n"
+            f"  periodic (measured limit cycle) {pct(result['periodic_fraction'], result['periodic_ci95'])}, "
+            f"median period {result['median_period']}\n"
+            f"  controller window: active       {pct(result['controller_active_fraction'], result['controller_active_ci95'])}\n"
+            f"  controller window: periodic     "
+            f"{pct(result['controller_periodic_fraction'], result['controller_periodic_ci95'])}")
+    _emit(result, as_json, text)
+
+
 @main.group()
 def experiment():
     """Multi-run experiments."""

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import ControllerConfig
-from .ctrnn import sigmoid, simulate
+from .ctrnn import center_crossing_biases, euler_step, sigmoid, simulate
 
 
 @dataclass(frozen=True)
@@ -85,17 +85,16 @@ class SteppingController:
         self.reset()
 
     def _net_step(self):
+        coef = self.coef if self.mode == "adaptive" else None
         o = sigmoid(self.y + self.theta)
-        free = self.y + self.cfg.network_dt / self.tau * (-self.y + o @ self.w)
-        if self.mode == "adaptive":
-            self.theta = self.theta - self.coef * free
-        self.y = free
+        self.y, self.theta, _ = euler_step(self.w, self.y, self.theta, o, self.cfg.network_dt / self.tau,
+                                           coef=coef)
 
     def reset(self):
         n = self.w.shape[0]
         self.y = np.zeros(n)
         if self.mode == "center-crossing":
-            self.theta = -0.5 * self.w.sum(axis=0)
+            self.theta = center_crossing_biases(self.w)
         else:
             self.theta = self.b0.copy()
         for _ in range(self.cfg.warmup):

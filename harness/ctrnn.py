@@ -72,11 +72,18 @@ def simulate(weights, biases, taus, y0, steps: int, dt: float = 0.1, bias_mode: 
     states[0], outputs[0], thetas[0] = y, o, theta
     adaptive = bias_mode == "adaptive"
     for k in range(1, steps + 1):
-        drive = synaptic_input(w, o)
-        free = y + rate * (-y + drive)  # y_i(t+1) without external inputs
-        if adaptive:
-            theta = theta - coef * free  # Eq. 3
-        y = free + rate * ext
-        o = sigmoid(y + theta)
+        y, theta, o = euler_step(w, y, theta, o, rate, ext, coef if adaptive else None)
         states[k], outputs[k], thetas[k] = y, o, theta
     return CTRNNTrajectory(states, outputs, thetas)
+
+
+def euler_step(w, y, theta, o, rate, ext=0.0, coef=None):
+    """One synchronous Euler step of Eq. 1 (and Eq. 3 when ``coef`` is given).
+
+    o is sigma(y + theta) at the current step; returns (y, theta, o) of the next one.
+    """
+    free = y + rate * (-y + synaptic_input(w, o))  # y_i(t+1) without external inputs
+    if coef is not None:
+        theta = theta - coef * free  # Eq. 3
+    y = free + rate * ext
+    return y, theta, sigmoid(y + theta)

@@ -42,6 +42,14 @@ CREATE TABLE IF NOT EXISTS generations (
     walkers INTEGER NOT NULL, diverged INTEGER NOT NULL, seconds REAL NOT NULL,
     PRIMARY KEY (run_id, generation)
 );
+CREATE TABLE IF NOT EXISTS experiments (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    kind TEXT NOT NULL,
+    created TEXT NOT NULL,
+    config TEXT NOT NULL,
+    result TEXT NOT NULL,
+    UNIQUE (kind, config)
+);
 CREATE TABLE IF NOT EXISTS individuals (
     run_id INTEGER NOT NULL REFERENCES runs(id),
     generation INTEGER NOT NULL,
@@ -66,7 +74,7 @@ class Store:
         try:
             self.conn = sqlite3.connect(self.path, timeout=60.0)
             self.conn.execute("PRAGMA journal_mode=WAL")  # readers never block the writer
-            if self.conn.execute("SELECT name FROM sqlite_master WHERE name = 'runs'").fetchone() is None:
+            if self.conn.execute("SELECT name FROM sqlite_master WHERE name = 'experiments'").fetchone() is None:
                 self.conn.executescript(SCHEMA)
                 with self.conn:
                     self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
@@ -132,6 +140,18 @@ class Store:
         row = self.conn.execute("SELECT id, status FROM runs WHERE config = ? ORDER BY id DESC LIMIT 1",
                                 (json.dumps(config),)).fetchone()
         return None if row is None else {"id": row[0], "status": row[1]}
+
+    def experiment(self, kind: str, config: dict) -> dict | None:
+        """The stored result of an experiment with exactly this configuration, if any."""
+        row = self.conn.execute("SELECT result FROM experiments WHERE kind = ? AND config = ?",
+                                (kind, json.dumps(config, sort_keys=True))).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def save_experiment(self, kind: str, config: dict, result: dict) -> None:
+        with self.conn:
+            self.conn.execute("INSERT OR REPLACE INTO experiments (kind, created, config, result) VALUES (?, ?, ?, ?)",
+                              (kind, time.strftime("%Y-%m-%dT%H:%M:%S%z"), json.dumps(config, sort_keys=True),
+                               json.dumps(result)))
 
     def runs(self) -> list[dict]:
         cur = self.conn.execute(

@@ -102,3 +102,18 @@ def test_bad_arguments():
         simulate(np.zeros((2, 2)), 0, 1, 0, 1, bias_mode="nope")
     with pytest.raises(ValueError, match="shape"):
         simulate(np.zeros((2, 3)), 0, 1, 0, 1)
+
+
+def test_stepping_controller_reproduces_the_batch_path():
+    from harness.config import ControllerConfig
+    from harness.controller import MotorMap, Networks, SteppingController, command_sequences
+
+    rng = np.random.default_rng(7)
+    w, b, tau = rng.uniform(-16, 16, (2, 6, 6)), rng.uniform(-16, 16, (2, 6)), rng.uniform(0.5, 5, (2, 6))
+    cfg = ControllerConfig(physics_per_network_step=2)
+    motor = MotorMap.build("spring", [(-0.5, 2.3, 80, 10), (-2.3, 0.0, 80, 10), (-0.8, 0.0, 40, 10)] * 2, cfg)
+    for mode in ("fixed", "center-crossing", "adaptive"):
+        commands, _ = command_sequences(Networks(w, b, tau, mode, 0.005), cfg, motor, 50)
+        ctl = SteppingController(w[1], b[1], tau[1], mode, 0.005, cfg, motor)
+        stepped = np.array([ctl() for _ in range(50)])
+        np.testing.assert_allclose(stepped, commands[1], rtol=1e-12, atol=1e-12)

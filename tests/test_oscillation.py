@@ -1,0 +1,31 @@
+"""The oscillation census: a known oscillator, a fixed point, and the center-crossing effect."""
+import numpy as np
+
+from harness.oscillation import CensusConfig, _run, census
+
+
+def test_known_two_neuron_oscillator_has_a_period_and_a_fixed_point_has_none():
+    cfg = CensusConfig(mode="random")
+    # Beer (1995)'s two-neuron oscillator: w11 = w22 = 4.5, w12 = -1, w21 = 1 (w[j, i] = w_ji).
+    w = np.array([[[4.5, -1.0], [1.0, 4.5]]])
+    b = np.array([[-2.75, -1.75]])
+    tau = np.ones((1, 2))
+    act, per = _run(w, b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
+    assert (act > cfg.threshold).any() and np.isfinite(per[0]) and 2.0 < per[0] < 100.0
+    act, per = _run(np.zeros((1, 2, 2)), b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
+    assert not (act > cfg.threshold).any() and np.isnan(per[0])
+
+
+def test_center_crossing_circuits_oscillate_more_often():
+    small = dict(n=300, chunk=300, initial_states=4, transient=200.0)
+    cc = census(CensusConfig(mode="center-crossing", **small))
+    rnd = census(CensusConfig(mode="random", **small))
+    assert cc["active_fraction"] > rnd["active_fraction"] + 0.1
+    lo, hi = cc["active_ci95"]
+    assert lo < cc["active_fraction"] < hi
+
+
+def test_census_is_reproducible():
+    a = census(CensusConfig(mode="adaptive", n=50, chunk=50, initial_states=2, transient=50.0))
+    b = census(CensusConfig(mode="adaptive", n=50, chunk=50, initial_states=2, transient=50.0))
+    assert a == b
