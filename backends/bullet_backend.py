@@ -86,9 +86,11 @@ class BulletSimulation(SteppedRollout):
                                     physicsClientId=c)
         self.forces = [float(e) for _, _, e, _ in self.tree.limits]
         self.base_link = -1 if self.tree.base == self.tree.root else names["link:" + self.tree.base]
-        subtree = set(self.rigid.subtree)
-        self.com_links = [(-1 if n == self.tree.root else names["link:" + n]) for n in subtree]
-        self.com_mass = np.array([p.getDynamicsInfo(body, l, physicsClientId=c)[0] for l in self.com_links])
+        subtree = [(-1 if n == self.tree.root else names["link:" + n]) for n in self.rigid.subtree]
+        self.com_base = -1 in subtree  # the base link's COM comes from getBasePositionAndOrientation
+        self.com_links = sorted(l for l in subtree if l >= 0)
+        order = ([-1] if self.com_base else []) + self.com_links
+        self.com_mass = np.array([p.getDynamicsInfo(body, l, physicsClientId=c)[0] for l in order])
         self._t = 0
 
     def _joint_positions(self) -> np.ndarray:
@@ -114,12 +116,9 @@ class BulletSimulation(SteppedRollout):
         else:
             st = p.getLinkState(body, self.base_link, physicsClientId=c)
             pos, orn = st[4], st[5]
-        links = [l for l in self.com_links if l >= 0]
-        coms = [p.getBasePositionAndOrientation(body, physicsClientId=c)[0]] if -1 in self.com_links else []
-        coms += [s[0] for s in p.getLinkStates(body, links, physicsClientId=c)]
-        order = ([-1] if -1 in self.com_links else []) + links
-        w = np.array([self.com_mass[self.com_links.index(l)] for l in order])
-        com = (w[:, None] * np.array(coms)).sum(axis=0) / w.sum()
+        coms = [p.getBasePositionAndOrientation(body, physicsClientId=c)[0]] if self.com_base else []
+        coms += [s[0] for s in p.getLinkStates(body, self.com_links, physicsClientId=c)]  # link COM positions
+        com = self.com_mass @ np.array(coms) / self.com_mass.sum()
         return np.array(pos), np.array([orn[3], orn[0], orn[1], orn[2]]), com
 
     def model_info(self) -> ModelInfo:

@@ -295,6 +295,38 @@ def census_cmd(mode, n, neurons, coef, seed, db, as_json):
     _emit(result, as_json, text)
 
 
+@main.command("phase")
+@click.option("--genome", "genome_file", type=click.Path(path_type=Path), default=None,
+              help="A genome file (its weights and taus); default: a random center-crossing network.")
+@click.option("--k", type=click.IntRange(2, 1000), default=20, show_default=True, help="Initial states.")
+@click.option("--neurons", nargs=2, type=int, default=(0, 1), show_default=True, help="The two plotted neurons.")
+@click.option("--steps", type=click.IntRange(100, 10**6), default=3000, show_default=True)
+@click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True)
+@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Include the trajectories.")
+def phase_cmd(genome_file, k, neurons, steps, coef, seed, as_json):
+    """Fig. 1: one network from K initial states, center-crossing against adaptive biases;
+    the fraction of initial states that end on the same attractor."""
+    from .phase import phase, random_center_crossing
+
+    if genome_file is not None:
+        g = genome_mod.load(genome_file)
+        w, tau = g.weights, g.taus
+    else:
+        w, tau = random_center_crossing(6, seed)
+    for i in neurons:
+        if not 0 <= i < w.shape[0]:
+            raise ConfigError(f"--neurons: {i} is not a neuron of a {w.shape[0]}-neuron network")
+    r = phase(w, tau, k=k, neurons=neurons, steps=steps, coef=coef, seed=seed)
+    text = "\n".join(f"{mode:<16} same attractor {100 * m['same_attractor_fraction']:5.1f} % of {k} initial states, "
+                     f"{m['attractors']} attractors, {100 * m['fraction_on_cycles']:.0f} % moving at the end"
+                     for mode, m in r["modes"].items())
+    if not as_json:
+        _emit(None, False, text)
+    else:
+        _emit(r, True, "")
+
+
 @main.group()
 def experiment():
     """Multi-run experiments."""

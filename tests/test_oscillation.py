@@ -29,3 +29,13 @@ def test_census_is_reproducible():
     a = census(CensusConfig(mode="adaptive", n=50, chunk=50, initial_states=2, transient=50.0))
     b = census(CensusConfig(mode="adaptive", n=50, chunk=50, initial_states=2, transient=50.0))
     assert a == b
+
+
+def test_phase_finds_the_two_fixed_points_of_a_bistable_neuron():
+    from harness.phase import phase
+
+    # One self-exciting center-crossing neuron (w = 10, theta = -5): two stable fixed points.
+    r = phase(np.array([[10.0]]), np.array([1.0]), k=20, neurons=(0, 0), steps=2000, seed=3)
+    cc = r["modes"]["center-crossing"]
+    assert cc["attractors"] == 2 and 0.5 <= cc["same_attractor_fraction"] < 1.0
+    assert cc["fraction_on_cycles"] == 0.0
