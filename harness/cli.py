@@ -358,5 +358,41 @@ def walkers(backend, strategies, robot, world, actuator, slope, n_runs, generati
     _emit(table, as_json, "\n".join(lines))
 
 
+@experiment.command("strategies")
+@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--strategy", "names", type=click.Choice(STRATEGIES), multiple=True,
+              help="Repeatable; default: the paper's three (random, cc-seeded, adaptive).")
+@_eval_options
+@click.option("--runs", "n_runs", type=click.IntRange(2, 10000), default=50, show_default=True)
+@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
+@click.option("--threshold", type=float, default=1.0, show_default=True, help="Fitness for 'generations to reach'.")
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def strategies_cmd(backend, names, robot, world, actuator, slope, n_runs, generations, population, threshold, db,
+                   out, as_json):
+    """Fig. 2: R seeded runs per strategy; best and mean fitness per generation with 95 % bands,
+    a summary table and Mann-Whitney U tests. Rerunning continues where it stopped."""
+    from .experiments import strategies
+
+    _check_backend(backend)
+    ev = _eval_config(EvalConfig(), robot, world, actuator, slope)
+    with Store(db) as store:
+        r = strategies(backend, names or ("random", "cc-seeded", "adaptive"), n_runs, generations, population, ev,
+                       store, out, threshold, progress=not as_json)
+    cps = list(next(iter(r["strategies"].values()))["best_at"])
+    lines = [f"{'strategy':<16}" + "".join(f"{'best@' + g:>10}" for g in cps) + f"{'gens to ' + str(threshold):>14}"
+             f"{'walkers':>9}{'gen-0 active':>14}{'gen-0 periodic':>16}"]
+    for name, v in r["strategies"].items():
+        med = v["median_generations_to_threshold"]
+        lines.append(f"{name:<16}" + "".join(f"{v['best_at'][g]:>10.3f}" for g in cps)
+                     + f"{'-' if med is None else f'{med:.0f}':>14}{v['walker_runs']:>6}/{n_runs:<2}"
+                     f"{100 * v['generation0_oscillating']['active']:>13.0f}%"
+                     f"{100 * v['generation0_oscillating']['periodic']:>15.0f}%")
+    lines += [f"Mann-Whitney U {t['a']} vs {t['b']}: U = {t['U']:.1f}, p = {t['p']:.3g}" for t in r["mann_whitney"]]
+    _emit(r, as_json, "\n".join(lines))
+
+
 if __name__ == "__main__":
     main()

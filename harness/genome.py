@@ -38,6 +38,15 @@ def n_genes(n_neurons: int, strategy: str) -> int:
     return n_neurons * n_neurons + (n_neurons if free_biases else 0) + n_neurons
 
 
+def neurons_for(genes: int, strategy: str) -> int:
+    """The N with n_genes(N, strategy) == genes."""
+    per = 2 if bias_mode_of(strategy) == "fixed" else 1  # N*N + per*N genes
+    n = int(round((-per + (per * per + 4 * genes) ** 0.5) / 2))
+    if n_genes(n, strategy) != genes:
+        raise ValueError(f"{genes} genes fit no network for strategy {strategy!r}")
+    return n
+
+
 def decode(genes, n_neurons: int, strategy: str):
     """genes (*batch, G) -> (weights (*batch, N, N), biases (*batch, N), taus (*batch, N)).
 

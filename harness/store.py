@@ -168,6 +168,12 @@ class Store:
         keys = ("generation", "best", "mean", "std", "walkers", "diverged", "seconds")
         return [dict(zip(keys, row)) for row in cur.fetchall()]
 
+    def genes(self, run_id: int, generation: int) -> np.ndarray:
+        """(population, genes) of one stored generation, in index order."""
+        rows = self.conn.execute("SELECT genes FROM individuals WHERE run_id = ? AND generation = ? ORDER BY idx",
+                                 (run_id, generation)).fetchall()
+        return np.array([np.frombuffer(r[0], dtype="<f8") for r in rows])
+
     def best_individual(self, run_id: int) -> dict | None:
         """The highest-fitness individual of the run (earliest on ties)."""
         row = self.conn.execute(

@@ -77,3 +77,11 @@ def test_not_json(tmp_path):
     path.write_text("{ not json")
     with pytest.raises(GenomeError, match="broken.json: not valid JSON"):
         load(path)
+
+
+@pytest.mark.parametrize("strategy", ["random", "center-crossing", "cc-seeded", "adaptive"])
+def test_neurons_for_inverts_n_genes(strategy):
+    from harness.genome import neurons_for
+
+    for n in (1, 2, 5, 6, 10):
+        assert neurons_for(n_genes(n, strategy), strategy) == n
