@@ -327,6 +327,37 @@ def phase_cmd(genome_file, k, neurons, steps, coef, seed, as_json):
         _emit(r, True, "")
 
 
+@main.command("coef-sweep")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--coef", "coefs", type=click.FloatRange(0, 1), multiple=True,
+              help="Repeatable; default 0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05.")
+@click.option("--json", "as_json", is_flag=True)
+def coef_sweep_cmd(genome_file, backend, coefs, as_json):
+    """Rhythm control: step period and speed of an adaptive champion as coef changes at run time."""
+    from .evaluate import Evaluator
+    from .rhythm import coef_sweep
+
+    engines = _check_backend(backend, allow_all=True)
+    g = genome_mod.load(genome_file)
+    cfg = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
+    coefs = coefs or (0.0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05)
+    if g.bias_mode != "adaptive":
+        raise GenomeError(f"{genome_file}: coef-sweep needs an adaptive genome (bias mode is {g.bias_mode!r})")
+    out, lines = [], []
+    for name in engines:
+        with Evaluator(name, cfg) as ev:
+            rows = coef_sweep(g, ev, coefs)
+        out.append({"backend": name, "rows": rows})
+        for r in rows:
+            period = "-" if r["period"] is None else f"{r['period']:.2f} s"
+            net = "-" if r["network_period"] is None else f"{r['network_period']:.2f} s"
+            lines.append(f"{name:<7} coef {r['coef']:<7g} gait period {period:<9} network period {net:<9} "
+                         f"speed {r['speed']:6.3f} m/s  "
+                         f"fell={r['fell']!s:<5} walker={r['walker']}")
+    _emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
+
+
 @main.group()
 def experiment():
     """Multi-run experiments."""

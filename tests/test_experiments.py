@@ -1,0 +1,50 @@
+"""Multi-run experiments on real MuJoCo: Fig. 2 summary, resumability, rhythm control."""
+import numpy as np
+import pytest
+
+from harness.config import EvalConfig, to_dict
+from harness.evaluate import Evaluator
+from harness.experiments import strategies, wilson_interval
+from harness.genome import genome_from_genes, n_genes
+from harness.rhythm import coef_sweep, hip_period
+from harness.store import Store
+
+
+def test_strategies_summary_and_rerun_continues(tmp_path):
+    with Store(tmp_path / "db.sqlite") as store:
+        kw = dict(n_runs=2, generations=3, population=10, ev=EvalConfig(), store=store, out_dir=tmp_path,
+                  progress=False)
+        r = strategies("mujoco", ("random", "adaptive"), **kw)
+        n_runs = len(store.runs())
+        again = strategies("mujoco", ("random", "adaptive"), **kw)
+        assert len(store.runs()) == n_runs == 4  # the rerun reused every stored run
+    assert again["strategies"]["random"]["final_best"] == r["strategies"]["random"]["final_best"]
+    a = r["strategies"]["adaptive"]
+    assert len(a["curves"]["best"]) == 3 and all(lo <= m <= hi for lo, m, hi in
+                                                 zip(a["curves"]["best_lo"], a["curves"]["best"],
+                                                     a["curves"]["best_hi"]))
+    assert 0.0 <= a["generation0_oscillating"]["active"] <= 1.0
+    (test,) = r["mann_whitney"]
+    assert 0.0 <= test["p"] <= 1.0
+
+
+def test_wilson_interval():
+    lo, hi = wilson_interval(1, 10)
+    assert lo == pytest.approx(0.0179, abs=1e-3) and hi == pytest.approx(0.4042, abs=1e-3)
+
+
+def test_hip_period_of_a_sine():
+    t = np.arange(800) * 0.01
+    assert hip_period(0.5 * np.sin(2 * np.pi * t / 1.6), 0.01) == pytest.approx(1.6, rel=0.02)
+    assert hip_period(np.zeros(800), 0.01) is None
+
+
+def test_coef_sweep_rows():
+    cfg = EvalConfig()
+    genes = np.random.default_rng(4).uniform(-1, 1, n_genes(6, "adaptive"))
+    g = genome_from_genes(genes, 6, "adaptive", 0.005, 0.1, robot="", world="planar", evaluation=to_dict(cfg))
+    with Evaluator("mujoco", cfg) as ev:
+        rows = coef_sweep(g, ev, [0.0, 0.005])
+        at_own_coef = ev.evaluate_genome(g).scores.fitness[0]
+    assert [r["coef"] for r in rows] == [0.0, 0.005]
+    assert rows[1]["fitness"] == at_own_coef  # the sweep at the genome's own coef is its own evaluation
