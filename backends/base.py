@@ -113,6 +113,8 @@ class Trajectory:
     base_pos (B, T+1, 3) m; base_quat (B, T+1, 4) w, x, y, z; com (B, T+1, 3) m,
     the whole robot's centre of mass; joint_pos (B, T+1, J) rad in motor order.
     diverged (B,) bool with a reason per individual ('' when fine).
+    link_pos (B, T+1, L, 3) m: the link frames' origins of ``link_names`` (the base's
+    subtree), only when the rollout was asked to record them (for drawing and gait).
     """
 
     dt: float
@@ -122,6 +124,8 @@ class Trajectory:
     joint_pos: np.ndarray
     diverged: np.ndarray
     reasons: list = field(default_factory=list)
+    link_names: tuple = ()
+    link_pos: np.ndarray | None = None
 
     @property
     def batch(self) -> int:
@@ -153,8 +157,9 @@ class Simulation(Protocol):
 
     def model_info(self) -> ModelInfo: ...
 
-    def rollout(self, commands: np.ndarray) -> Trajectory:
-        """Run B episodes from the standing pose: commands (B, T, J) -> Trajectory."""
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+        """Run B episodes from the standing pose: commands (B, T, J) -> Trajectory
+        (with link poses when ``record_links``)."""
         ...
 
     def bare_rollout(self, commands: np.ndarray) -> None:
@@ -187,6 +192,16 @@ def check_world_matches(urdf, world: WorldSpec, tree) -> None:
     if (world.world == "planar") != tree.fixed_to_world:
         need = "a URDF rooted at a link named 'world'" if world.world == "planar" else "a floating-base URDF"
         raise BackendError(f"{urdf}: world {world.world!r} needs {need} (root link is '{tree.root}')")
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) w, x, y, z -> (..., 3, 3) rotation matrices."""
+    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
 
 
 def servo_velocity(actuator: ActuatorSpec, command: np.ndarray, q: np.ndarray) -> np.ndarray:

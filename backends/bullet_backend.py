@@ -77,6 +77,7 @@ class BulletSimulation(SteppedRollout):
             names[info[1].decode()] = j
             names["link:" + info[12].decode()] = j
         self.motor_ids = [names[n] for n in self.joint_names]
+        self._link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
         links = [-1] + list(range(p.getNumJoints(body, physicsClientId=c)))
         for link in links:
             p.changeDynamics(body, link, lateralFriction=self.world.friction, restitution=0.0, linearDamping=0.0,
@@ -120,6 +121,14 @@ class BulletSimulation(SteppedRollout):
         coms += [s[0] for s in p.getLinkStates(body, self.com_links, physicsClientId=c)]  # link COM positions
         com = self.com_mass @ np.array(coms) / self.com_mass.sum()
         return np.array(pos), np.array([orn[3], orn[0], orn[1], orn[2]]), com
+
+    def _link_positions(self) -> np.ndarray:
+        p, c, body = self.p, self.client, self.body
+        ids = [-1 if n == self.tree.root else self._link_index[n] for n in self.tree.links]
+        states = p.getLinkStates(body, [i for i in ids if i >= 0], physicsClientId=c)
+        frames = iter(s[4] for s in states)  # worldLinkFramePosition
+        return np.array([p.getBasePositionAndOrientation(body, physicsClientId=c)[0] if i < 0 else next(frames)
+                         for i in ids])
 
     def model_info(self) -> ModelInfo:
         p, c, body = self.p, self.client, self.body

@@ -151,6 +151,9 @@ class DartSimulation(SteppedRollout):
         com = sum(m * bn.getCOM() for m, bn in zip(self.com_mass, self.com_bns)) / self.com_mass.sum()
         return np.array(T.translation()), _quat_from_matrix(R), np.asarray(com)
 
+    def _link_positions(self) -> np.ndarray:
+        return np.array([self.skel.getBodyNode(n).getWorldTransform().translation() for n in self.tree.links])
+
     def model_info(self) -> ModelInfo:
         masses, inertias = {}, {}
         for i in range(self.skel.getNumBodyNodes()):

@@ -170,7 +170,7 @@ class MujocoSimulation:
         return ModelInfo(masses, inertias, tuple(joints))
 
     # -- batch path ---------------------------------------------------------
-    def rollout(self, commands: np.ndarray) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         control = np.concatenate([cmd, cmd[:, -1:, :]], axis=1)  # T+1 steps: sensors lag one step
@@ -183,6 +183,7 @@ class MujocoSimulation:
         diverged = reset | ~finite
         reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
                    for r, f in zip(reset, finite)]
+        links = self._link_positions(state) if record_links else None
         return Trajectory(
             dt=self.dt,
             base_pos=sensors[:, :, 0:3],
@@ -191,7 +192,22 @@ class MujocoSimulation:
             joint_pos=sensors[:, :, 10:10 + J],
             diverged=diverged,
             reasons=reasons,
+            link_names=self.tree.links if record_links else (),
+            link_pos=links,
         )
+
+    def _link_positions(self, state: np.ndarray) -> np.ndarray:
+        """Body frame origins at t = k dt: the initial state, then the state after each step."""
+        mj, m, d = self._mj, self.model, self._data
+        ids = [m.body(n).id for n in self.tree.links]
+        B, S, _ = state.shape
+        out = np.empty((B, S, len(ids), 3))
+        for b in range(B):
+            for k in range(S):
+                mj.mj_setState(m, d, self._initial_state if k == 0 else state[b, k - 1], self._spec_state)
+                mj.mj_kinematics(m, d)
+                out[b, k] = d.xpos[ids]
+        return out
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine alone: one mujoco.rollout of the same model and controls, no read-out

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Trajectory, WorldSpec,
-                   check_commands, check_world_matches)
+                   check_commands, check_world_matches, quat_to_matrix)
 from .urdf_info import read_tree
 
 HERE = Path(__file__).resolve().parent
@@ -64,7 +64,7 @@ def _lib():
         lib.gb_init.restype = ctypes.c_int
         lib.gb_version.restype = ctypes.c_char_p
         lib.gb_rollout.restype = ctypes.c_int
-        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I]
+        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D]
         if lib.gb_init() != 1:
             raise BackendUnavailable("libode is not built with double precision (need dDOUBLE)")
         _LIB = lib
@@ -132,7 +132,7 @@ class OdeSimulation:
                                     float(r.joint_upper[j]), float(r.joint_effort[j])))
         return ModelInfo(masses, inertias, tuple(joints))
 
-    def rollout(self, commands: np.ndarray) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         pos = np.empty((B, T + 1, 3))
@@ -140,13 +140,22 @@ class OdeSimulation:
         com = np.empty((B, T + 1, 3))
         q = np.empty((B, T + 1, J))
         status = np.zeros(B, dtype=np.int32)
+        nb = len(self.rigid.body_mass)
+        bpos = np.empty((B, T + 1, nb, 3)) if record_links else None
+        bquat = np.empty((B, T + 1, nb, 4)) if record_links else None
         rc = self._lib.gb_rollout(ctypes.byref(self._model), B, T, _ptr(cmd), _ptr(pos), _ptr(quat), _ptr(com),
-                                  _ptr(q), _ptr(status))
+                                  _ptr(q), _ptr(status), None if bpos is None else _ptr(bpos),
+                                  None if bquat is None else _ptr(bquat))
         if rc != 0:
             raise RuntimeError(f"ODE shim failed with code {rc}")
         diverged = status != 0
-        return Trajectory(self.dt, pos, quat, com, q, diverged,
-                          ["non-finite state" if d else "" for d in diverged])
+        links = None
+        if record_links:  # link frame = body (COM) frame moved back by the inertial offset
+            idx = [self.rigid.body_names.index(n) for n in self.tree.links]
+            R = quat_to_matrix(bquat[:, :, idx])
+            links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
+        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
+                          self.tree.links if record_links else (), links)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The shim stepping the same episodes, reading joint angles only (speed baseline)."""

@@ -97,9 +97,11 @@ static double joint_value(dJointID j, int type) {
     return 0.0;
 }
 
-/* Returns 0; status[b] = 0 ok, 1 non-finite or absurd state (episode stopped). */
+/* Returns 0; status[b] = 0 ok, 1 non-finite or absurd state (episode stopped).
+ * body_pos (B x (T+1) x nbody x 3) and body_quat (... x 4) are filled when not NULL. */
 int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
-               double *base_pos, double *base_quat, double *com, double *joint_pos, int *status) {
+               double *base_pos, double *base_quat, double *com, double *joint_pos, int *status,
+               double *body_pos, double *body_quat) {
     if (!gb_initialised && gb_init() < 0) return -1;
     int J = m->nmotor;
     int motor_joint[64];
@@ -204,6 +206,14 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                 for (int k = 0; k < 3; k++) cm[k] += m->body_com_weight[i] * bpos[k] / total_w;
             }
             for (int k = 0; k < J; k++) jp[k] = joint_value(joints[motor_joint[k]], m->joint_type[motor_joint[k]]);
+            if (body_pos && body_quat) {
+                size_t o = ((size_t)b * (steps + 1) + t) * m->nbody;
+                for (int i = 0; i < m->nbody; i++) {
+                    const dReal *bpos = dBodyGetPosition(bodies[i]), *bq = dBodyGetQuaternion(bodies[i]);
+                    for (int k = 0; k < 3; k++) body_pos[(o + i) * 3 + k] = bpos[k];
+                    for (int k = 0; k < 4; k++) body_quat[(o + i) * 4 + k] = bq[k];
+                }
+            }
             int finite = 1;
             for (int k = 0; k < 3; k++) if (!isfinite(bp[k]) || fabs(bp[k]) > 1e6) finite = 0;
             if (!finite) ok = 0;

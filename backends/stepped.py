@@ -1,8 +1,9 @@
 """Batch rollout for engines whose API steps one world at a time (Bullet, DART).
 
 The subclass provides ``_start_episode()``, ``_joint_positions()``, ``_command(v)``
-(target joint velocities of the actuated joints), ``_advance()`` and ``_read()``
-(base position, base quaternion w-x-y-z, centre of mass). The episode loop, the
+(target joint velocities of the actuated joints), ``_advance()``, ``_read()``
+(base position, base quaternion w-x-y-z, centre of mass) and ``_link_positions()``
+(the link frames' origins of ``tree.links``). The episode loop, the
 spring law and divergence checks live here, once.
 """
 from __future__ import annotations
@@ -18,9 +19,10 @@ class SteppedRollout:
     joint_names: tuple
     dt: float
 
-    def rollout(self, commands: np.ndarray) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
+        links = np.full((B, T + 1, len(self.tree.links), 3), np.nan) if record_links else None
         pos = np.full((B, T + 1, 3), np.nan)
         quat = np.full((B, T + 1, 4), np.nan)
         com = np.full((B, T + 1, 3), np.nan)
@@ -31,6 +33,8 @@ class SteppedRollout:
             for t in range(T + 1):
                 q[b, t] = self._joint_positions()
                 pos[b, t], quat[b, t], com[b, t] = self._read()
+                if record_links:
+                    links[b, t] = self._link_positions()
                 if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
                     diverged[b] = True
                     pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
@@ -39,7 +43,8 @@ class SteppedRollout:
                     break
                 self._command(servo_velocity(self.actuator, cmd[b, t], q[b, t]))
                 self._advance()
-        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged])
+        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
+                          self.tree.links if record_links else (), links)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: command + step + read joints, nothing else (speed baseline)."""

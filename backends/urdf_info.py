@@ -23,6 +23,7 @@ class UrdfTree:
     limits: tuple  # (lower, upper, effort, velocity) per actuated joint
     passive: tuple  # names of the other movable joints (carriage, continuous)
     fixed_to_world: bool  # True when the root link is named 'world'
+    links: tuple = ()  # the base's subtree in file order: the robot's links (centre of mass, drawing)
 
 
 def read_tree(path: Path | str) -> UrdfTree:
@@ -51,4 +52,10 @@ def read_tree(path: Path | str) -> UrdfTree:
     limits = tuple(tuple(float(j.find("limit").get(k, 0.0)) for k in ("lower", "upper", "effort", "velocity"))
                    for j in motors)
     passive = tuple(j.get("name") for j in joints if j.get("type") in ("prismatic", "continuous", "planar"))
-    return UrdfTree(path, robot.get("name", path.stem), root, base, actuated, limits, passive, root == "world")
+    subtree, stack = set(), [base]
+    while stack:
+        link = stack.pop()
+        subtree.add(link)
+        stack.extend(j.find("child").get("link") for j in children.get(link, []))
+    links = tuple(l for l in links if l in subtree)
+    return UrdfTree(path, robot.get("name", path.stem), root, base, actuated, limits, passive, root == "world", links)

@@ -50,6 +50,7 @@ class RigidModel:
     base_body: int
     lift: float  # m added to every z so the lowest collision point is `clearance` above the floor
     subtree: tuple  # links of the base's subtree: the robot's centre of mass
+    link_offset: np.ndarray  # (nb, 3) link frame origin relative to the body (COM) frame, body frame
 
 
 def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3, drop: float = 0.0) -> RigidModel:
@@ -70,9 +71,10 @@ def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3,
     index = {l.name: i for i, l in enumerate(links)}
     nb = len(links)
     body_T = np.zeros((nb, 4, 4))
-    mass, inertia = np.zeros(nb), np.zeros((nb, 3, 3))
+    mass, inertia, link_offset = np.zeros(nb), np.zeros((nb, 3, 3)), np.zeros((nb, 3))
     for i, l in enumerate(links):
         origin = l.inertial.origin if l.inertial.origin is not None else np.eye(4)
+        link_offset[i] = -origin[:3, :3].T @ origin[:3, 3]
         body_T[i] = world_T(l.name) @ origin
         mass[i] = l.inertial.mass
         inertia[i] = l.inertial.inertia
@@ -133,5 +135,5 @@ def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3,
         arr([_quat_from_matrix(T[:3, :3]) for T in g_T]).reshape(-1, 4),
         jn, arr(jt, np.int32), arr(jp, np.int32), arr(jc, np.int32), arr(ja).reshape(-1, 3),
         arr(jx).reshape(-1, 3), arr(lo), arr(hi), arr(eff), arr(lim, np.int32), arr(mot, np.int32),
-        index[base], float(lift), tuple(l.name for l in links if l.name in subtree),
+        index[base], float(lift), tuple(l.name for l in links if l.name in subtree), arr(link_offset),
     )

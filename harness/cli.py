@@ -327,6 +327,45 @@ def phase_cmd(genome_file, k, neurons, steps, coef, seed, as_json):
         _emit(r, True, "")
 
 
+@main.command("gait")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--terrain", default="flat", show_default=True, help="flat or slope:DEG (uphill along +x).")
+@click.option("--json", "as_json", is_flag=True, help="Include phases, output traces and sampled poses.")
+def gait_cmd(genome_file, backend, terrain, as_json):
+    """Fig. 3: step period, duty factor, stride length, speed, stance and swing phases of each
+    leg, hip and knee output traces, and link poses sampled for drawing."""
+    from .evaluate import Evaluator
+    from .gait import analyse
+
+    engines = _check_backend(backend, allow_all=True)
+    slope = 0.0
+    if terrain != "flat":
+        kind, _, deg = terrain.partition(":")
+        try:
+            slope = float(deg)
+        except ValueError:
+            slope = None
+        if kind != "slope" or slope is None:
+            raise ConfigError(f"--terrain: expected flat or slope:DEG, got {terrain!r}")
+    g = genome_mod.load(genome_file)
+    base = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
+    cfg = _eval_config(base, None, None, None, slope)
+    out, lines = [], []
+    for name in engines:
+        with Evaluator(name, cfg) as ev:
+            r = analyse(ev.evaluate_genome(g, record_links=True), ev.tree.actuated, ev.hip_index,
+                        drop=cfg.world.drop)
+        r["backend"], r["terrain"] = name, terrain
+        out.append(r)
+        duty = ", ".join(f"{k} {v['duty_factor']:.2f}" for k, v in r["feet"].items())
+        period = "-" if r["period"] is None else f"{r['period']:.2f} s"
+        stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
+        lines.append(f"{name:<7} period {period:<8} speed {r['speed']:6.3f} m/s  stride {stride:<7} "
+                     f"duty {duty}  fell={r['fell']} walker={r['walker']}")
+    _emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
+
+
 @main.command("coef-sweep")
 @click.argument("genome_file", type=click.Path(path_type=Path))
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")

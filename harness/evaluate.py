@@ -59,10 +59,10 @@ class Evaluator:
     def version(self) -> str:
         return self.backend.version()
 
-    def evaluate_networks(self, nets: Networks) -> Evaluation:
+    def evaluate_networks(self, nets: Networks, record_links: bool = False) -> Evaluation:
         T = self.cfg.physics_steps
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, T)
-        traj = self.sim.rollout(commands)
+        traj = self.sim.rollout(commands, record_links=record_links)
         return Evaluation(score(traj, self.cfg.fitness, self.hip_index), traj, outputs)
 
     def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float) -> Evaluation:
@@ -70,13 +70,13 @@ class Evaluator:
         mode = bias_mode_of(strategy)
         return self.evaluate_networks(Networks(w, b, t, mode, coef if mode == "adaptive" else 0.0))
 
-    def evaluate_genome(self, genome: Genome) -> Evaluation:
+    def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         if genome.weights.shape[0] != self.n_joints:
             raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
                                         f"{self.n_joints} actuated joints")
         nets = Networks(genome.weights[None], genome.biases[None], genome.taus[None], genome.bias_mode,
                         genome.coef)
-        return self.evaluate_networks(nets)
+        return self.evaluate_networks(nets, record_links=record_links)
 
     def close(self) -> None:
         self.sim.close()

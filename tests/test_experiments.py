@@ -48,3 +48,28 @@ def test_coef_sweep_rows():
         at_own_coef = ev.evaluate_genome(g).scores.fitness[0]
     assert [r["coef"] for r in rows] == [0.0, 0.005]
     assert rows[1]["fitness"] == at_own_coef  # the sweep at the genome's own coef is its own evaluation
+
+
+@pytest.mark.parametrize("world,duty", [("planar", 1.0), ("fixed", 0.0)])
+def test_gait_duty_factor_standing_and_hanging(world, duty):
+    """Zero spring targets: standing feet are in stance all the time; hanging feet never."""
+    import dataclasses
+
+    from backends.base import WorldSpec
+    from harness.controller import Networks
+    from harness.gait import analyse
+
+    cfg = dataclasses.replace(EvalConfig(), world=WorldSpec(world=world, drop=1.0 if world == "fixed" else 0.0),
+                              duration=2.0)
+    with Evaluator("mujoco", cfg) as ev:
+        # A network whose outputs sit at the spring band's zero target: no weights, biases
+        # chosen so that o = -lo / (hi - lo) for every joint.
+        o = np.clip(-ev.motor.offset / ev.motor.scale, 1e-3, 1 - 1e-3)
+        theta = np.log(o / (1 - o))
+        nets = Networks(np.zeros((1, 6, 6)), theta[None], np.ones((1, 6)), "fixed", 0.0)
+        r = analyse(ev.evaluate_networks(nets, record_links=True), ev.tree.actuated, ev.hip_index,
+                    drop=cfg.world.drop)
+    for foot in r["feet"].values():
+        assert foot["duty_factor"] == pytest.approx(duty, abs=0.02)
+    assert r["period"] is None and abs(r["speed"]) < 0.01
+    assert np.array(r["poses"]).shape[1:] == (7, 2)
