@@ -428,6 +428,35 @@ def walkers(backend, strategies, robot, world, actuator, slope, n_runs, generati
     _emit(table, as_json, "\n".join(lines))
 
 
+@experiment.command("transfer")
+@click.option("--backends", "names", default="all", show_default=True, help="Comma-separated engines, or all.")
+@click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
+@_eval_options
+@click.option("--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True,
+              help="Seeds per source engine.")
+@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def transfer_cmd(names, strategy, robot, world, actuator, slope, n_runs, generations, population, db, out, as_json):
+    """Evolve on each engine, walk each champion on every engine: the transfer matrix
+    (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
+    from .experiments import transfer
+
+    engines = list(backends.known()) if names == "all" else [n.strip() for n in names.split(",")]
+    for name in engines:
+        _check_backend(name)
+    ev = _eval_config(EvalConfig(), robot, world, actuator, slope)
+    with Store(db) as store:
+        r = transfer(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json)
+    head = "evolved on / walked on".ljust(22) + "".join(f"{t:>20}" for t in engines)
+    rows = [f"{s:<22}" + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) {r['walkers'][s][t]}w"
+                                 for t in engines) for s in engines]
+    _emit(r, as_json, "\n".join([f"mean fitness (fraction of the source engine's kept) walkers, {n_runs} "
+                                  f"champion(s) per cell", head, *rows]))
+
+
 @experiment.command("strategies")
 @click.option("--backend", default="mujoco", show_default=True)
 @click.option("--strategy", "names", type=click.Choice(STRATEGIES), multiple=True,

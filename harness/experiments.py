@@ -112,3 +112,31 @@ def strategies(backend: str, names, n_runs: int, generations: int, population: i
         tests.append({"a": a, "b": b, "U": float(u), "p": float(p)})
     return {"backend": backend, "runs": n_runs, "generations": generations, "population": population,
             "threshold": threshold, "strategies": per, "mann_whitney": tests}
+
+
+def transfer(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
+             out_dir, progress: bool = True) -> dict:
+    """Evolve on each engine (seeds 1..n_runs), walk every champion on every engine.
+
+    fitness[s][t]: mean fitness on engine t of the champions evolved on s; kept[s][t]:
+    the mean over champions of fitness on t / fitness on s; walkers[s][t]: how many walk on t.
+    """
+    from . import genome as genome_mod
+    from .evaluate import Evaluator
+
+    champions = {src: [genome_mod.load(r.champion) for r in
+                       seeded_runs(src, strategy, n_runs, generations, population, ev, store, out_dir, progress)]
+                 for src in engines}
+    scores = {}
+    for tgt in engines:
+        with Evaluator(tgt, ev) as evaluator:
+            for src in engines:
+                scores[src, tgt] = [evaluator.evaluate_genome(g).scores.row(0) for g in champions[src]]
+    fit = {s: {t: float(np.mean([r["fitness"] for r in scores[s, t]])) for t in engines} for s in engines}
+    kept = {s: {t: float(np.mean([b["fitness"] / a["fitness"] if a["fitness"] > 0 else 0.0
+                                  for a, b in zip(scores[s, s], scores[s, t])])) for t in engines} for s in engines}
+    walk = {s: {t: int(sum(r["walker"] for r in scores[s, t])) for t in engines} for s in engines}
+    return {"engines": list(engines), "runs": n_runs, "generations": generations, "population": population,
+            "strategy": strategy, "fitness": fit, "kept": kept, "walkers": walk,
+            "champions": {s: [str(g.provenance.get("run_id")) for g in champions[s]] for s in engines},
+            "cells": {f"{s}->{t}": scores[s, t] for s in engines for t in engines}}

@@ -73,3 +73,20 @@ def test_gait_duty_factor_standing_and_hanging(world, duty):
         assert foot["duty_factor"] == pytest.approx(duty, abs=0.02)
     assert r["period"] is None and abs(r["speed"]) < 0.01
     assert np.array(r["poses"]).shape[1:] == (7, 2)
+
+
+def test_transfer_matrix_diagonal_is_each_champions_stored_fitness(tmp_path):
+    from conftest import ENGINES, require
+
+    from harness.experiments import transfer
+
+    for e in ENGINES:
+        require(e)
+    with Store(tmp_path / "db.sqlite") as store:
+        r = transfer(list(ENGINES), 1, 2, 4, "adaptive", EvalConfig(), store, tmp_path, progress=False)
+        stored = {run["backend"]: run["best"] for run in store.runs()}
+    for e in ENGINES:
+        (cell,) = r["cells"][f"{e}->{e}"]
+        assert cell["fitness"] == stored[e]  # walked from its file on its own engine: bit for bit
+        assert r["kept"][e][e] == 1.0 or stored[e] <= 0
+    assert set(r["fitness"]) == set(ENGINES) and all(set(row) == set(ENGINES) for row in r["fitness"].values())
