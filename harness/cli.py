@@ -16,7 +16,7 @@ import backends
 from backends.base import ActuatorSpec, BackendError, WorldSpec
 
 from . import genome as genome_mod
-from .config import ConfigError, ControllerConfig, EvalConfig, GAConfig, RunConfig, from_dict
+from .config import ConfigError, EvalConfig, GAConfig, RunConfig, from_dict, to_dict
 from .genome import STRATEGIES, GenomeError
 from .store import DEFAULT_DB, Store, StoreError
 from .urdf_check import UrdfError
@@ -49,6 +49,12 @@ def _jsonable(x):
     if dataclasses.is_dataclass(x):
         return dataclasses.asdict(x)
     raise TypeError(f"not serialisable: {type(x).__name__}")
+
+
+def _store_result(db: Path, kind: str, config: dict, result) -> None:
+    """Keep an experiment's result in the store (replacing one with the same settings)."""
+    with Store(db) as store:
+        store.save_experiment(kind, config, json.loads(json.dumps(result, default=_jsonable)))
 
 
 def _check_backend(name: str, allow_all: bool = False) -> list:
@@ -222,8 +228,10 @@ def check_urdf(urdf):
 @click.option("--backend", default="all", show_default=True, help="An engine, or all.")
 @click.option("--robot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="A floating-base URDF (default: the paper's biped).")
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True,
+              help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True)
-def conformance_cmd(backend, robot, as_json):
+def conformance_cmd(backend, robot, db, as_json):
     """Cross-engine checks (import parity, free fall, hanging open loop, limits, standing,
     determinism); exit status 1 when any check fails."""
     from . import conformance
@@ -234,6 +242,7 @@ def conformance_cmd(backend, robot, as_json):
 
         validate(robot)
     rows = conformance.run(engines, robot)
+    _store_result(db, "conformance", {"backends": engines, "robot": str(robot or "")}, {"checks": rows})
     width = max(len(r["name"]) for r in rows)
     text = "\n".join(f"{r['name']:<{width}}  {r['backends']:<14} {r['value']:>10.3g}  <= {r['limit']:<8.3g} "
                      f"{'ok' if r['passed'] else 'FAIL'}" for r in rows)
@@ -247,12 +256,16 @@ def conformance_cmd(backend, robot, as_json):
 @click.option("--population", type=int, default=100, show_default=True)
 @click.option("--repeats", type=int, default=5, show_default=True)
 @click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True,
+              help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True)
-def bench_cmd(backend, population, repeats, threads, as_json):
+def bench_cmd(backend, population, repeats, threads, db, as_json):
     """Population evaluation speed as a ratio to the bare engine, measured in the same run."""
     from .bench import bench
 
-    rows = [bench(name, population, repeats, threads=threads) for name in _check_backend(backend, allow_all=True)]
+    names = _check_backend(backend, allow_all=True)
+    rows = [bench(name, population, repeats, threads=threads) for name in names]
+    _store_result(db, "bench", {"backends": names, "population": population, "repeats": repeats}, {"rows": rows})
     head = (f"population {population} x {rows[0]['steps']} physics steps, median of {repeats}\n"
             f"{'engine':<8}{'version':<10}{'bare steps/s':>14}{'eval steps/s':>14}{'ratio':>7}{'pop/s':>8}")
     lines = [f"{r['backend']:<8}{r['engine_version']:<10}{r['bare_steps_per_s']:>14.0f}"
@@ -303,8 +316,10 @@ def census_cmd(mode, n, neurons, coef, seed, db, as_json):
 @click.option("--steps", type=click.IntRange(100, 10**6), default=3000, show_default=True)
 @click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True)
 @click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True,
+              help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True, help="Include the trajectories.")
-def phase_cmd(genome_file, k, neurons, steps, coef, seed, as_json):
+def phase_cmd(genome_file, k, neurons, steps, coef, seed, db, as_json):
     """Fig. 1: one network from K initial states, center-crossing against adaptive biases;
     the fraction of initial states that end on the same attractor."""
     from .phase import phase, random_center_crossing
@@ -318,6 +333,8 @@ def phase_cmd(genome_file, k, neurons, steps, coef, seed, as_json):
         if not 0 <= i < w.shape[0]:
             raise ConfigError(f"--neurons: {i} is not a neuron of a {w.shape[0]}-neuron network")
     r = phase(w, tau, k=k, neurons=neurons, steps=steps, coef=coef, seed=seed)
+    _store_result(db, "phase", {"genome": str(genome_file or ""), "k": k, "neurons": list(neurons), "steps": steps,
+                                "coef": coef, "seed": seed}, r)
     text = "\n".join(f"{mode:<16} same attractor {100 * m['same_attractor_fraction']:5.1f} % of {k} initial states, "
                      f"{m['attractors']} attractors, {100 * m['fraction_on_cycles']:.0f} % moving at the end"
                      for mode, m in r["modes"].items())
@@ -331,8 +348,10 @@ def phase_cmd(genome_file, k, neurons, steps, coef, seed, as_json):
 @click.argument("genome_file", type=click.Path(path_type=Path))
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
 @click.option("--terrain", default="flat", show_default=True, help="flat or slope:DEG (uphill along +x).")
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True,
+              help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True, help="Include phases, output traces and sampled poses.")
-def gait_cmd(genome_file, backend, terrain, as_json):
+def gait_cmd(genome_file, backend, terrain, db, as_json):
     """Fig. 3: step period, duty factor, stride length, speed, stance and swing phases of each
     leg, hip and knee output traces, and link poses sampled for drawing."""
     from .evaluate import Evaluator
@@ -358,6 +377,7 @@ def gait_cmd(genome_file, backend, terrain, as_json):
                         drop=cfg.world.drop)
         r["backend"], r["terrain"] = name, terrain
         out.append(r)
+        _store_result(db, "gait", {"genome": str(genome_file), "backend": name, "terrain": terrain}, r)
         duty = ", ".join(f"{k} {v['duty_factor']:.2f}" for k, v in r["feet"].items())
         period = "-" if r["period"] is None else f"{r['period']:.2f} s"
         stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
@@ -371,8 +391,10 @@ def gait_cmd(genome_file, backend, terrain, as_json):
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
 @click.option("--coef", "coefs", type=click.FloatRange(0, 1), multiple=True,
               help="Repeatable; default 0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05.")
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True,
+              help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True)
-def coef_sweep_cmd(genome_file, backend, coefs, as_json):
+def coef_sweep_cmd(genome_file, backend, coefs, db, as_json):
     """Rhythm control: step period and speed of an adaptive champion as coef changes at run time."""
     from .evaluate import Evaluator
     from .rhythm import coef_sweep
@@ -388,6 +410,8 @@ def coef_sweep_cmd(genome_file, backend, coefs, as_json):
         with Evaluator(name, cfg) as ev:
             rows = coef_sweep(g, ev, coefs)
         out.append({"backend": name, "rows": rows})
+        _store_result(db, "coef-sweep", {"genome": str(genome_file), "backend": name, "coefs": list(coefs)},
+                      {"backend": name, "genome": str(genome_file), "rows": rows})
         for r in rows:
             period = "-" if r["period"] is None else f"{r['period']:.2f} s"
             net = "-" if r["network_period"] is None else f"{r['network_period']:.2f} s"
@@ -450,6 +474,8 @@ def transfer_cmd(names, strategy, robot, world, actuator, slope, n_runs, generat
     ev = _eval_config(EvalConfig(), robot, world, actuator, slope)
     with Store(db) as store:
         r = transfer(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json)
+        store.save_experiment("transfer", {"engines": engines, "runs": n_runs, "generations": generations,
+                                           "population": population, "strategy": strategy, "eval": to_dict(ev)}, r)
     head = "evolved on / walked on".ljust(22) + "".join(f"{t:>20}" for t in engines)
     rows = [f"{s:<22}" + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) {r['walkers'][s][t]}w"
                                  for t in engines) for s in engines]
@@ -478,8 +504,12 @@ def strategies_cmd(backend, names, robot, world, actuator, slope, n_runs, genera
     _check_backend(backend)
     ev = _eval_config(EvalConfig(), robot, world, actuator, slope)
     with Store(db) as store:
-        r = strategies(backend, names or ("random", "cc-seeded", "adaptive"), n_runs, generations, population, ev,
-                       store, out, threshold, progress=not as_json)
+        names = names or ("random", "cc-seeded", "adaptive")
+        r = strategies(backend, names, n_runs, generations, population, ev, store, out, threshold,
+                       progress=not as_json)
+        store.save_experiment("strategies", {"backend": backend, "strategies": list(names), "runs": n_runs,
+                                             "generations": generations, "population": population,
+                                             "threshold": threshold, "eval": to_dict(ev)}, r)
     cps = list(next(iter(r["strategies"].values()))["best_at"])
     lines = [f"{'strategy':<16}" + "".join(f"{'best@' + g:>10}" for g in cps) + f"{'gens to ' + str(threshold):>14}"
              f"{'walkers':>9}{'gen-0 active':>14}{'gen-0 periodic':>16}"]
