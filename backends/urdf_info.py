@@ -24,6 +24,7 @@ class UrdfTree:
     passive: tuple  # names of the other movable joints (carriage, continuous)
     fixed_to_world: bool  # True when the root link is named 'world'
     links: tuple = ()  # the base's subtree in file order: the robot's links (centre of mass, drawing)
+    parents: tuple = ()  # parent link of each of ``links`` ('' for the base)
 
 
 def read_tree(path: Path | str) -> UrdfTree:
@@ -58,4 +59,7 @@ def read_tree(path: Path | str) -> UrdfTree:
         subtree.add(link)
         stack.extend(j.find("child").get("link") for j in children.get(link, []))
     links = tuple(l for l in links if l in subtree)
-    return UrdfTree(path, robot.get("name", path.stem), root, base, actuated, limits, passive, root == "world", links)
+    parent_of = {j.find("child").get("link"): j.find("parent").get("link") for j in joints}
+    parents = tuple("" if l == base else parent_of[l] for l in links)
+    return UrdfTree(path, robot.get("name", path.stem), root, base, actuated, limits, passive, root == "world", links,
+                    parents)

@@ -375,7 +375,7 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
         with Evaluator(name, cfg) as ev:
             r = analyse(ev.evaluate_genome(g, record_links=True), ev.tree.actuated, ev.hip_index,
                         drop=cfg.world.drop)
-        r["backend"], r["terrain"] = name, terrain
+        r["backend"], r["terrain"], r["link_parents"] = name, terrain, list(ev.tree.parents)
         out.append(r)
         _store_result(db, "gait", {"genome": str(genome_file), "backend": name, "terrain": terrain}, r)
         duty = ", ".join(f"{k} {v['duty_factor']:.2f}" for k, v in r["feet"].items())
@@ -419,6 +419,23 @@ def coef_sweep_cmd(genome_file, backend, coefs, db, as_json):
                          f"speed {r['speed']:6.3f} m/s  "
                          f"fell={r['fell']!s:<5} walker={r['walker']}")
     _emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
+
+
+@main.command("report")
+@click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB, show_default=True)
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=Path("results") / "report.html",
+              show_default=True)
+@click.option("--run", "run_ids", type=int, multiple=True, help="Only these runs (repeatable).")
+def report_cmd(db, out, run_ids):
+    """Render the store into one self-contained HTML page (no network needed to read it)."""
+    from reports.render import render
+
+    from .report_data import load_study
+
+    html = render(load_study(db, set(run_ids) or None))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(html)
+    click.echo(f"report: {out} ({len(html) / 1e6:.2f} MB)")
 
 
 @main.group()

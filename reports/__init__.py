@@ -1,1 +1,1 @@
-"""HTML reports (issue 5): not built yet. Reports will read plain records, never the store or an engine."""
+"""HTML reports: plain records in, one self-contained page out (reports.render.render)."""

@@ -1,0 +1,157 @@
+"""Figures as inline SVG strings (matplotlib, text kept as text). Inputs are plain records."""
+from __future__ import annotations
+
+import io
+import re
+
+import matplotlib
+
+matplotlib.use("svg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+plt.rcParams.update({"svg.fonttype": "none", "font.size": 9, "axes.spines.top": False, "axes.spines.right": False})
+COLORS = {"random": "#888888", "center-crossing": "#1f77b4", "cc-seeded": "#2ca02c", "adaptive": "#d62728"}
+
+
+def _svg(fig) -> str:
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", bbox_inches="tight")
+    plt.close(fig)
+    text = buf.getvalue()
+    text = re.sub(r"<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)  # RDF boilerplate
+    return text
+
+
+def _band(values):
+    v = np.asarray(values, float)
+    m = v.mean(axis=0)
+    h = 1.96 * v.std(axis=0, ddof=1) / np.sqrt(len(v)) if len(v) > 1 else np.zeros_like(m)
+    return m, m - h, m + h
+
+
+def fitness_curves(groups: dict, title: str) -> str:
+    """groups: strategy -> list of histories ([{generation, best, mean}]) of equal length."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.2))
+    for strategy, histories in groups.items():
+        n = min(len(h) for h in histories)
+        gens = np.arange(n)
+        c = COLORS.get(strategy, None)
+        for key, style in (("best", "-"), ("mean", "--")):
+            m, lo, hi = _band([[g[key] for g in h[:n]] for h in histories])
+            ax.plot(gens, m, style, color=c, label=f"{strategy} {key} ({len(histories)} runs)")
+            ax.fill_between(gens, lo, hi, color=c, alpha=0.15, lw=0)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness")
+    ax.set_title(title)
+    ax.legend(fontsize=7, frameon=False)
+    return _svg(fig)
+
+
+def census_bars(rows: list, references: dict) -> str:
+    fig, ax = plt.subplots(figsize=(6.4, 2.8))
+    labels = [f"{r['mode']}\n{r['neurons']} neurons, n={r['n']}" for r in rows]
+    x = np.arange(len(rows))
+    for k, (key, off) in enumerate((("active", -0.2), ("periodic", 0.2))):
+        f = np.array([r[f"{key}_fraction"] for r in rows]) * 100
+        lo = f - np.array([r[f"{key}_ci95"][0] for r in rows]) * 100
+        hi = np.array([r[f"{key}_ci95"][1] for r in rows]) * 100 - f
+        ax.bar(x + off, f, 0.4, yerr=[lo, hi], label=key, color=["#1f77b4", "#ff7f0e"][k], capsize=3)
+    for i, r in enumerate(rows):
+        if r["mode"] in references:
+            ax.plot([i - 0.45, i + 0.45], [references[r["mode"]]] * 2, "k:", lw=1.5)
+    ax.set_xticks(x, labels, fontsize=7)
+    ax.set_ylabel("% of circuits")
+    ax.set_title("oscillation census (dotted: reference [3])")
+    ax.legend(frameon=False)
+    return _svg(fig)
+
+
+def phase_planes(result: dict) -> str:
+    modes = list(result["modes"])
+    fig, axes = plt.subplots(1, len(modes), figsize=(6.4, 3.0), sharex=True, sharey=True)
+    i, j = result["neurons"]
+    for ax, mode in zip(np.atleast_1d(axes), modes):
+        for traj in result["modes"][mode]["trajectories"]:
+            t = np.asarray(traj)
+            ax.plot(t[:, 0], t[:, 1], lw=0.6)
+            ax.plot(t[-1, 0], t[-1, 1], "k.", ms=3)
+        frac = result["modes"][mode]["same_attractor_fraction"]
+        ax.set_title(f"{mode}: {100 * frac:.0f} % same attractor", fontsize=8)
+        ax.set_xlabel(f"output of neuron {i}")
+    np.atleast_1d(axes)[0].set_ylabel(f"output of neuron {j}")
+    return _svg(fig)
+
+
+def _segments(parents: list, names: list):
+    index = {n: k for k, n in enumerate(names)}
+    return [(index[p], k) for k, p in enumerate(parents) if p in index]
+
+
+def filmstrip(gait: dict, frames: int = 10) -> str:
+    poses = np.asarray(gait["poses"])  # (S, L, 2)
+    step = gait["dt"] * gait["every"]
+    span = gait["period"] or 2.0
+    n = max(2, min(len(poses), int(round(span / step))))
+    start = max(0, len(poses) // 2 - n // 2)
+    picks = np.linspace(start, start + n - 1, frames).astype(int)
+    segs = _segments(gait["link_parents"], gait["link_names"])
+    fig, ax = plt.subplots(figsize=(6.4, 2.2))
+    for k, f in enumerate(picks):
+        p = poses[f].copy()
+        p[:, 0] += k * 0.6 - p[0, 0]  # frames side by side
+        for a, b in segs:
+            side = gait["link_names"][b]
+            ax.plot(p[[a, b], 0], p[[a, b], 1], "-", color="#d62728" if side.startswith("left") else "#1f77b4",
+                    lw=1.5)
+        ax.text(p[0, 0], p[:, 1].max() + 0.08, f"{f * step:.2f} s", ha="center", fontsize=6)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return _svg(fig)
+
+
+def output_traces(gait: dict) -> str:
+    fig, ax = plt.subplots(figsize=(6.4, 2.2))
+    step = gait["dt"] * gait["every"]
+    for name, values in gait["output_traces"].items():
+        t = np.arange(len(values)) * step
+        ax.plot(t, values, "-" if "hip" in name else "--", lw=1, label=name)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("neuron output")
+    ax.legend(fontsize=6, ncol=4, frameon=False)
+    return _svg(fig)
+
+
+def heatmap(matrix: dict, engines: list, title: str, fmt: str = "{:.2f}") -> str:
+    m = np.array([[matrix[s][t] for t in engines] for s in engines])
+    fig, ax = plt.subplots(figsize=(4.2, 3.4))
+    im = ax.imshow(m, cmap="viridis")
+    for a in range(len(engines)):
+        for b in range(len(engines)):
+            ax.text(b, a, fmt.format(m[a, b]), ha="center", va="center",
+                    color="w" if m[a, b] < (m.max() + m.min()) / 2 else "k", fontsize=8)
+    ax.set_xticks(range(len(engines)), engines)
+    ax.set_yticks(range(len(engines)), engines)
+    ax.set_xlabel("walked on")
+    ax.set_ylabel("evolved on")
+    ax.set_title(title)
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    return _svg(fig)
+
+
+def rhythm(sweeps: list) -> str:
+    fig, (a, b) = plt.subplots(1, 2, figsize=(6.4, 2.6))
+    for sw in sweeps:
+        rows = sw["rows"]
+        c = [r["coef"] for r in rows]
+        a.plot(c, [np.nan if r["network_period"] is None else r["network_period"] for r in rows], "o-",
+               label=f"{sw['backend']} network")
+        a.plot(c, [np.nan if r["period"] is None else r["period"] for r in rows], "x--", label=f"{sw['backend']} gait")
+        b.plot(c, [r["speed"] for r in rows], "o-", label=sw["backend"])
+    a.set_xlabel("coef")
+    a.set_ylabel("period (s)")
+    b.set_xlabel("coef")
+    b.set_ylabel("speed (m/s)")
+    a.legend(fontsize=6, frameon=False)
+    return _svg(fig)

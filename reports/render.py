@@ -1,0 +1,89 @@
+"""Render a study (plain records from harness.report_data) into one self-contained HTML page.
+
+No SQL, no engine: the page can be re-rendered, or tested, from the records alone.
+Figures are inline SVG; the only script animates the recorded walks.
+"""
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import jinja2
+
+from . import figures
+
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+REFERENCES = {"center-crossing": 26.6, "random": 1.2}  # % oscillating, Mathayomchan & Beer 2002
+
+
+def _fig2(study) -> list:
+    by_engine = defaultdict(lambda: defaultdict(list))
+    for r in study["runs"]:
+        if r["history"]:
+            by_engine[r["backend"]][r["strategy"]].append(r["history"])
+    tables = {(e["config"]["backend"]): e["result"] for e in study["experiments"].get("strategies", [])}
+    return [{"engine": e, "svg": figures.fitness_curves(groups, f"{e}: best (solid) and mean (dashed) fitness"),
+             "summary": tables.get(e)} for e, groups in sorted(by_engine.items())]
+
+
+def _latest(items, key):
+    out = {}
+    for it in items:
+        out[key(it)] = it
+    return list(out.values())
+
+
+def build_context(study: dict) -> dict:
+    ex = study["experiments"]
+    missing = []
+    fig2 = _fig2(study)
+    if not fig2:
+        missing.append("evolution runs (gaitbench evolve / experiment strategies)")
+    census = [e["result"] for e in ex.get("census", [])]
+    if not census:
+        missing.append("oscillation census (gaitbench census)")
+    phase = [{"result": e["result"], "svg": figures.phase_planes(e["result"])} for e in ex.get("phase", [])[-2:]]
+    if not phase:
+        missing.append("Fig. 1 phase planes (gaitbench phase)")
+    gaits = []
+    for k, e in enumerate(_latest(ex.get("gait", []), lambda e: (e["config"]["genome"], e["config"]["backend"],
+                                                                 e["config"]["terrain"]))):
+        g = e["result"]
+        gaits.append({"id": k, "gait": g, "genome": e["config"]["genome"], "film": figures.filmstrip(g),
+                      "traces": figures.output_traces(g),
+                      "anim": json.dumps({"poses": g["poses"], "parents": g["link_parents"], "names": g["link_names"],
+                                          "step": g["dt"] * g["every"]}, separators=(",", ":"))})
+    if not gaits:
+        missing.append("Fig. 3 gaits (gaitbench gait)")
+    transfer = None
+    if ex.get("transfer"):
+        t = ex["transfer"][-1]["result"]
+        transfer = {"result": t, "fitness": figures.heatmap(t["fitness"], t["engines"], "mean fitness"),
+                    "kept": figures.heatmap(t["kept"], t["engines"], "fraction of source fitness kept",
+                                            "{:.0%}")}
+    else:
+        missing.append("transfer matrix (gaitbench experiment transfer)")
+    conformance = ex["conformance"][-1]["result"]["checks"] if ex.get("conformance") else None
+    if conformance is None:
+        missing.append("conformance table (gaitbench conformance)")
+    bench = ex["bench"][-1]["result"]["rows"] if ex.get("bench") else None
+    if bench is None:
+        missing.append("speed table (gaitbench bench)")
+    sweeps = [e["result"] for e in _latest(ex.get("coef-sweep", []), lambda e: (e["config"]["genome"],
+                                                                                e["config"]["backend"]))]
+    rhythm = figures.rhythm(sweeps) if sweeps else None
+    if not sweeps:
+        missing.append("rhythm control (gaitbench coef-sweep)")
+    return {"p": study["provenance"], "runs": study["runs"], "fig2": fig2, "census": census,
+            "census_svg": figures.census_bars(census, REFERENCES) if census else None, "references": REFERENCES,
+            "phase": phase, "gaits": gaits, "transfer": transfer, "conformance": conformance, "bench": bench,
+            "rhythm": rhythm, "sweeps": sweeps, "missing": missing}
+
+
+def render(study: dict) -> str:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=jinja2.select_autoescape(),
+                             undefined=jinja2.StrictUndefined)
+    env.filters["pct"] = lambda v: "-" if v is None else f"{100 * v:.1f} %"
+    env.filters["num"] = lambda v, f="{:.3f}": "-" if v is None else f.format(v)
+    return env.get_template("report.html.j2").render(**build_context(study))

@@ -1,0 +1,122 @@
+"""The HTML report: rendered from a small real store made by the real pipeline, then opened
+in headless Chromium (Debian's) with every network request blocked."""
+import os
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REQUIRE_ALL
+from harness import conformance
+from harness.bench import bench
+from harness.config import EvalConfig, GAConfig, RunConfig, to_dict
+from harness.evaluate import Evaluator
+from harness.evolve import evolve
+from harness.experiments import transfer
+from harness.gait import analyse
+from harness.genome import load
+from harness.oscillation import CensusConfig, census
+from harness.phase import phase, random_center_crossing
+from harness.report_data import load_study
+from harness.rhythm import coef_sweep
+from harness.store import Store
+from reports.render import render
+
+ARTIFACTS = Path(__file__).resolve().parent.parent / "results" / "test-artifacts"
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm"]
+
+
+@pytest.fixture(scope="module")
+def store_path(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("report")
+    db = tmp / "study.sqlite"
+    ev = EvalConfig()
+    with Store(db) as store:
+        runs = [evolve(RunConfig(seed=s, ga=GAConfig(strategy=st, population=10, generations=3)), store, tmp,
+                       progress=False) for s, st in ((1, "adaptive"), (2, "random"))]
+        c = CensusConfig(mode="center-crossing", n=60, chunk=60, initial_states=2, transient=50.0)
+        store.save_experiment("census", {"n": 60}, census(c))
+        w, tau = random_center_crossing(6, 1)
+        store.save_experiment("phase", {"seed": 1}, phase(w, tau, k=6, steps=600))
+        g = load(runs[0].champion)
+        with Evaluator("mujoco", ev) as e:
+            r = analyse(e.evaluate_genome(g, record_links=True), e.tree.actuated, e.hip_index)
+            r.update(backend="mujoco", terrain="flat", link_parents=list(e.tree.parents))
+            store.save_experiment("gait", {"genome": runs[0].champion, "backend": "mujoco", "terrain": "flat"}, r)
+            rows = coef_sweep(g, e, [0.0, 0.005, 0.01])
+            store.save_experiment("coef-sweep", {"genome": runs[0].champion, "backend": "mujoco"},
+                                  {"backend": "mujoco", "genome": runs[0].champion, "rows": rows})
+        store.save_experiment("transfer", {"small": True},
+                              transfer(["mujoco", "ode"], 1, 2, 4, "adaptive", ev, store, tmp, progress=False))
+        store.save_experiment("conformance", {}, {"checks": conformance.run(["mujoco", "ode"], checks=("parity",
+                                                                                                      "standing"))})
+        store.save_experiment("bench", {}, {"rows": [bench("mujoco", population=4, repeats=1)]})
+    return db
+
+
+def test_report_has_every_section_and_stays_small(store_path):
+    html = render(load_study(store_path))
+    for f in FIGURES:
+        assert f'data-figure="{f}"' in html, f
+    assert "Not in this store yet" not in html
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)  # nothing fetched from a network
+    assert len(html) < 5e6
+
+
+def test_empty_and_partial_stores_say_what_is_missing(tmp_path, store_path):
+    html = render(load_study(tmp_path / "none.sqlite"))
+    assert "Not in this store yet" in html and "oscillation census" in html
+    with Store(tmp_path / "partial.sqlite") as store:
+        evolve(RunConfig(ga=GAConfig(population=4, generations=1)), store, tmp_path, progress=False)
+    html = render(load_study(tmp_path / "partial.sqlite"))
+    assert 'data-figure="fig2-mujoco"' in html and "transfer matrix" in html and "speed table" in html
+
+
+def test_report_in_headless_chromium(store_path, tmp_path):
+    if not os.path.exists(CHROMIUM):
+        if REQUIRE_ALL:
+            pytest.fail("chromium missing in CI: apt-get install -y chromium")
+        pytest.skip("chromium is not installed: apt-get install -y chromium")
+    from playwright.sync_api import sync_playwright
+
+    page_path = tmp_path / "report.html"
+    page_path.write_text(render(load_study(store_path)))
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    errors, failed, blocked = [], [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync"])
+        try:
+            page = browser.new_page(viewport={"width": 1000, "height": 900})
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("requestfailed", lambda r: failed.append(r.url))
+
+            def route(r):
+                if r.request.url.startswith("file://"):
+                    r.continue_()
+                else:
+                    blocked.append(r.request.url)
+                    r.abort()
+
+            page.route("**/*", route)
+            page.goto(page_path.as_uri())
+            for f in FIGURES:
+                box = page.locator(f'[data-figure="{f}"] svg')
+                assert box.count() == 1, f
+                assert box.bounding_box()["width"] > 100 and page.locator(f'[data-figure="{f}"] svg path').count() > 5
+            anim = page.locator(".anim").first
+            assert anim.get_attribute("data-frame") == "0"
+            anim.locator(".play").click()
+            page.wait_for_timeout(600)
+            frame = int(anim.get_attribute("data-frame"))
+            anim.locator(".pause").click()
+            assert frame > 0  # the animation advanced
+            page.screenshot(path=str(ARTIFACTS / "report.png"), full_page=True)
+        finally:
+            browser.close()
+    assert errors == [] and failed == [] and blocked == []
