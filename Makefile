@@ -1,6 +1,7 @@
 # The two set-up commands of the README. Both install what is missing first: Debian's
-# libode-dev (the ODE shim is compiled against it; needs root for apt-get) and .venv
-# at the repository root with gaitbench and its Python dependencies.
+# libode-dev (the ODE shim is compiled against it) and chromium (the report's browser
+# test), with apt-get as root, and .venv at the repository root with gaitbench and its
+# Python dependencies.
 PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
@@ -8,10 +9,10 @@ STAMP := $(VENV)/.installed
 .PHONY: evolve test bench system
 
 system:
-	@pkg-config --exists ode 2>/dev/null || { \
-	  echo "installing libode-dev and pkg-config with apt-get"; \
+	@{ pkg-config --exists ode 2>/dev/null && command -v chromium >/dev/null; } || { \
+	  echo "installing libode-dev, pkg-config and chromium with apt-get"; \
 	  DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
-	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libode-dev pkg-config; }
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libode-dev pkg-config chromium; }
 
 $(STAMP): pyproject.toml setup.py backends/ode_shim.c | system
 	$(PY) -m venv $(VENV)
@@ -19,7 +20,7 @@ $(STAMP): pyproject.toml setup.py backends/ode_shim.c | system
 	$(VENV)/bin/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-evolve: system $(STAMP)  ## the main job: evolve a gait with the embedded defaults, then walk it on every engine
+evolve: system $(STAMP)  ## the main job: evolve a gait with the embedded defaults, then write the report
 	$(VENV)/bin/gaitbench evolve
 
 test: system $(STAMP)  ## the whole test suite (real engines, a few minutes)

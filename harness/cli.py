@@ -116,8 +116,10 @@ def _eval_config(base: EvalConfig, robot, world, actuator, slope) -> EvalConfig:
 @click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option("--report/--no-report", default=True, show_default=True,
+              help="Afterwards: record the champion's gait and write OUT/report.html from the store.")
 def evolve(backend, strategy, robot, world, actuator, slope, generations, population, seed, coef,
-           mutation_probability, db, out, threads, as_json, quiet):
+           mutation_probability, db, out, threads, as_json, quiet, report):
     """Run the paper's GA on one engine; store every generation; write the champion."""
     from .evolve import evolve as run_evolution
 
@@ -131,7 +133,29 @@ def evolve(backend, strategy, robot, world, actuator, slope, generations, popula
         except KeyboardInterrupt:
             _fail(f"interrupted; finished generations are in {db}: resume with 'gaitbench runs --db {db}' "
                   "and 'gaitbench resume RUN_ID'")
-    _emit(summary.to_json(), as_json, _summary_text(summary))
+        if report:
+            summary.report = str(_champion_report(store, summary, cfg, out))
+    text = _summary_text(summary) + (f"\nreport: {summary.report}" if report else "")
+    _emit(summary.to_json(), as_json, text)
+
+
+def _champion_report(store, summary, cfg, out: Path) -> Path:
+    """Record the champion's gait on its engine, then render the whole store to OUT/report.html."""
+    from reports.render import render
+
+    from .evaluate import Evaluator
+    from .gait import analyse
+    from .report_data import load_study
+
+    g = genome_mod.load(summary.champion)
+    with Evaluator(cfg.backend, cfg.eval) as ev:
+        r = analyse(ev.evaluate_genome(g, record_links=True), ev.tree.actuated, ev.hip_index, drop=cfg.eval.world.drop)
+        r.update(backend=cfg.backend, terrain="flat", link_parents=list(ev.tree.parents))
+    store.save_experiment("gait", {"genome": summary.champion, "backend": cfg.backend, "terrain": "flat"}, r)
+    path = Path(out) / "report.html"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(render(load_study(store.path)))
+    return path
 
 
 def _summary_text(s) -> str:

@@ -50,6 +50,7 @@ class RunSummary:
     history: list = field(default_factory=list)
     seconds: float = 0.0
     evaluations_per_second: float = 0.0
+    report: str = ""
 
     def to_json(self) -> dict:
         return dict(self.__dict__)
