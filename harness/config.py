@@ -171,7 +171,7 @@ class GAConfig:
 @dataclass(frozen=True)
 class RunConfig:
     backend: str = "mujoco"
-    seed: int = 1
+    seed: int = 4  # the first of seeds 1-10 whose default run ends with a walker (README, Walkers)
     ga: GAConfig = field(default_factory=GAConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
 
