@@ -7,6 +7,8 @@
   by default). Actuated joints are SERVO (VELOCITY ignores force and position limits)
   with force limits = the URDF effort; the spring commands the velocity
   (kp / kd) (q* - q). Passive joints are PASSIVE.
+- Every episode gets a freshly built world: ``World.reset()`` keeps state that made an
+  episode depend on the previous one in the batch.
 - Ground: a welded box skeleton, top face at z = 0. Collision detector FCL (DART's
   default), self-collision off, friction on every body node and the ground,
   restitution 0. Semi-implicit Euler with DART's LCP (Dantzig) solver.
@@ -124,7 +126,9 @@ class DartSimulation(SteppedRollout):
                 aspect.setRestitutionCoeff(0.0)
 
     def _start_episode(self) -> None:
-        self.world.reset()
+        # A fresh world per episode (1 ms): World.reset() keeps solver and collision state, and an
+        # episode then depended on the one before it (0.24 rad after 3 s, measured).
+        self._build()
         self.skel.setPositions(self.q0)
         self.skel.setVelocities(np.zeros_like(self.q0))
         self.skel.resetCommands()

@@ -170,7 +170,9 @@ def standing(engines, urdf_planar: Path):
 
 
 def determinism(engines, cfg: EvalConfig = EvalConfig()):
-    """The same genome twice in this process and once in a fresh one: bit-identical fitness."""
+    """The same genome twice in this process, once as the last of a batch after two others,
+    and once in a fresh process: bit-identical fitness (an episode may not depend on the
+    episodes before it, or the GA's champions could not be walked again from their files)."""
     rng = np.random.default_rng(12345)
     genes = rng.uniform(-1, 1, n_genes(6, "adaptive"))
     genome = genome_from_genes(genes, 6, "adaptive", 0.005, cfg.controller.network_dt, robot="",
@@ -180,14 +182,19 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
         path = genome.save(Path(tmp) / "probe.json")
         for name in engines:
             with Evaluator(name, cfg) as ev:
-                f1 = ev.evaluate_genome(genome).scores.fitness[0]
-                f2 = ev.evaluate_genome(genome).scores.fitness[0]
+                e1, e2 = ev.evaluate_genome(genome), ev.evaluate_genome(genome)
+                batch = np.stack([rng.uniform(-1, 1, genes.shape), rng.uniform(-1, 1, genes.shape), genes])
+                e4 = ev.evaluate_genes(batch, "adaptive", 0.005)
+            f1, f2, f4 = e1.scores.fitness[0], e2.scores.fitness[0], e4.scores.fitness[2]
+            q1, q2, q4 = e1.trajectory.joint_pos[0], e2.trajectory.joint_pos[0], e4.trajectory.joint_pos[2]
+            drift = float(max(np.abs(q1 - q2).max(), np.abs(q1 - q4).max()))  # rad, whole trajectories
             out = subprocess.run([sys.executable, "-m", "harness.cli", "eval", str(path), "--backend", name, "--json"],
                                  capture_output=True, text=True, timeout=600)
             f3 = json.loads(out.stdout)["fitness"] if out.returncode == 0 else float("nan")
-            same = f1 == f2 == f3
-            rows.append(_row("determinism: |f - f'| over 2 in-process + 1 fresh-process evaluations", name,
-                             0.0 if same else abs(f1 - f2) + abs(f1 - f3), 0.0, passed=same))
+            same = f1 == f2 == f3 == f4 and drift == 0.0
+            value = max(abs(f1 - f2), abs(f1 - f3), abs(f1 - f4), drift)
+            rows.append(_row("determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
+                             name, value, 0.0, passed=same))
     return rows
 
 
