@@ -135,7 +135,7 @@ def evolve(backend, strategy, robot, world, actuator, slope, generations, popula
                   "and 'gaitbench resume RUN_ID'")
         if report:
             summary.report = str(_champion_report(store, summary, cfg, out))
-    text = _summary_text(summary) + (f"\nreport: {summary.report}" if report else "")
+    text = _summary_text(summary) + (f"\nreport: {Path(summary.report).resolve()}" if report else "")
     _emit(summary.to_json(), as_json, text)
 
 
@@ -167,7 +167,7 @@ def _summary_text(s) -> str:
             f"champion: {c['distance']:.2f} m, fell={c['fell']}, hip sign changes {c['hip_sign_changes']}, "
             f"halves {c['half_distances'][0]:.2f}/{c['half_distances'][1]:.2f} m, "
             f"height error {c['height_error']:.3f} m -> {verdict}\n"
-            f"results: {s.db}\nchampion: {s.champion}")
+            f"results: {Path(s.db).resolve()}\nchampion: {Path(s.champion).resolve()}")
 
 
 @main.command()
