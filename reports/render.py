@@ -23,8 +23,13 @@ def _fig2(study) -> list:
         if r["history"]:
             by_engine[r["backend"]][r["strategy"]].append(r["history"])
     tables = {(e["config"]["backend"]): e["result"] for e in study["experiments"].get("strategies", [])}
-    return [{"engine": e, "svg": figures.fitness_curves(groups, f"{e}: best (solid) and mean (dashed) fitness"),
-             "summary": tables.get(e)} for e, groups in sorted(by_engine.items())]
+    out = []
+    for e, groups in sorted(by_engine.items()):
+        summary = tables.get(e)
+        checkpoints = list(next(iter(summary["strategies"].values()))["best_at"]) if summary else []
+        out.append({"engine": e, "svg": figures.fitness_curves(groups, f"{e}: best (solid) and mean (dashed) fitness"),
+                    "summary": summary, "checkpoints": checkpoints})
+    return out
 
 
 def _latest(items, key):

@@ -14,7 +14,7 @@ from harness.bench import bench
 from harness.config import EvalConfig, GAConfig, RunConfig, to_dict
 from harness.evaluate import Evaluator
 from harness.evolve import evolve
-from harness.experiments import transfer
+from harness.experiments import strategies, transfer
 from harness.gait import analyse
 from harness.genome import load
 from harness.oscillation import CensusConfig, census
@@ -54,6 +54,8 @@ def store_path(tmp_path_factory):
         store.save_experiment("conformance", {}, {"checks": conformance.run(["mujoco", "ode"], checks=("parity",
                                                                                                       "standing"))})
         store.save_experiment("bench", {}, {"rows": [bench("mujoco", population=4, repeats=1)]})
+        store.save_experiment("strategies", {"backend": "mujoco"},
+                              strategies("mujoco", ("random", "adaptive"), 2, 2, 6, ev, store, tmp, progress=False))
     return db
 
 
@@ -62,6 +64,7 @@ def test_report_has_every_section_and_stays_small(store_path):
     for f in FIGURES:
         assert f'data-figure="{f}"' in html, f
     assert "Not in this store yet" not in html
+    assert "Mann-Whitney U" in html and "best @ 1" in html  # the Fig. 2 summary table
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)  # nothing fetched from a network
     assert len(html) < 5e6
 
