@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec, check_world_matches
+from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 from .urdf_info import read_tree
 
@@ -40,7 +41,8 @@ class BulletBackend:
         return version("pybullet")
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return BulletSimulation(Path(urdf), world, actuator)
+        return ParallelRollout.wrap(BulletSimulation(Path(urdf), world, actuator),
+                                    (self.name, Path(urdf), world, actuator), threads)
 
 
 class BulletSimulation(SteppedRollout):

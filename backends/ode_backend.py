@@ -22,6 +22,7 @@ import numpy as np
 
 from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Trajectory, WorldSpec,
                    check_commands, check_world_matches, quat_to_matrix)
+from .parallel import ParallelRollout
 from .urdf_info import read_tree
 
 HERE = Path(__file__).resolve().parent
@@ -83,7 +84,8 @@ class OdeBackend:
         return _lib().gb_version().decode()
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return OdeSimulation(Path(urdf), world, actuator)
+        return ParallelRollout.wrap(OdeSimulation(Path(urdf), world, actuator),
+                                    (self.name, Path(urdf), world, actuator), threads)
 
 
 class OdeSimulation:

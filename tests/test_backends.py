@@ -104,3 +104,20 @@ def test_stepping_path_matches_rollout(engine_name):
 def test_world_mismatch_names_the_file(engine):
     with pytest.raises(backends.BackendError, match="biped_3d.urdf: world 'planar' needs a URDF rooted"):
         backends.get(engine).load(urdf_path("3d"), WorldSpec(world="planar"), ActuatorSpec())
+
+
+@pytest.mark.parametrize("engine_name", ["bullet", "dart", "ode"])
+def test_worker_processes_change_nothing(engine_name):
+    """A batch split over two worker processes gives the single-process result bit for bit."""
+    require(engine_name)
+    cmd = np.random.default_rng(1).uniform(-0.5, 0.5, (4, 120, 6))
+    one = backends.get(engine_name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=1)
+    two = backends.get(engine_name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=2)
+    try:
+        a, b = one.rollout(cmd), two.rollout(cmd, record_links=True)
+        for name in ("base_pos", "base_quat", "com", "joint_pos"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert b.link_pos.shape == (4, 121, 7, 3)
+    finally:
+        one.close()
+        two.close()

@@ -1,0 +1,82 @@
+"""Batches of a single-threaded engine spread over worker processes, one engine per worker.
+
+Bullet and DART step in a Python loop and the ODE shim runs its batch on one thread;
+splitting a population over the cores is what "as fast as the engine allows" means for
+them. Episodes are independent (each starts from a freshly built world), so the split
+does not change any result: tests compare it bit for bit with one process.
+The pool starts lazily, on the first batch of two or more episodes, and is owned by the
+simulation (``close`` ends it).
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+
+import numpy as np
+
+from .base import Trajectory
+
+_SIM = None  # the worker's own simulation
+
+
+def _init(name, urdf, world, actuator):
+    global _SIM
+    from . import get
+
+    _SIM = get(name).load(urdf, world, actuator, threads=1)
+
+
+def _rollout(args):
+    commands, record_links = args
+    return _SIM.rollout(commands, record_links=record_links)
+
+
+def _bare(commands):
+    _SIM.bare_rollout(commands)
+
+
+def worker_count(threads: int | None) -> int:
+    return max(1, threads if threads else (os.cpu_count() or 1))
+
+
+class ParallelRollout:
+    def __init__(self, inner, spec: tuple, workers: int):
+        self._inner, self._spec, self._workers, self._pool = inner, spec, workers, None
+
+    @classmethod
+    def wrap(cls, inner, spec: tuple, threads: int | None):
+        workers = worker_count(threads)
+        return inner if workers == 1 else cls(inner, spec, workers)
+
+    def __getattr__(self, name):  # model_info, reset, step, joint_names, dt, tree, ...
+        return getattr(self._inner, name)
+
+    def _chunks(self, commands: np.ndarray):
+        if self._pool is None:
+            self._pool = mp.get_context("spawn").Pool(self._workers, initializer=_init, initargs=self._spec)
+        return [c for c in np.array_split(commands, min(self._workers, len(commands))) if len(c)]
+
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+        commands = np.asarray(commands, dtype=np.float64)
+        if commands.ndim != 3 or commands.shape[0] < 2:
+            return self._inner.rollout(commands, record_links=record_links)
+        parts = self._pool_map(_rollout, [(c, record_links) for c in self._chunks(commands)])
+        cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+        return Trajectory(parts[0].dt, cat("base_pos"), cat("base_quat"), cat("com"), cat("joint_pos"),
+                          cat("diverged"), [r for p in parts for r in p.reasons], parts[0].link_names,
+                          cat("link_pos") if record_links else None)
+
+    def bare_rollout(self, commands: np.ndarray) -> None:
+        if commands.shape[0] < 2:
+            return self._inner.bare_rollout(commands)
+        self._pool_map(_bare, self._chunks(commands))
+
+    def _pool_map(self, fn, items):
+        return self._pool.map(fn, items, chunksize=1)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+        self._inner.close()
