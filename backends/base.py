@@ -113,8 +113,9 @@ class Trajectory:
     base_pos (B, T+1, 3) m; base_quat (B, T+1, 4) w, x, y, z; com (B, T+1, 3) m,
     the whole robot's centre of mass; joint_pos (B, T+1, J) rad in motor order.
     diverged (B,) bool with a reason per individual ('' when fine).
-    link_pos (B, T+1, L, 3) m: the link frames' origins of ``link_names`` (the base's
-    subtree), only when the rollout was asked to record them (for drawing and gait).
+    link_pos (B, T+1, L, 3) m and link_quat (B, T+1, L, 4): the link frames of
+    ``link_names`` (the base's subtree), only when the rollout was asked to record them
+    (for drawing and gait analysis).
     """
 
     dt: float
@@ -126,6 +127,7 @@ class Trajectory:
     reasons: list = field(default_factory=list)
     link_names: tuple = ()
     link_pos: np.ndarray | None = None
+    link_quat: np.ndarray | None = None  # (B, T+1, L, 4) w, x, y, z of the link frames
 
     @property
     def batch(self) -> int:
@@ -202,6 +204,20 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
         np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
         np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
     ], -2)
+
+
+def quat_from_matrices(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices -> (..., 4) w, x, y, z (w >= 0)."""
+    R = np.asarray(R, float)
+    w = np.sqrt(np.maximum(0.0, 1.0 + R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2])) / 2.0
+    x = np.copysign(np.sqrt(np.maximum(0.0, 1.0 + R[..., 0, 0] - R[..., 1, 1] - R[..., 2, 2])) / 2.0,
+                    R[..., 2, 1] - R[..., 1, 2])
+    y = np.copysign(np.sqrt(np.maximum(0.0, 1.0 - R[..., 0, 0] + R[..., 1, 1] - R[..., 2, 2])) / 2.0,
+                    R[..., 0, 2] - R[..., 2, 0])
+    z = np.copysign(np.sqrt(np.maximum(0.0, 1.0 - R[..., 0, 0] - R[..., 1, 1] + R[..., 2, 2])) / 2.0,
+                    R[..., 1, 0] - R[..., 0, 1])
+    q = np.stack([w, x, y, z], axis=-1)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def servo_velocity(actuator: ActuatorSpec, command: np.ndarray, q: np.ndarray) -> np.ndarray:

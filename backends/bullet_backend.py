@@ -124,13 +124,14 @@ class BulletSimulation(SteppedRollout):
         com = self.com_mass @ np.array(coms) / self.com_mass.sum()
         return np.array(pos), np.array([orn[3], orn[0], orn[1], orn[2]]), com
 
-    def _link_positions(self) -> np.ndarray:
+    def _link_frames(self):
         p, c, body = self.p, self.client, self.body
         ids = [-1 if n == self.tree.root else self._link_index[n] for n in self.tree.links]
-        states = p.getLinkStates(body, [i for i in ids if i >= 0], physicsClientId=c)
-        frames = iter(s[4] for s in states)  # worldLinkFramePosition
-        return np.array([p.getBasePositionAndOrientation(body, physicsClientId=c)[0] if i < 0 else next(frames)
-                         for i in ids])
+        states = iter(p.getLinkStates(body, [i for i in ids if i >= 0], physicsClientId=c))
+        frames = [p.getBasePositionAndOrientation(body, physicsClientId=c) if i < 0 else next(states)[4:6]
+                  for i in ids]  # worldLinkFramePosition, worldLinkFrameOrientation (x, y, z, w)
+        return (np.array([f[0] for f in frames]),
+                np.array([[f[1][3], f[1][0], f[1][1], f[1][2]] for f in frames]))
 
     def model_info(self) -> ModelInfo:
         p, c, body = self.p, self.client, self.body

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec, check_world_matches
+from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec, check_world_matches,
+                   quat_from_matrices)
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 from .urdf_info import read_tree
@@ -152,13 +153,12 @@ class DartSimulation(SteppedRollout):
     def _read(self):
         T = self.base_bn.getWorldTransform()
         R = T.rotation()
-        from .urdf_model import _quat_from_matrix
-
         com = sum(m * bn.getCOM() for m, bn in zip(self.com_mass, self.com_bns)) / self.com_mass.sum()
-        return np.array(T.translation()), _quat_from_matrix(R), np.asarray(com)
+        return np.array(T.translation()), quat_from_matrices(R), np.asarray(com)
 
-    def _link_positions(self) -> np.ndarray:
-        return np.array([self.skel.getBodyNode(n).getWorldTransform().translation() for n in self.tree.links])
+    def _link_frames(self):
+        T = [self.skel.getBodyNode(n).getWorldTransform() for n in self.tree.links]
+        return np.array([t.translation() for t in T]), quat_from_matrices(np.array([t.rotation() for t in T]))
 
     def model_info(self) -> ModelInfo:
         masses, inertias = {}, {}

@@ -183,7 +183,7 @@ class MujocoSimulation:
         diverged = reset | ~finite
         reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
                    for r, f in zip(reset, finite)]
-        links = self._link_positions(state) if record_links else None
+        links, quats = self._link_frames(state) if record_links else (None, None)
         return Trajectory(
             dt=self.dt,
             base_pos=sensors[:, :, 0:3],
@@ -194,20 +194,21 @@ class MujocoSimulation:
             reasons=reasons,
             link_names=self.tree.links if record_links else (),
             link_pos=links,
+            link_quat=quats,
         )
 
-    def _link_positions(self, state: np.ndarray) -> np.ndarray:
-        """Body frame origins at t = k dt: the initial state, then the state after each step."""
+    def _link_frames(self, state: np.ndarray):
+        """Body frames at t = k dt: the initial state, then the state after each step."""
         mj, m, d = self._mj, self.model, self._data
         ids = [m.body(n).id for n in self.tree.links]
         B, S, _ = state.shape
-        out = np.empty((B, S, len(ids), 3))
+        pos, quat = np.empty((B, S, len(ids), 3)), np.empty((B, S, len(ids), 4))
         for b in range(B):
             for k in range(S):
                 mj.mj_setState(m, d, self._initial_state if k == 0 else state[b, k - 1], self._spec_state)
                 mj.mj_kinematics(m, d)
-                out[b, k] = d.xpos[ids]
-        return out
+                pos[b, k], quat[b, k] = d.xpos[ids], d.xquat[ids]
+        return pos, quat
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine alone: one mujoco.rollout of the same model and controls, no read-out

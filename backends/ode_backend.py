@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Trajectory, WorldSpec,
-                   check_commands, check_world_matches, quat_to_matrix)
+                   check_commands, check_world_matches, quat_from_matrices, quat_to_matrix)
 from .parallel import ParallelRollout
 from .urdf_info import read_tree
 
@@ -151,13 +151,14 @@ class OdeSimulation:
         if rc != 0:
             raise RuntimeError(f"ODE shim failed with code {rc}")
         diverged = status != 0
-        links = None
+        links = lquat = None
         if record_links:  # link frame = body (COM) frame moved back by the inertial offset
             idx = [self.rigid.body_names.index(n) for n in self.tree.links]
             R = quat_to_matrix(bquat[:, :, idx])
             links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
+            lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.tree.links if record_links else (), links)
+                          self.tree.links if record_links else (), links, lquat)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The shim stepping the same episodes, reading joint angles only (speed baseline)."""

@@ -64,7 +64,7 @@ class ParallelRollout:
         cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
         return Trajectory(parts[0].dt, cat("base_pos"), cat("base_quat"), cat("com"), cat("joint_pos"),
                           cat("diverged"), [r for p in parts for r in p.reasons], parts[0].link_names,
-                          cat("link_pos") if record_links else None)
+                          cat("link_pos") if record_links else None, cat("link_quat") if record_links else None)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         if commands.shape[0] < 2:

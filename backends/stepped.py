@@ -2,8 +2,8 @@
 
 The subclass provides ``_start_episode()``, ``_joint_positions()``, ``_command(v)``
 (target joint velocities of the actuated joints), ``_advance()``, ``_read()``
-(base position, base quaternion w-x-y-z, centre of mass) and ``_link_positions()``
-(the link frames' origins of ``tree.links``). The episode loop, the
+(base position, base quaternion w-x-y-z, centre of mass) and ``_link_frames()``
+(origins (L, 3) and quaternions (L, 4) of the link frames of ``tree.links``). The episode loop, the
 spring law and divergence checks live here, once.
 """
 from __future__ import annotations
@@ -22,7 +22,9 @@ class SteppedRollout:
     def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
-        links = np.full((B, T + 1, len(self.tree.links), 3), np.nan) if record_links else None
+        L = len(self.tree.links)
+        links = np.full((B, T + 1, L, 3), np.nan) if record_links else None
+        quats = np.full((B, T + 1, L, 4), np.nan) if record_links else None
         pos = np.full((B, T + 1, 3), np.nan)
         quat = np.full((B, T + 1, 4), np.nan)
         com = np.full((B, T + 1, 3), np.nan)
@@ -34,7 +36,7 @@ class SteppedRollout:
                 q[b, t] = self._joint_positions()
                 pos[b, t], quat[b, t], com[b, t] = self._read()
                 if record_links:
-                    links[b, t] = self._link_positions()
+                    links[b, t], quats[b, t] = self._link_frames()
                 if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
                     diverged[b] = True
                     pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
@@ -44,7 +46,7 @@ class SteppedRollout:
                 self._command(servo_velocity(self.actuator, cmd[b, t], q[b, t]))
                 self._advance()
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.tree.links if record_links else (), links)
+                          self.tree.links if record_links else (), links, quats)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: command + step + read joints, nothing else (speed baseline)."""

@@ -11,17 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import BackendError
-
-
-def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) of a rotation matrix."""
-    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2.0
-    x = np.copysign(np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2.0, R[2, 1] - R[1, 2])
-    y = np.copysign(np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2.0, R[0, 2] - R[2, 0])
-    z = np.copysign(np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2.0, R[1, 0] - R[0, 1])
-    q = np.array([w, x, y, z])
-    return q / np.linalg.norm(q)
+from .base import BackendError, quat_from_matrices
 
 
 @dataclass
@@ -51,6 +41,7 @@ class RigidModel:
     lift: float  # m added to every z so the lowest collision point is `clearance` above the floor
     subtree: tuple  # links of the base's subtree: the robot's centre of mass
     link_offset: np.ndarray  # (nb, 3) link frame origin relative to the body (COM) frame, body frame
+    link_rotation: np.ndarray  # (nb, 3, 3) link frame orientation relative to the body frame
 
 
 def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3, drop: float = 0.0) -> RigidModel:
@@ -71,10 +62,12 @@ def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3,
     index = {l.name: i for i, l in enumerate(links)}
     nb = len(links)
     body_T = np.zeros((nb, 4, 4))
-    mass, inertia, link_offset = np.zeros(nb), np.zeros((nb, 3, 3)), np.zeros((nb, 3))
+    mass, inertia, link_offset, link_rotation = np.zeros(nb), np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros(
+        (nb, 3, 3))
     for i, l in enumerate(links):
         origin = l.inertial.origin if l.inertial.origin is not None else np.eye(4)
         link_offset[i] = -origin[:3, :3].T @ origin[:3, 3]
+        link_rotation[i] = origin[:3, :3].T
         body_T[i] = world_T(l.name) @ origin
         mass[i] = l.inertial.mass
         inertia[i] = l.inertial.inertia
@@ -130,10 +123,11 @@ def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3,
     arr = lambda x, dt=float: np.ascontiguousarray(np.asarray(x, dtype=dt))  # noqa: E731
     return RigidModel(
         [l.name for l in links], arr(mass), arr(inertia),
-        arr(body_T[:, :3, 3]), arr([_quat_from_matrix(T[:3, :3]) for T in body_T]), arr(weight),
+        arr(body_T[:, :3, 3]), quat_from_matrices(body_T[:, :3, :3]), arr(weight),
         arr(g_body, np.int32), arr(g_size).reshape(-1, 3), arr([T[:3, 3] for T in g_T]).reshape(-1, 3),
-        arr([_quat_from_matrix(T[:3, :3]) for T in g_T]).reshape(-1, 4),
+        quat_from_matrices(np.array(g_T).reshape(-1, 4, 4)[:, :3, :3]).reshape(-1, 4),
         jn, arr(jt, np.int32), arr(jp, np.int32), arr(jc, np.int32), arr(ja).reshape(-1, 3),
         arr(jx).reshape(-1, 3), arr(lo), arr(hi), arr(eff), arr(lim, np.int32), arr(mot, np.int32),
         index[base], float(lift), tuple(l.name for l in links if l.name in subtree), arr(link_offset),
+        arr(link_rotation),
     )

@@ -149,8 +149,8 @@ def _champion_report(store, summary, cfg, out: Path) -> Path:
 
     g = genome_mod.load(summary.champion)
     with Evaluator(cfg.backend, cfg.eval) as ev:
-        r = analyse(ev.evaluate_genome(g, record_links=True), ev.tree.actuated, ev.hip_index, drop=cfg.eval.world.drop)
-        r.update(backend=cfg.backend, terrain="flat", link_parents=list(ev.tree.parents))
+        r = analyse(ev.evaluate_genome(g, record_links=True), ev)
+        r.update(backend=cfg.backend, terrain="flat")
     store.save_experiment("gait", {"genome": summary.champion, "backend": cfg.backend, "terrain": "flat"}, r)
     path = Path(out) / "report.html"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -397,16 +397,16 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
     out, lines = [], []
     for name in engines:
         with Evaluator(name, cfg) as ev:
-            r = analyse(ev.evaluate_genome(g, record_links=True), ev.tree.actuated, ev.hip_index,
-                        drop=cfg.world.drop)
-        r["backend"], r["terrain"], r["link_parents"] = name, terrain, list(ev.tree.parents)
+            r = analyse(ev.evaluate_genome(g, record_links=True), ev)
+        r["backend"], r["terrain"] = name, terrain
         out.append(r)
         _store_result(db, "gait", {"genome": str(genome_file), "backend": name, "terrain": terrain}, r)
         duty = ", ".join(f"{k} {v['duty_factor']:.2f}" for k, v in r["feet"].items())
+        slip = ", ".join("-" if v["stance_slip"] is None else f"{v['stance_slip']:.2f}" for v in r["feet"].values())
         period = "-" if r["period"] is None else f"{r['period']:.2f} s"
         stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
         lines.append(f"{name:<7} period {period:<8} speed {r['speed']:6.3f} m/s  stride {stride:<7} "
-                     f"duty {duty}  fell={r['fell']} walker={r['walker']}")
+                     f"duty {duty}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
     _emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
 
 

@@ -1,8 +1,8 @@
 """Fig. 3: the gait of a champion from its recorded link poses and network outputs.
 
-Stance: a foot link's origin (the ankle) nearly still (horizontal and vertical speed
-below ``stance_speed``) and within ``stance_clearance`` of its standing height (loose,
-because evolved gaits often stand on their toes with the ankle 0.1-0.2 m up). Duty factor: the fraction
+Stance: the lowest corner of the foot's collision boxes (from the URDF, placed with the
+recorded link frames) within ``contact_height`` of the floor. Slip: the median horizontal
+speed of that corner while in stance (a planted foot has ~0; a gliding one does not). Duty factor: the fraction
 of the episode in stance, per foot. Step period: rhythm.hip_period of the hip angles.
 Stride length: speed x period. Poses are sampled every ``every`` steps for drawing.
 """
@@ -23,11 +23,32 @@ def phases(stance: np.ndarray, dt: float) -> list[dict]:
     return out
 
 
-def analyse(evaluation, joint_names, hip_index, *, drop=0.0, stance_clearance=0.25, stance_speed=0.15,
-            every=5) -> dict:
-    """``drop``: the world's start height above standing, so that stance is measured from the floor."""
+def foot_boxes(urdf, foot: str) -> list:
+    """(size (3,), origin 4x4 in the link frame) of each collision box of link ``foot``."""
+    import yourdfpy
+
+    robot = yourdfpy.URDF.load(str(urdf), load_meshes=False, build_scene_graph=False).robot
+    link = next(l for l in robot.links if l.name == foot)
+    return [(np.asarray(c.geometry.box.size, float), c.origin if c.origin is not None else np.eye(4))
+            for c in link.collisions if c.geometry.box is not None]
+
+
+def lowest_corner(pos: np.ndarray, quat: np.ndarray, boxes: list) -> np.ndarray:
+    """pos (T, 3), quat (T, 4) of a link; boxes -> (T, 3) the lowest box corner over time."""
+    from backends.base import quat_to_matrix
+
+    R = quat_to_matrix(quat)  # (T, 3, 3)
+    signs = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
+    corners = np.concatenate([(origin[:3, :3] @ (signs * size).T).T + origin[:3, 3] for size, origin in boxes])
+    world = pos[:, None, :] + np.einsum("tij,cj->tci", R, corners)  # (T, C, 3)
+    return world[np.arange(len(pos)), np.argmin(world[:, :, 2], axis=1)]
+
+
+def analyse(evaluation, evaluator, *, contact_height=0.005, every=5) -> dict:
+    """evaluation: an Evaluation recorded with link frames; evaluator: the Evaluator that made it."""
+    joint_names, hip_index, urdf = evaluator.tree.actuated, evaluator.hip_index, evaluator.urdf
     tr, sc = evaluation.trajectory, evaluation.scores
-    if tr.link_pos is None:
+    if tr.link_pos is None or tr.link_quat is None:
         raise ValueError("gait analysis needs a rollout with record_links=True")
     names = list(tr.link_names)
     feet = [i for i, n in enumerate(names) if "foot" in n.lower()][:2]
@@ -37,11 +58,12 @@ def analyse(evaluation, joint_names, hip_index, *, drop=0.0, stance_clearance=0.
     links = tr.link_pos[0]  # (T+1, L, 3)
     result = {"feet": {}}
     for f in feet:
-        z = links[:, f, 2]
-        vx, vz = np.gradient(links[:, f, 0], dt), np.gradient(z, dt)
-        stance = (z < z[0] - drop + stance_clearance) & (np.abs(vx) < stance_speed) & (np.abs(vz) < stance_speed)
+        corner = lowest_corner(links[:, f], tr.link_quat[0, :, f], foot_boxes(urdf, names[f]))
+        stance = corner[:, 2] < contact_height
+        slip = np.abs(np.gradient(corner[:, 0], dt))[stance]
         result["feet"][names[f]] = {"duty_factor": float(stance.mean()), "phases": phases(stance, dt),
-                                    "touchdowns": int(np.sum(stance[1:] & ~stance[:-1]))}
+                                    "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])),
+                                    "stance_slip": float(np.median(slip)) if slip.size else None}
     i, j = hip_index
     period = hip_period(tr.joint_pos[0, :, i] - tr.joint_pos[0, :, j], dt)
     duration = float(sc.fall_time[0])
@@ -53,6 +75,7 @@ def analyse(evaluation, joint_names, hip_index, *, drop=0.0, stance_clearance=0.
         "period": period, "speed": speed, "stride_length": None if period is None else speed * period,
         "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
         "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,
-        "link_names": names, "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])
+        "link_names": names, "link_parents": list(evaluator.tree.parents),
+        "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])
     })
     return result

@@ -67,10 +67,10 @@ def test_gait_duty_factor_standing_and_hanging(world, duty):
         o = np.clip(-ev.motor.offset / ev.motor.scale, 1e-3, 1 - 1e-3)
         theta = np.log(o / (1 - o))
         nets = Networks(np.zeros((1, 6, 6)), theta[None], np.ones((1, 6)), "fixed", 0.0)
-        r = analyse(ev.evaluate_networks(nets, record_links=True), ev.tree.actuated, ev.hip_index,
-                    drop=cfg.world.drop)
+        r = analyse(ev.evaluate_networks(nets, record_links=True), ev)
     for foot in r["feet"].values():
         assert foot["duty_factor"] == pytest.approx(duty, abs=0.02)
+        assert foot["stance_slip"] is None if duty == 0 else foot["stance_slip"] < 0.01  # planted feet
     assert r["period"] is None and abs(r["speed"]) < 0.01
     assert np.array(r["poses"]).shape[1:] == (7, 2)
 

@@ -43,8 +43,8 @@ def store_path(tmp_path_factory):
         store.save_experiment("phase", {"seed": 1}, phase(w, tau, k=6, steps=600))
         g = load(runs[0].champion)
         with Evaluator("mujoco", ev) as e:
-            r = analyse(e.evaluate_genome(g, record_links=True), e.tree.actuated, e.hip_index)
-            r.update(backend="mujoco", terrain="flat", link_parents=list(e.tree.parents))
+            r = analyse(e.evaluate_genome(g, record_links=True), e)
+            r.update(backend="mujoco", terrain="flat")
             store.save_experiment("gait", {"genome": runs[0].champion, "backend": "mujoco", "terrain": "flat"}, r)
             rows = coef_sweep(g, e, [0.0, 0.005, 0.01])
             store.save_experiment("coef-sweep", {"genome": runs[0].champion, "backend": "mujoco"},
