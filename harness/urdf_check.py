@@ -85,8 +85,13 @@ def check(path: Path | str) -> list[str]:
                 problems.append(f"{where}: inertial has no <inertia>")
             else:
                 keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-                vals = {k: _number(inertia.get(k, "0" if k in ("ixy", "ixz", "iyz") else None),
-                                   f"{where}: inertia {k}", problems) for k in keys}
+                vals = {}
+                for k in keys:  # the URDF spec requires all six (MuJoCo's importer rejects a missing one)
+                    if inertia.get(k) is None:
+                        problems.append(f"{where}: inertia {k}: missing attribute")
+                        vals[k] = None
+                    else:
+                        vals[k] = _number(inertia.get(k), f"{where}: inertia {k}", problems)
                 if all(v is not None for v in vals.values()):
                     I = np.array([[vals["ixx"], vals["ixy"], vals["ixz"]], [vals["ixy"], vals["iyy"], vals["iyz"]],
                                   [vals["ixz"], vals["iyz"], vals["izz"]]])

@@ -121,3 +121,39 @@ def test_worker_processes_change_nothing(engine_name):
     finally:
         one.close()
         two.close()
+
+
+OTHER_ROBOT = """<robot name="two_legged_box">
+  <link name="body"><inertial><mass value="4"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/></inertial>
+    <collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision></link>
+  <link name="leg_b"><inertial><origin xyz="0 0 -0.15"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial>
+    <collision><origin xyz="0 0 -0.15"/><geometry><box size="0.05 0.05 0.3"/></geometry></collision></link>
+  <link name="leg_a"><inertial><origin xyz="0 0 -0.15"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial>
+    <collision><origin xyz="0 0 -0.15"/><geometry><box size="0.05 0.05 0.3"/></geometry></collision></link>
+  <joint name="swing_b" type="revolute"><parent link="body"/><child link="leg_b"/><origin xyz="0 0.1 -0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="20" velocity="5"/></joint>
+  <joint name="swing_a" type="revolute"><parent link="body"/><child link="leg_a"/><origin xyz="0 -0.1 -0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="20" velocity="5"/></joint>
+</robot>
+"""
+
+
+def test_any_urdf_gets_one_neuron_per_revolute_joint(tmp_path, engine):
+    """A robot that is not ours: motor order is the file's joint order; every engine loads it."""
+    import dataclasses
+
+    from harness.config import EvalConfig
+    from harness.evaluate import Evaluator
+    from harness.urdf_check import check
+
+    urdf = tmp_path / "other.urdf"
+    urdf.write_text(OTHER_ROBOT)
+    assert check(urdf) == []
+    cfg = dataclasses.replace(EvalConfig(robot=str(urdf), world=WorldSpec(world="3d")), duration=1.0)
+    with Evaluator(engine, cfg, threads=1) as ev:
+        assert ev.tree.actuated == ("swing_b", "swing_a") and ev.n_joints == 2
+        assert ev.hip_index == (0, 1)  # no '*hip*' joints: the first two
+        result = ev.evaluate_genes(np.random.default_rng(0).uniform(-1, 1, (2, 6)), "adaptive", 0.005)
+        info = ev.sim.model_info()
+    assert result.trajectory.joint_pos.shape == (2, 101, 2)
+    assert info.total_mass == pytest.approx(6.0, rel=1e-9)

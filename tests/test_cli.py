@@ -86,7 +86,7 @@ def test_resume_unknown_run(tmp_path):
 
 BROKEN_URDF = """<robot name="broken">
   <link name="base"><inertial><mass value="-1.57."/><inertia ixx="1" iyy="1" izz="1"/></inertial></link>
-  <link name="leg"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>
+  <link name="leg"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/></inertial>
     <collision><geometry><mesh filename="nowhere.stl"/></geometry></collision></link>
   <link name="stray"/>
   <joint name="hip" type="revolute"><parent link="base"/><child link="leg"/>
@@ -105,6 +105,7 @@ def test_check_urdf_names_file_element_attribute(tmp_path):
     expected = [
         "link 'base': mass value: malformed number '-1.57.'",
         "link 'leg': inertia: violates the triangle inequality",
+        "link 'base': inertia ixy: missing attribute",
         "link 'leg': collision[0]: mesh filename: 'nowhere.stl' not found",
         "joint 'hip': limit: lower 1 > upper -1",
         "joint 'spin': type 'floating' is not supported",
