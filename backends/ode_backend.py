@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Trajectory, WorldSpec,
+from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Trajectory,
+                   WorldSpec,
                    check_commands, check_world_matches, quat_from_matrices, quat_to_matrix)
 from .parallel import ParallelRollout
 from .urdf_info import read_tree
@@ -66,6 +67,14 @@ def _lib():
         lib.gb_version.restype = ctypes.c_char_p
         lib.gb_rollout.restype = ctypes.c_int
         lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D]
+        lib.gb_begin.restype = ctypes.c_void_p
+        lib.gb_begin.argtypes = [ctypes.POINTER(_Model)]
+        lib.gb_read.restype = ctypes.c_int
+        lib.gb_read.argtypes = [ctypes.c_void_p, D, D, D, D, D, D, D]
+        lib.gb_step.restype = None
+        lib.gb_step.argtypes = [ctypes.c_void_p, D, D]
+        lib.gb_end.restype = None
+        lib.gb_end.argtypes = [ctypes.c_void_p]
         if lib.gb_init() != 1:
             raise BackendUnavailable("libode is not built with double precision (need dDOUBLE)")
         _LIB = lib
@@ -168,11 +177,33 @@ class OdeSimulation:
         finally:
             self._model.bare = 0
 
-    def reset(self):
-        raise NotImplementedError("the ODE adapter has no stepping path yet (whole episodes run in C)")
+    # -- stepping path: the same C episode, one gb_step per call ------------
+    def _observe(self) -> Observation:
+        J = len(self.joint_names)
+        pos, quat, com, q, qd = np.empty(3), np.empty(4), np.empty(3), np.empty(J), np.empty(J)
+        self._lib.gb_read(self._episode, _ptr(pos), _ptr(quat), _ptr(com), _ptr(q), _ptr(qd), None, None)
+        self._q = q
+        return Observation(self._t * self.dt, pos, quat, com, q.copy(), qd)
 
-    def step(self, command):
-        raise NotImplementedError("the ODE adapter has no stepping path yet (whole episodes run in C)")
+    def reset(self) -> Observation:
+        self._end_episode()
+        self._episode = self._lib.gb_begin(ctypes.byref(self._model))
+        if not self._episode:
+            raise RuntimeError("ODE shim could not start an episode")
+        self._t = 0
+        return self._observe()
+
+    def step(self, command) -> Observation:
+        cmd = np.ascontiguousarray(command, dtype=np.float64)
+        self._lib.gb_step(self._episode, _ptr(cmd), _ptr(self._q))
+        self._t += 1
+        return self._observe()
+
+    def _end_episode(self) -> None:
+        if getattr(self, "_episode", None):
+            self._lib.gb_end(self._episode)
+        self._episode = None
 
     def close(self) -> None:
+        self._end_episode()
         self._keep = []

@@ -85,7 +85,7 @@ def test_determinism(engine):
     assert row["passed"], row
 
 
-@pytest.mark.parametrize("engine_name", ["bullet", "dart"])
+@pytest.mark.parametrize("engine_name", ["bullet", "dart", "ode"])
 def test_stepping_path_matches_rollout(engine_name):
     require(engine_name)
     sim = _load(engine_name)
@@ -94,7 +94,7 @@ def test_stepping_path_matches_rollout(engine_name):
         cmd = (0.3 * np.sin(2 * np.pi * t))[None, :, None] * np.ones((1, 1, 6))
         tr = sim.rollout(cmd)
         obs = [sim.reset()] + [sim.step(cmd[0, k]) for k in range(80)]
-        # Bullet: bit for bit. DART: within 4e-7 rad (reading poses between steps refreshes DART's
+        # Bullet and ODE: bit for bit. DART: within 4e-7 rad (reading poses between steps refreshes DART's
         # lazily cached kinematics in another order; measured 3.6e-7 after 0.8 s).
         np.testing.assert_allclose(np.array([o.joint_pos for o in obs]), tr.joint_pos[0], atol=1e-6)
     finally:
