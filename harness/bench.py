@@ -11,8 +11,9 @@ import time
 import numpy as np
 
 from .config import EvalConfig, GAConfig
+from .controller import Networks, command_sequences
 from .evaluate import Evaluator
-from .genome import n_genes
+from .genome import bias_mode_of, decode, n_genes
 
 
 def _median_rate(fn, steps: int, repeats: int) -> float:
@@ -38,9 +39,6 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
         if not hasattr(ev.sim, "bare_rollout"):
             raise NotImplementedError(f"backend {backend!r} has no bare_rollout baseline")
         T = cfg.physics_steps
-        from .controller import Networks, command_sequences
-        from .genome import bias_mode_of, decode
-
         w, b, tau = decode(genes, 6, strategy)
         nets = Networks(w, b, tau, bias_mode_of(strategy), coef)
         commands, _ = command_sequences(nets, cfg.controller, ev.motor, T)

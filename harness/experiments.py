@@ -69,13 +69,13 @@ def oscillating_fraction(genes: np.ndarray, strategy: str, coef: float, ev: Eval
     """Fractions of a population whose network outputs move (Beer's activity criterion) and
     are periodic (a measured return) during the controller's window: warm-up, then the episode."""
     from .genome import bias_mode_of, decode, neurons_for
-    from .oscillation import CensusConfig, _run
+    from .oscillation import CensusConfig, run_circuits
 
     w, b, tau = decode(genes, neurons_for(genes.shape[1], strategy), strategy)
     mode = "adaptive" if bias_mode_of(strategy) == "adaptive" else "random"
     cfg = CensusConfig(mode=mode, coef=coef, dt=ev.controller.network_dt)
     steps = ev.physics_steps // ev.controller.physics_per_network_step
-    act, per = _run(w, b, tau, np.zeros(b.shape), ev.controller.warmup, steps, cfg, steps)
+    act, per = run_circuits(w, b, tau, np.zeros(b.shape), ev.controller.warmup, steps, cfg, steps)
     return {"active": float((act > cfg.threshold).any(axis=-1).mean()), "periodic": float(np.isfinite(per).mean())}
 
 

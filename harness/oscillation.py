@@ -50,8 +50,10 @@ def _sample(cfg: CensusConfig, rng: np.random.Generator, n: int):
     return w, b, tau
 
 
-def _run(w, b, tau, y0, steps_before, steps_window, cfg, max_period_steps=0):
-    """Integrate; return summed |d output| per neuron over the window and whether a period was found."""
+def run_circuits(w, b, tau, y0, steps_before, steps_window, cfg, max_period_steps=0):
+    """Integrate circuits (any batch shape) ``steps_before`` steps, then return the summed
+    |change of output| per neuron over ``steps_window`` steps and the period (time units,
+    NaN when none) of a return within ``max_period_steps``."""
     coef = cfg.coef if cfg.mode == "adaptive" else None
     rate = cfg.dt / tau
     y, theta = y0, np.broadcast_to(b, y0.shape).copy()
@@ -86,7 +88,7 @@ def census(cfg: CensusConfig) -> dict:
         n = min(cfg.chunk, cfg.n - start)
         w, b, tau = _sample(cfg, rng, n)
         y0 = rng.uniform(-16, 16, (n, K, N))
-        act, per = _run(w[:, None], b[:, None], tau[:, None], y0, int(round(cfg.transient / cfg.dt)),
+        act, per = run_circuits(w[:, None], b[:, None], tau[:, None], y0, int(round(cfg.transient / cfg.dt)),
                         int(round(cfg.window / cfg.dt)), cfg, int(round(cfg.max_period / cfg.dt)))
         is_active = (act > cfg.threshold).any(axis=(-1, -2))
         is_periodic = (~np.isnan(per)).any(axis=-1)
@@ -94,7 +96,7 @@ def census(cfg: CensusConfig) -> dict:
         periodic += int(is_periodic.sum())
         periods += [float(np.nanmin(p)) for p in per[is_periodic]]
         # The controller's window: y = 0, warm-up, then the episode.
-        act_c, per_c = _run(w, b, tau, np.zeros((n, N)), cfg.controller_warmup, cfg.controller_steps, cfg,
+        act_c, per_c = run_circuits(w, b, tau, np.zeros((n, N)), cfg.controller_warmup, cfg.controller_steps, cfg,
                             cfg.controller_steps)
         c_active += int((act_c > cfg.threshold).any(axis=-1).sum())
         c_periodic += int((~np.isnan(per_c)).sum())

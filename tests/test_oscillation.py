@@ -1,7 +1,7 @@
 """The oscillation census: a known oscillator, a fixed point, and the center-crossing effect."""
 import numpy as np
 
-from harness.oscillation import CensusConfig, _run, census
+from harness.oscillation import CensusConfig, run_circuits, census
 
 
 def test_known_two_neuron_oscillator_has_a_period_and_a_fixed_point_has_none():
@@ -10,9 +10,9 @@ def test_known_two_neuron_oscillator_has_a_period_and_a_fixed_point_has_none():
     w = np.array([[[4.5, -1.0], [1.0, 4.5]]])
     b = np.array([[-2.75, -1.75]])
     tau = np.ones((1, 2))
-    act, per = _run(w, b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
+    act, per = run_circuits(w, b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
     assert (act > cfg.threshold).any() and np.isfinite(per[0]) and 2.0 < per[0] < 100.0
-    act, per = _run(np.zeros((1, 2, 2)), b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
+    act, per = run_circuits(np.zeros((1, 2, 2)), b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
     assert not (act > cfg.threshold).any() and np.isnan(per[0])
 
 
