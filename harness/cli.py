@@ -344,7 +344,7 @@ def census_cmd(mode, n, neurons, coef, seed, db, as_json):
               help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True, help="Include the trajectories.")
 def phase_cmd(genome_file, k, neurons, steps, coef, seed, db, as_json):
-    """Phase planes of one network from K initial states (the paper's Fig. 1), center-crossing
+    """Phase planes of one network from K initial states (paper, figure 1), center-crossing
     against adaptive biases, and the fraction of initial states ending on the same attractor."""
     from .phase import phase, random_center_crossing
 
@@ -376,7 +376,7 @@ def phase_cmd(genome_file, k, neurons, steps, coef, seed, db, as_json):
               help="The result is stored here (for reports).")
 @click.option("--json", "as_json", is_flag=True, help="Include phases, output traces and sampled poses.")
 def gait_cmd(genome_file, backend, terrain, db, as_json):
-    """The gait of a champion (the paper's Fig. 3): step period, duty factor, stride length,
+    """The gait of a champion (paper, figure 3): step period, duty factor, stride length,
     speed, stance and swing phases of each leg, hip and knee output traces, link poses."""
     from .evaluate import Evaluator
     from .gait import analyse
@@ -538,7 +538,7 @@ def transfer_cmd(names, strategy, robot, world, actuator, slope, n_runs, generat
 @click.option("--json", "as_json", is_flag=True)
 def strategies_cmd(backend, names, robot, world, actuator, slope, n_runs, generations, population, threshold, db,
                    out, as_json):
-    """Seeded runs per strategy (the paper's Fig. 2): best and mean fitness per generation with
+    """Seeded runs per strategy (paper, figure 2): best and mean fitness per generation with
     95 % bands, a summary table and Mann-Whitney U tests. Rerunning continues where it stopped."""
     from .experiments import strategies
 
