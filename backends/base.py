@@ -82,6 +82,8 @@ class ActuatorSpec:
         for name in ("kv", "kp", "kd"):
             if not getattr(self, name) >= 0.0:
                 raise BackendError(f"actuator.{name} must be >= 0, got {getattr(self, name)}")
+        if self.model == "spring" and not self.kd > 0.0:  # the hard-servo engines move at (kp / kd)(q* - q)
+            raise BackendError(f"actuator.kd must be > 0 for the spring model, got {self.kd}")
 
 
 @dataclass(frozen=True)

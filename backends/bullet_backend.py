@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec, check_world_matches
+from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
-from .urdf_info import read_tree
+from .urdf_model import load_robot
 
 
 def _import():
@@ -41,18 +41,13 @@ class BulletBackend:
         return version("pybullet")
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return ParallelRollout.wrap(BulletSimulation(Path(urdf), world, actuator),
-                                    (self.name, Path(urdf), world, actuator), threads)
+        return ParallelRollout.load(self.name, BulletSimulation, urdf, world, actuator, threads)
 
 
 class BulletSimulation(SteppedRollout):
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
-        from .urdf_model import rigid_model
-
         self.p = _import()
-        self.tree = read_tree(urdf)
-        check_world_matches(urdf, world, self.tree)
-        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base, drop=world.drop)
+        self.tree, self.rigid = load_robot(urdf, world)
         self.urdf, self.world, self.actuator, self.dt = urdf, world, actuator, world.dt
         self.joint_names = self.tree.actuated
         self.client = self.p.connect(self.p.DIRECT)

@@ -30,11 +30,8 @@ from .base import (
     Trajectory,
     WorldSpec,
     check_commands,
-    check_world_matches,
 )
-from .urdf_info import read_tree
-
-CLEARANCE = 1e-3  # m between the lowest collision point and the floor at t = 0
+from .urdf_model import load_robot
 
 
 def _import():
@@ -62,8 +59,8 @@ class MujocoSimulation:
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None):
         mujoco, rollout = _import()
         self._mj = mujoco
-        self.tree = read_tree(urdf)
-        check_world_matches(urdf, world, self.tree)
+        self.tree, rigid = load_robot(urdf, world)
+        self._lift = rigid.lift  # the same standing start as every other engine
         try:
             spec = mujoco.MjSpec.from_file(str(urdf))
         except Exception as exc:
@@ -118,22 +115,11 @@ class MujocoSimulation:
 
     # -- set-up -------------------------------------------------------------
     def _standing_state(self) -> np.ndarray:
-        """Zero joint angles, the lowest collision point CLEARANCE above the floor."""
+        """Zero joint angles, lifted as urdf_model computes it for every engine (the lowest
+        collision corner 1 mm above the floor, plus the world's drop)."""
         mj, m, d = self._mj, self.model, self._data
         mj.mj_resetData(m, d)
-        mj.mj_forward(m, d)
-        lowest = np.inf
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-        for g in range(m.ngeom):
-            if m.geom_bodyid[g] == 0:
-                continue
-            if m.geom_type[g] != mj.mjtGeom.mjGEOM_BOX:
-                r = m.geom_rbound[g]
-                lowest = min(lowest, d.geom_xpos[g][2] - r)
-                continue
-            corners = d.geom_xpos[g] + (signs * m.geom_size[g]) @ d.geom_xmat[g].reshape(3, 3).T
-            lowest = min(lowest, corners[:, 2].min())
-        lift = CLEARANCE - lowest + self.world.drop
+        lift = self._lift
         if self.world.world == "3d":
             d.qpos[2] += lift
         elif self.world.world == "fixed":

@@ -20,11 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Trajectory,
-                   WorldSpec,
-                   check_commands, check_world_matches, quat_from_matrices, quat_to_matrix)
+from .base import (ActuatorSpec, BackendUnavailable, JointInfo, ModelInfo, Observation, Trajectory,
+                   WorldSpec, check_commands, quat_from_matrices, quat_to_matrix)
 from .parallel import ParallelRollout
-from .urdf_info import read_tree
+from .urdf_model import load_robot
 
 HERE = Path(__file__).resolve().parent
 INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
@@ -93,22 +92,15 @@ class OdeBackend:
         return _lib().gb_version().decode()
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return ParallelRollout.wrap(OdeSimulation(Path(urdf), world, actuator),
-                                    (self.name, Path(urdf), world, actuator), threads)
+        return ParallelRollout.load(self.name, OdeSimulation, urdf, world, actuator, threads)
 
 
 class OdeSimulation:
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, stepper: str = "world"):
-        from .urdf_model import rigid_model
-
         self._lib = _lib()
-        self.tree = read_tree(urdf)
-        check_world_matches(urdf, world, self.tree)
-        self.rigid = rigid_model(urdf, self.tree.actuated, self.tree.base, drop=world.drop)
+        self.tree, self.rigid = load_robot(urdf, world)
         self.joint_names = self.tree.actuated
         self.dt, self.world, self.actuator = world.dt, world, actuator
-        if actuator.model == "spring" and actuator.kd <= 0:
-            raise BackendError("actuator.kd must be > 0 for the spring model on ODE")
         r = self.rigid
         self._keep = []
         m = _Model()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -44,9 +45,12 @@ class ParallelRollout:
         self._inner, self._spec, self._workers, self._pool = inner, spec, workers, None
 
     @classmethod
-    def wrap(cls, inner, spec: tuple, threads: int | None):
+    def load(cls, name: str, simulation, urdf, world, actuator, threads: int | None):
+        """``simulation(urdf, world, actuator)`` here, plus one more per worker when threads > 1."""
+        urdf = Path(urdf)
+        inner = simulation(urdf, world, actuator)
         workers = worker_count(threads)
-        return inner if workers == 1 else cls(inner, spec, workers)
+        return inner if workers == 1 else cls(inner, (name, urdf, world, actuator), workers)
 
     def __getattr__(self, name):  # model_info, reset, step, joint_names, dt, tree, ...
         return getattr(self._inner, name)

@@ -44,6 +44,16 @@ class RigidModel:
     link_rotation: np.ndarray  # (nb, 3, 3) link frame orientation relative to the body frame
 
 
+def load_robot(urdf: Path, world):
+    """The URDF's tree (checked against ``world``) and its rigid model lifted for that world."""
+    from .base import check_world_matches
+    from .urdf_info import read_tree
+
+    tree = read_tree(urdf)
+    check_world_matches(urdf, world, tree)
+    return tree, rigid_model(urdf, tree.actuated, tree.base, drop=world.drop)
+
+
 def rigid_model(path: Path, actuated: tuple, base: str, clearance: float = 1e-3, drop: float = 0.0) -> RigidModel:
     import yourdfpy
 

@@ -11,9 +11,8 @@ import time
 import numpy as np
 
 from .config import EvalConfig, GAConfig
-from .controller import Networks, command_sequences
 from .evaluate import Evaluator
-from .genome import bias_mode_of, decode, n_genes
+from .genome import n_genes
 
 
 def _median_rate(fn, steps: int, repeats: int) -> float:
@@ -33,20 +32,19 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
     loop of command + step + read joints; ODE its C shim reading joint angles only.
     """
     rng = np.random.default_rng(0)
-    genes = rng.uniform(-1, 1, (population, n_genes(6, strategy)))
     coef = GAConfig().coef
     with Evaluator(backend, cfg, threads=threads) as ev:
+        genes = rng.uniform(-1, 1, (population, n_genes(ev.n_joints, strategy)))
         if not hasattr(ev.sim, "bare_rollout"):
             raise NotImplementedError(f"backend {backend!r} has no bare_rollout baseline")
-        T = cfg.physics_steps
-        w, b, tau = decode(genes, 6, strategy)
-        nets = Networks(w, b, tau, bias_mode_of(strategy), coef)
-        commands, _ = command_sequences(nets, cfg.controller, ev.motor, T)
+        nets = ev.networks(genes, strategy, coef)
+        commands = ev.commands(nets)
+        T = commands.shape[1]
         steps = population * T
         ev.evaluate_genes(genes, strategy, coef)  # warm-up (thread pool, caches)
         bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats)
         full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
-        net = _median_rate(lambda: command_sequences(nets, cfg.controller, ev.motor, T), steps, repeats)
+        net = _median_rate(lambda: ev.commands(nets), steps, repeats)
         version = ev.version()
     return {"backend": backend, "engine_version": version, "population": population, "steps": T,
             "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,

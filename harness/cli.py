@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 
 import backends
-from backends.base import ActuatorSpec, BackendError, WorldSpec
+from backends.base import BackendError
 
 from . import genome as genome_mod
 from .config import ConfigError, EvalConfig, GAConfig, RunConfig, from_dict, to_dict
@@ -49,6 +49,15 @@ def _jsonable(x):
     if dataclasses.is_dataclass(x):
         return dataclasses.asdict(x)
     raise TypeError(f"not serialisable: {type(x).__name__}")
+
+
+def _load_genome(path: Path):
+    """A genome file and the evaluation configuration stored in it (the defaults if none)."""
+    g = genome_mod.load(path)
+    try:
+        return g, (from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig())
+    except (ConfigError, BackendError, TypeError) as exc:
+        raise GenomeError(f"{path}: evaluation: {exc}") from None
 
 
 def _store_result(db: Path, kind: str, config: dict, result) -> None:
@@ -210,11 +219,7 @@ def eval_cmd(genome_file, backend, robot, world, actuator, slope, as_json):
     from .evaluate import Evaluator
 
     engines = _check_backend(backend, allow_all=True)
-    g = genome_mod.load(genome_file)
-    try:
-        base = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
-    except (ConfigError, TypeError) as exc:
-        raise GenomeError(f"{genome_file}: evaluation: {exc}") from None
+    g, base = _load_genome(genome_file)
     if world is None and not g.evaluation:
         world = g.world
     cfg = _eval_config(base, robot, world, actuator, slope)
@@ -391,8 +396,7 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
             slope = None
         if kind != "slope" or slope is None:
             raise ConfigError(f"--terrain: expected flat or slope:DEG, got {terrain!r}")
-    g = genome_mod.load(genome_file)
-    base = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
+    g, base = _load_genome(genome_file)
     cfg = _eval_config(base, None, None, None, slope)
     out, lines = [], []
     for name in engines:
@@ -424,8 +428,7 @@ def coef_sweep_cmd(genome_file, backend, coefs, db, as_json):
     from .rhythm import coef_sweep
 
     engines = _check_backend(backend, allow_all=True)
-    g = genome_mod.load(genome_file)
-    cfg = from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig()
+    g, cfg = _load_genome(genome_file)
     coefs = coefs or (0.0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05)
     if g.bias_mode != "adaptive":
         raise GenomeError(f"{genome_file}: coef-sweep needs an adaptive genome (bias mode is {g.bias_mode!r})")

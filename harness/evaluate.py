@@ -65,10 +65,18 @@ class Evaluator:
         traj = self.sim.rollout(commands, record_links=record_links)
         return Evaluation(score(traj, self.cfg.fitness, self.hip_index), traj, outputs)
 
-    def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float) -> Evaluation:
+    def networks(self, genes: np.ndarray, strategy: str, coef: float) -> Networks:
+        """Decode (B, G) genes for this robot's motors."""
         w, b, t = decode(genes, self.n_joints, strategy)
         mode = bias_mode_of(strategy)
-        return self.evaluate_networks(Networks(w, b, t, mode, coef if mode == "adaptive" else 0.0))
+        return Networks(w, b, t, mode, coef if mode == "adaptive" else 0.0)
+
+    def commands(self, nets: Networks) -> np.ndarray:
+        """(B, T, J) joint commands of the episode (the first half of evaluate_networks)."""
+        return command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)[0]
+
+    def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float) -> Evaluation:
+        return self.evaluate_networks(self.networks(genes, strategy, coef))
 
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         if genome.weights.shape[0] != self.n_joints:

@@ -157,3 +157,9 @@ def test_any_urdf_gets_one_neuron_per_revolute_joint(tmp_path, engine):
         info = ev.sim.model_info()
     assert result.trajectory.joint_pos.shape == (2, 101, 2)
     assert info.total_mass == pytest.approx(6.0, rel=1e-9)
+
+
+def test_spring_needs_damping_on_every_engine():
+    with pytest.raises(backends.BackendError, match="actuator.kd must be > 0 for the spring model"):
+        ActuatorSpec(model="spring", kd=0.0)
+    assert ActuatorSpec(model="velocity", kd=0.0).kd == 0.0

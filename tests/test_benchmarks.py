@@ -9,9 +9,7 @@ import pytest
 
 from conftest import ENGINES, require
 from harness.config import EvalConfig
-from harness.controller import Networks, command_sequences
 from harness.evaluate import Evaluator
-from harness.genome import decode
 
 POP = {"mujoco": 100, "ode": 20, "bullet": 4, "dart": 4}  # the Python-loop engines get small batches
 
@@ -21,11 +19,9 @@ def _genes(n):
 
 
 def test_ctrnn_population(benchmark):
-    cfg = EvalConfig()
-    with Evaluator("mujoco", cfg) as ev:
-        w, b, t = decode(_genes(100), 6, "adaptive")
-        nets = Networks(w, b, t, "adaptive", 0.005)
-        commands, _ = benchmark.pedantic(command_sequences, args=(nets, cfg.controller, ev.motor, 800), rounds=5)
+    with Evaluator("mujoco", EvalConfig()) as ev:
+        nets = ev.networks(_genes(100), "adaptive", 0.005)
+        commands = benchmark.pedantic(ev.commands, args=(nets,), rounds=5)
     assert commands.shape == (100, 800, 6) and np.all(np.isfinite(commands))
 
 
@@ -43,8 +39,5 @@ def test_population_evaluation(benchmark, evaluator):
 
 
 def test_bare_engine(benchmark, evaluator):
-    genes = _genes(POP[evaluator.backend_name])
-    w, b, t = decode(genes, 6, "adaptive")
-    commands, _ = command_sequences(Networks(w, b, t, "adaptive", 0.005), evaluator.cfg.controller,
-                                    evaluator.motor, 800)
+    commands = evaluator.commands(evaluator.networks(_genes(POP[evaluator.backend_name]), "adaptive", 0.005))
     benchmark.pedantic(evaluator.sim.bare_rollout, args=(commands,), rounds=3)

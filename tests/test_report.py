@@ -5,13 +5,12 @@ import re
 import shutil
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from conftest import REQUIRE_ALL
 from harness import conformance
 from harness.bench import bench
-from harness.config import EvalConfig, GAConfig, RunConfig, to_dict
+from harness.config import EvalConfig, GAConfig, RunConfig
 from harness.evaluate import Evaluator
 from harness.evolve import evolve
 from harness.experiments import strategies, transfer
