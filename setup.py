@@ -1,4 +1,4 @@
-"""Builds the ODE shim (backends/ode_shim.c) against the system libode found by pkg-config.
+"""Builds the ODE shim (backends/ode/shim.c) against the system libode found by pkg-config.
 
 Everything else about the package is in pyproject.toml. Without libode-dev the
 shim is skipped with a warning and the ODE backend reports how to install it.
@@ -35,7 +35,7 @@ if libs is not None:
     define = [("dDOUBLE", None)] if precision == "dDOUBLE" else [("dSINGLE", None)]
     version = (pkg_config("--modversion") or ["unknown"])[0]
     define.append(("GB_ODE_VERSION", f'"{version}"'))
-    ext.append(Extension("backends._ode_shim", sources=["backends/ode_shim.c"], define_macros=define,
+    ext.append(Extension("backends.ode._shim", sources=["backends/ode/shim.c"], define_macros=define,
                          extra_compile_args=["-O2", "-std=c99", *(cflags or [])], extra_link_args=libs))
 else:
     print("warning: pkg-config finds no ode; the ODE backend will be unavailable "

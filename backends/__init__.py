@@ -1,29 +1,35 @@
-"""Physics backends behind one protocol (see backends.base)."""
+"""Physics backends behind one protocol (backends.base), and the registry of engines.
+
+base: the protocol and its types; common: the robot loader, the servo law, command
+checks, divergence limits, quaternions; stepped: the episode loop of engines stepped
+from Python; parallel: worker processes; mujoco, bullet, dart, ode: one adapter each
+(ode/ holds the C shim).
+"""
 from __future__ import annotations
 
 from .base import ActuatorSpec, Backend, BackendError, BackendUnavailable, Simulation, Trajectory, WorldSpec
 
 
 def _mujoco():
-    from .mujoco_backend import MujocoBackend
+    from .mujoco import MujocoBackend
 
     return MujocoBackend()
 
 
 def _ode():
-    from .ode_backend import OdeBackend
+    from .ode import OdeBackend
 
     return OdeBackend()
 
 
 def _bullet():
-    from .bullet_backend import BulletBackend
+    from .bullet import BulletBackend
 
     return BulletBackend()
 
 
 def _dart():
-    from .dart_backend import DartBackend
+    from .dart import DartBackend
 
     return DartBackend()
 

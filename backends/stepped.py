@@ -3,16 +3,15 @@
 The subclass provides ``_start_episode()``, ``_joint_positions()``, ``_command(v)``
 (target joint velocities of the actuated joints), ``_advance()``, ``_read()``
 (base position, base quaternion w-x-y-z, centre of mass) and ``_link_frames()``
-(origins (L, 3) and quaternions (L, 4) of the link frames of ``tree.links``). The episode loop, the
+(origins (L, 3) and quaternions (L, 4) of the link frames of ``robot.subtree``). The episode loop, the
 spring law and divergence checks live here, once.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .base import Observation, Trajectory, check_commands, servo_velocity
-
-ABSURD = 1e6  # m: a read-out beyond this ends the episode as diverged
+from .base import Observation, Trajectory
+from .common import ABSURD, check_commands, servo_velocity
 
 
 class SteppedRollout:
@@ -22,7 +21,7 @@ class SteppedRollout:
     def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
-        L = len(self.tree.links)
+        L = len(self.robot.subtree)
         links = np.full((B, T + 1, L, 3), np.nan) if record_links else None
         quats = np.full((B, T + 1, L, 4), np.nan) if record_links else None
         pos = np.full((B, T + 1, 3), np.nan)
@@ -46,7 +45,7 @@ class SteppedRollout:
                 self._command(servo_velocity(self.actuator, cmd[b, t], q[b, t]))
                 self._advance()
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.tree.links if record_links else (), links, quats)
+                          self.robot.subtree if record_links else (), links, quats)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: command + step + read joints, nothing else (speed baseline)."""

@@ -10,6 +10,8 @@ matplotlib.use("svg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from harness.studies.stats import mean_band  # noqa: E402
+
 plt.rcParams.update({"svg.fonttype": "none", "font.size": 9, "axes.spines.top": False, "axes.spines.right": False})
 COLORS = {"random": "#888888", "center-crossing": "#1f77b4", "cc-seeded": "#2ca02c", "adaptive": "#d62728"}
 
@@ -23,13 +25,6 @@ def _svg(fig) -> str:
     return text
 
 
-def _band(values):
-    v = np.asarray(values, float)
-    m = v.mean(axis=0)
-    h = 1.96 * v.std(axis=0, ddof=1) / np.sqrt(len(v)) if len(v) > 1 else np.zeros_like(m)
-    return m, m - h, m + h
-
-
 def fitness_curves(groups: dict, title: str) -> str:
     """groups: strategy -> list of histories ([{generation, best, mean}]) of equal length."""
     fig, ax = plt.subplots(figsize=(6.4, 3.2))
@@ -38,7 +33,7 @@ def fitness_curves(groups: dict, title: str) -> str:
         gens = np.arange(n)
         c = COLORS.get(strategy, None)
         for key, style in (("best", "-"), ("mean", "--")):
-            m, lo, hi = _band([[g[key] for g in h[:n]] for h in histories])
+            m, lo, hi = mean_band([[g[key] for g in h[:n]] for h in histories])
             ax.plot(gens, m, style, color=c, label=f"{strategy} {key} ({len(histories)} runs)")
             ax.fill_between(gens, lo, hi, color=c, alpha=0.15, lw=0)
     ax.set_xlabel("generation")

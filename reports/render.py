@@ -69,6 +69,9 @@ def build_context(study: dict) -> dict:
                                             "{:.0%}")}
     else:
         missing.append("transfer matrix (gaitbench experiment transfer)")
+    walkers = [e["result"] for e in _latest(ex.get("walkers", []), lambda e: e["config"]["backend"])]
+    if not walkers:
+        missing.append("walker census (gaitbench experiment walkers)")
     conformance = ex["conformance"][-1]["result"]["checks"] if ex.get("conformance") else None
     if conformance is None:
         missing.append("conformance table (gaitbench conformance)")
@@ -82,8 +85,17 @@ def build_context(study: dict) -> dict:
         missing.append("rhythm control (gaitbench coef-sweep)")
     return {"p": study["provenance"], "runs": study["runs"], "fig2": fig2, "census": census,
             "census_svg": figures.census_bars(census, REFERENCES) if census else None, "references": REFERENCES,
-            "phase": phase, "gaits": gaits, "transfer": transfer, "conformance": conformance, "bench": bench,
+            "phase": phase, "gaits": gaits, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench,
             "rhythm": rhythm, "sweeps": sweeps, "missing": missing}
+
+
+def write(study: dict, path: Path | str) -> Path:
+    """Render ``study`` into the HTML file at ``path`` (its folder is created)."""
+    path = Path(path)
+    html = render(study)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(html)
+    return path
 
 
 def render(study: dict) -> str:

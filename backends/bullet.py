@@ -1,0 +1,168 @@
+"""Bullet adapter (pybullet, DIRECT mode, one physics client per simulation).
+
+- loadURDF with URDF_USE_INERTIA_FROM_FILE (otherwise Bullet recomputes inertia from
+  the collision shapes); self-collision off (Bullet's default without
+  URDF_USE_SELF_COLLISION); fixed base for the planar world (root link 'world').
+- Hidden defaults set explicitly: time step, linear and angular damping 0, joint
+  damping 0, joint velocity clamp 100 rad/s, lateral friction on every link and the
+  plane, restitution 0; the default velocity motors are replaced by ours.
+- Actuators: VELOCITY_CONTROL with force = effort (a hard velocity motor); the spring
+  commands the velocity (kp / kd) (q* - q) (backends.common.servo_velocity).
+- Quaternions come as x, y, z, w and are returned as w, x, y, z.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
+from .common import load_robot
+from .parallel import ParallelRollout
+from .stepped import SteppedRollout
+
+
+def _import():
+    """pybullet, imported with its C-level "pybullet build time: ..." banner silenced
+    (written to the process's stderr on import; the CLI's output is only its own)."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+        import pybullet
+    except ImportError as exc:  # pragma: no cover - depends on the machine
+        raise BackendUnavailable("pybullet is not installed: pip install pybullet (into .venv)") from exc
+    finally:
+        ctypes.CDLL(None).fflush(None)  # C stdio may still hold the banner
+        for fd, copy in zip((1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
+    return pybullet
+
+
+class BulletBackend:
+    name = "bullet"
+    install_hint = "pip install pybullet"
+
+    def version(self) -> str:
+        from importlib.metadata import version
+
+        _import()
+        return version("pybullet")
+
+    def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
+        return ParallelRollout.load(self.name, BulletSimulation, urdf, world, actuator, threads)
+
+
+class BulletSimulation(SteppedRollout):
+    def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
+        self.p = _import()
+        self.robot, self.rigid = load_robot(urdf, world)
+        self.urdf, self.world, self.actuator, self.dt = urdf, world, actuator, world.dt
+        self.joint_names = self.robot.actuated
+        self.client = self.p.connect(self.p.DIRECT)
+        self._start_episode()
+
+    def _start_episode(self) -> None:
+        p, c = self.p, self.client
+        p.resetSimulation(physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0, numSolverIterations=50,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setGravity(*self.world.gravity_vector(), physicsClientId=c)
+        plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        p.changeDynamics(plane, -1, lateralFriction=self.world.friction, restitution=0.0, physicsClientId=c)
+        fixed = self.robot.fixed_to_world or self.world.world == "fixed"
+        try:
+            body = p.loadURDF(str(self.urdf), basePosition=[0, 0, self.rigid.lift], useFixedBase=fixed,
+                              flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        except p.error as exc:
+            raise BackendError(f"{self.urdf}: Bullet could not load the URDF: {exc}") from None
+        self.body = body
+        names = {}
+        for j in range(p.getNumJoints(body, physicsClientId=c)):
+            info = p.getJointInfo(body, j, physicsClientId=c)
+            names[info[1].decode()] = j
+            names["link:" + info[12].decode()] = j
+        self.motor_ids = [names[n] for n in self.joint_names]
+        self._link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
+        links = [-1] + list(range(p.getNumJoints(body, physicsClientId=c)))
+        for link in links:
+            p.changeDynamics(body, link, lateralFriction=self.world.friction, restitution=0.0, linearDamping=0.0,
+                             angularDamping=0.0, jointDamping=0.0, maxJointVelocity=100.0, physicsClientId=c)
+        all_joints = list(range(p.getNumJoints(body, physicsClientId=c)))
+        p.setJointMotorControlArray(body, all_joints, p.VELOCITY_CONTROL, forces=[0.0] * len(all_joints),
+                                    physicsClientId=c)
+        self.forces = [float(e) for _, _, e, _ in self.robot.limits]
+        self.base_link = -1 if self.robot.base == self.robot.root else names["link:" + self.robot.base]
+        subtree = [(-1 if n == self.robot.root else names["link:" + n]) for n in self.rigid.subtree]
+        self.com_base = -1 in subtree  # the base link's COM comes from getBasePositionAndOrientation
+        self.com_links = sorted(l for l in subtree if l >= 0)
+        order = ([-1] if self.com_base else []) + self.com_links
+        self.com_mass = np.array([p.getDynamicsInfo(body, l, physicsClientId=c)[0] for l in order])
+        self._t = 0
+
+    def _joint_positions(self) -> np.ndarray:
+        states = self.p.getJointStates(self.body, self.motor_ids, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    def _joint_velocities(self) -> np.ndarray:
+        states = self.p.getJointStates(self.body, self.motor_ids, physicsClientId=self.client)
+        return np.array([s[1] for s in states])
+
+    def _command(self, velocity: np.ndarray) -> None:
+        self.p.setJointMotorControlArray(self.body, self.motor_ids, self.p.VELOCITY_CONTROL,
+                                         targetVelocities=list(velocity), forces=self.forces,
+                                         physicsClientId=self.client)
+
+    def _advance(self) -> None:
+        self.p.stepSimulation(physicsClientId=self.client)
+
+    def _read(self):
+        p, c, body = self.p, self.client, self.body
+        if self.base_link == -1:
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
+        else:
+            st = p.getLinkState(body, self.base_link, physicsClientId=c)
+            pos, orn = st[4], st[5]
+        coms = [p.getBasePositionAndOrientation(body, physicsClientId=c)[0]] if self.com_base else []
+        coms += [s[0] for s in p.getLinkStates(body, self.com_links, physicsClientId=c)]  # link COM positions
+        com = self.com_mass @ np.array(coms) / self.com_mass.sum()
+        return np.array(pos), np.array([orn[3], orn[0], orn[1], orn[2]]), com
+
+    def _link_frames(self):
+        p, c, body = self.p, self.client, self.body
+        ids = [-1 if n == self.robot.root else self._link_index[n] for n in self.robot.subtree]
+        states = iter(p.getLinkStates(body, [i for i in ids if i >= 0], physicsClientId=c))
+        frames = [p.getBasePositionAndOrientation(body, physicsClientId=c) if i < 0 else next(states)[4:6]
+                  for i in ids]  # worldLinkFramePosition, worldLinkFrameOrientation (x, y, z, w)
+        return (np.array([f[0] for f in frames]),
+                np.array([[f[1][3], f[1][0], f[1][1], f[1][2]] for f in frames]))
+
+    def model_info(self) -> ModelInfo:
+        p, c, body = self.p, self.client, self.body
+        masses, inertias = {}, {}
+        for j in range(-1, p.getNumJoints(body, physicsClientId=c)):
+            name = self.robot.root if j == -1 else p.getJointInfo(body, j, physicsClientId=c)[12].decode()
+            d = p.getDynamicsInfo(body, j, physicsClientId=c)
+            if d[0] > 0:
+                masses[name] = float(d[0])
+                inertias[name] = tuple(sorted(float(v) for v in d[2]))
+        joints = []
+        for name, j in zip(self.joint_names, self.motor_ids):
+            info = p.getJointInfo(body, j, physicsClientId=c)
+            joints.append(JointInfo(name, tuple(float(v) for v in info[13]), float(info[8]), float(info[9]),
+                                    float(info[10])))
+        return ModelInfo(masses, inertias, tuple(joints))
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.p.disconnect(physicsClientId=self.client)
+            self.client = None

@@ -1,0 +1,70 @@
+"""What every adapter shares: loading the robot, the servo law, command checks,
+divergence limits and quaternion conversions (scipy's Rotation).
+
+Quaternions are w, x, y, z everywhere in the harness (MuJoCo's order); pybullet's
+x, y, z, w is converted in its adapter.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from robots.model import RobotModel, read
+from robots.rigid import RigidModel, rigid_model
+
+from .base import ActuatorSpec, BackendError, WorldSpec
+
+ABSURD = 1e6  # m: a read-out beyond this ends a stepped episode as diverged
+
+
+def load_robot(urdf: Path, world: WorldSpec) -> tuple[RobotModel, RigidModel]:
+    """The validated robot (checked against ``world``) and its rigid model lifted for that world."""
+    robot = read(urdf)
+    check_world_matches(urdf, world, robot)
+    return robot, rigid_model(robot, drop=world.drop)
+
+
+def check_world_matches(urdf, world: WorldSpec, robot: RobotModel) -> None:
+    """A planar world needs a URDF rooted at 'world'; '3d' and 'fixed' a floating-base one."""
+    if (world.world == "planar") != robot.fixed_to_world:
+        need = "a URDF rooted at a link named 'world'" if world.world == "planar" else "a floating-base URDF"
+        raise BackendError(f"{urdf}: world {world.world!r} needs {need} (root link is '{robot.root}')")
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) w, x, y, z -> (..., 3, 3) rotation matrices (need not be unit: normalised)."""
+    q = np.asarray(q, float)
+    flat = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix()
+    return flat.reshape(*q.shape[:-1], 3, 3)
+
+
+def quat_from_matrices(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices -> (..., 4) unit w, x, y, z with w >= 0."""
+    R = np.asarray(R, float)
+    flat = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(canonical=True, scalar_first=True)
+    return flat.reshape(*R.shape[:-2], 4)
+
+
+def servo_velocity(actuator: ActuatorSpec, command: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Target joint velocity for engines whose motors are hard velocity servos.
+
+    velocity: the command itself. spring: (kp / kd) (q* - q), the velocity at which a
+    spring-damper kp, kd closes its error; the motor's torque cap is the joint effort.
+    """
+    if actuator.model == "velocity":
+        return command
+    return (actuator.kp / actuator.kd) * (command - q)
+
+
+def check_commands(commands, n_joints: int) -> np.ndarray:
+    """Validate a (B, T, J) command batch; return it as a C-contiguous float64 array."""
+    arr = np.ascontiguousarray(np.asarray(commands, dtype=np.float64))
+    if arr.ndim != 3:
+        raise ValueError(f"commands must have shape (batch, steps, joints), got {arr.shape}")
+    if arr.shape[2] != n_joints:
+        raise ValueError(f"trailing dimension of commands must be {n_joints}, got {arr.shape[2]}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("commands contain non-finite values")
+    return arr

@@ -1,0 +1,172 @@
+"""DART adapter (dartpy 6.20).
+
+- ``DartLoader().parseSkeleton`` (it returns None on failure: reported as an error
+  naming the file); the root gets a FreeJoint for '3d'; a root link named 'world'
+  keeps the URDF's planar carriage.
+- Position limits enforced (``setLimitEnforcement(True)``: DART parses but ignores them
+  by default). Actuated joints are SERVO (VELOCITY ignores force and position limits)
+  with force limits = the URDF effort; the spring commands the velocity
+  (kp / kd) (q* - q). Passive joints are PASSIVE.
+- Every episode gets a freshly built world: ``World.reset()`` keeps state that made an
+  episode depend on the previous one in the batch.
+- Ground: a welded box skeleton, top face at z = 0. Collision detector FCL (DART's
+  default), self-collision off, friction on every body node and the ground,
+  restitution 0. Semi-implicit Euler with DART's LCP (Dantzig) solver.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
+from .common import load_robot, quat_from_matrices
+from .parallel import ParallelRollout
+from .stepped import SteppedRollout
+
+
+def _import():
+    try:
+        import dartpy
+    except ImportError as exc:  # pragma: no cover - depends on the machine
+        raise BackendUnavailable("dartpy is not installed: pip install dartpy (into .venv)") from exc
+    return dartpy
+
+
+class DartBackend:
+    name = "dart"
+    install_hint = "pip install dartpy"
+
+    def version(self) -> str:
+        return _import().__version__
+
+    def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
+        return ParallelRollout.load(self.name, DartSimulation, urdf, world, actuator, threads)
+
+
+class DartSimulation(SteppedRollout):
+    def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
+        self.dart = _import()
+        self.robot, self.rigid = load_robot(urdf, world)
+        self.urdf, self.world_spec, self.actuator, self.dt = urdf, world, actuator, world.dt
+        self.joint_names = self.robot.actuated
+        self._build()
+
+    def _build(self) -> None:
+        dart = self.dart
+        loader = dart.utils.DartLoader()
+        if self.world_spec.world == "fixed":
+            options = loader.getOptions()
+            options.mDefaultRootJointType = dart.utils.DartLoader.RootJointType.FIXED
+            loader.setOptions(options)
+        skel = loader.parseSkeleton(str(self.urdf.resolve()))  # relative paths fail
+        if skel is None:
+            raise BackendError(f"{self.urdf}: DART's URDF loader rejected the file (it names no element)")
+        world = dart.simulation.World()
+        world.setTimeStep(self.dt)
+        world.setGravity(self.world_spec.gravity_vector())
+        mu = self.world_spec.friction
+        for i in range(skel.getNumBodyNodes()):
+            self._surface(skel.getBodyNode(i), mu)
+        for i in range(skel.getNumJoints()):
+            j = skel.getJoint(i)
+            j.setLimitEnforcement(True)
+            if j.getName() in self.joint_names:
+                j.setActuatorType(dart.dynamics.ActuatorType.SERVO)
+                effort = self.robot.limits[self.joint_names.index(j.getName())][2]
+                j.setForceLowerLimit(0, -effort)
+                j.setForceUpperLimit(0, effort)
+            else:
+                j.setActuatorType(dart.dynamics.ActuatorType.PASSIVE)
+        skel.setSelfCollisionCheck(False)
+        world.addSkeleton(skel)
+        world.addSkeleton(self._ground(mu))
+        self.skel, self.world = skel, world
+        self.dofs = [skel.getJoint(n).getIndexInSkeleton(0) for n in self.joint_names]
+        self.base_bn = skel.getBodyNode(self.robot.base)
+        self.com_bns = [skel.getBodyNode(n) for n in self.rigid.subtree]
+        self.com_mass = np.array([bn.getMass() for bn in self.com_bns])
+        # Standing pose: zero joints, lifted like every other engine.
+        q0 = np.zeros(skel.getNumDofs())
+        if self.robot.fixed_to_world or self.world_spec.world == "fixed":
+            root = skel.getJoint(0)
+            T = root.getTransformFromParentBodyNode()
+            T.set_translation(T.translation() + np.array([0, 0, self.rigid.lift]))
+            root.setTransformFromParentBodyNode(T)
+        else:
+            q0[5] = self.rigid.lift  # FreeJoint: rotation vector, then translation
+        self.q0 = q0
+        self._cmd = np.zeros(skel.getNumDofs())
+
+    def _ground(self, mu: float):
+        dart = self.dart
+        ground = dart.dynamics.Skeleton("ground")
+        _, body = ground.createWeldJointAndBodyNodePair()
+        shape = dart.dynamics.BoxShape([100.0, 100.0, 1.0])
+        node = body.createShapeNode(shape)
+        node.createCollisionAspect()
+        node.createDynamicsAspect()
+        T = dart.math.Isometry3()
+        T.set_translation([0, 0, -0.5])
+        node.setRelativeTransform(T)
+        self._surface(body, mu)
+        return ground
+
+    @staticmethod
+    def _surface(body, mu: float) -> None:
+        """Friction and restitution live on the collision shape nodes' dynamics aspects."""
+        for i in range(body.getNumShapeNodes()):
+            node = body.getShapeNode(i)
+            if node.hasDynamicsAspect():
+                aspect = node.getDynamicsAspect()
+                aspect.setFrictionCoeff(mu)
+                aspect.setRestitutionCoeff(0.0)
+
+    def _start_episode(self) -> None:
+        # A fresh world per episode (1 ms): World.reset() keeps solver and collision state, and an
+        # episode then depended on the one before it (0.24 rad after 3 s, measured).
+        self._build()
+        self.skel.setPositions(self.q0)
+        self.skel.setVelocities(np.zeros_like(self.q0))
+        self.skel.resetCommands()
+        self._t = 0
+
+    def _joint_positions(self) -> np.ndarray:
+        return self.skel.getPositions()[self.dofs]
+
+    def _joint_velocities(self) -> np.ndarray:
+        return self.skel.getVelocities()[self.dofs]
+
+    def _command(self, velocity: np.ndarray) -> None:
+        self._cmd[self.dofs] = velocity
+        self.skel.setCommands(self._cmd)
+
+    def _advance(self) -> None:
+        self.world.step()
+
+    def _read(self):
+        T = self.base_bn.getWorldTransform()
+        R = T.rotation()
+        com = sum(m * bn.getCOM() for m, bn in zip(self.com_mass, self.com_bns)) / self.com_mass.sum()
+        return np.array(T.translation()), quat_from_matrices(R), np.asarray(com)
+
+    def _link_frames(self):
+        T = [self.skel.getBodyNode(n).getWorldTransform() for n in self.robot.subtree]
+        return np.array([t.translation() for t in T]), quat_from_matrices(np.array([t.rotation() for t in T]))
+
+    def model_info(self) -> ModelInfo:
+        masses, inertias = {}, {}
+        for i in range(self.skel.getNumBodyNodes()):
+            bn = self.skel.getBodyNode(i)
+            masses[bn.getName()] = float(bn.getMass())
+            inertias[bn.getName()] = tuple(sorted(np.linalg.eigvalsh(bn.getInertia().getMoment())))
+        joints = []
+        for name in self.joint_names:
+            j = self.skel.getJoint(name)
+            axis = j.getAxis() if hasattr(j, "getAxis") else np.zeros(3)
+            joints.append(JointInfo(name, tuple(float(v) for v in axis), float(j.getPositionLowerLimit(0)),
+                                    float(j.getPositionUpperLimit(0)), float(j.getForceUpperLimit(0))))
+        return ModelInfo(masses, inertias, tuple(joints))
+
+    def close(self) -> None:
+        self.world = None

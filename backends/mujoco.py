@@ -1,0 +1,225 @@
+"""MuJoCo adapter: URDF through MjSpec, population rollouts with mujoco.rollout.
+
+- The URDF importer welds the root to the world; for the '3d' world a free joint is
+  added to the root body before compiling. A root link named 'world' becomes the
+  world body, so the planar carriage of the URDF is kept as is.
+- Actuators are built here (the importer makes none): a velocity servo is MuJoCo's
+  damper kv * (ctrl - qdot); the spring is a position servo kp * (ctrl - q) - kd * qdot;
+  both clipped to the joint's URDF effort (actuatorfrcrange). The URDF velocity limit
+  is not enforced by MuJoCo.
+- Integrator implicitfast (kv and kd are integrated implicitly: stable at dt 0.01).
+- Robot geoms collide only with the floor (contype 1 / conaffinity 0 on the robot).
+- Divergence: MuJoCo resets the data to the model's initial state when accelerations
+  or positions blow up (with a warning); a reset shows as time going back in the
+  rollout's state, and is reported as diverged, as are non-finite samples.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .base import (
+    ActuatorSpec,
+    BackendError,
+    BackendUnavailable,
+    JointInfo,
+    ModelInfo,
+    Observation,
+    Trajectory,
+    WorldSpec,
+)
+from .common import check_commands, load_robot
+
+
+def _import():
+    try:
+        import mujoco
+        from mujoco import rollout
+    except ImportError as exc:  # pragma: no cover - depends on the machine
+        raise BackendUnavailable("MuJoCo is not installed: pip install mujoco (into .venv)") from exc
+    return mujoco, rollout
+
+
+class MujocoBackend:
+    name = "mujoco"
+    install_hint = "pip install mujoco"
+
+    def version(self) -> str:
+        mujoco, _ = _import()
+        return mujoco.__version__
+
+    def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
+        return MujocoSimulation(Path(urdf), world, actuator, threads)
+
+
+class MujocoSimulation:
+    def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None):
+        mujoco, rollout = _import()
+        self._mj = mujoco
+        self.robot, rigid = load_robot(urdf, world)
+        self._lift = rigid.lift  # the same standing start as every other engine
+        try:
+            spec = mujoco.MjSpec.from_file(str(urdf))
+        except Exception as exc:
+            raise BackendError(f"{urdf}: MuJoCo could not load the URDF: {exc}") from exc
+        spec.compiler.fusestatic = False
+        spec.option.timestep = world.dt
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        spec.option.gravity = world.gravity_vector()
+        base = spec.body(self.robot.base)
+        if world.world == "3d":
+            base.add_freejoint()
+        for geom in spec.geoms:
+            geom.contype, geom.conaffinity = 1, 0
+            geom.friction = [world.friction, 0.005, 0.0001]
+        floor = spec.worldbody.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
+            contype=0, conaffinity=1, friction=[world.friction, 0.005, 0.0001],
+        )
+        del floor
+        self.joint_names = self.robot.actuated
+        for jname in self.joint_names:
+            joint = spec.joint(jname)
+            lo, hi = joint.actfrcrange
+            act = spec.add_actuator(name=f"act_{jname}", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            if actuator.model == "velocity":
+                act.set_to_velocity(kv=actuator.kv)
+            else:
+                act.set_to_position(kp=actuator.kp, kv=actuator.kd)
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [lo, hi]
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        obj = mujoco.mjtObj.mjOBJ_XBODY  # the body frame; mjOBJ_BODY is the principal inertia frame
+        spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj, objname=self.robot.base)
+        spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=obj, objname=self.robot.base)
+        spec.add_sensor(type=mujoco.mjtSensor.mjSENS_SUBTREECOM, objtype=mujoco.mjtObj.mjOBJ_BODY, objname=self.robot.base)
+        for jname in self.joint_names:
+            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
+        for jname in self.joint_names:
+            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTVEL, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
+        try:
+            self.model = spec.compile()
+        except Exception as exc:
+            raise BackendError(f"{urdf}: MuJoCo could not compile the model: {exc}") from exc
+        self.dt = world.dt
+        self.world = world
+        self._nthread = threads or os.cpu_count() or 1
+        self._datas = [mujoco.MjData(self.model) for _ in range(self._nthread)]
+        self._data = mujoco.MjData(self.model)
+        self._pool = rollout.Rollout(nthread=self._nthread if self._nthread > 1 else 0)
+        self._spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self._initial_state = self._standing_state()
+
+    # -- set-up -------------------------------------------------------------
+    def _standing_state(self) -> np.ndarray:
+        """Zero joint angles, lifted as robots.rigid computes it for every engine (the lowest
+        collision corner 1 mm above the floor, plus the world's drop)."""
+        mj, m, d = self._mj, self.model, self._data
+        mj.mj_resetData(m, d)
+        lift = self._lift
+        if self.world.world == "3d":
+            d.qpos[2] += lift
+        elif self.world.world == "fixed":
+            m.body_pos[m.body(self.robot.base).id][2] += lift
+        else:
+            jz = self._vertical_slide()
+            d.qpos[m.jnt_qposadr[jz]] += lift
+        mj.mj_forward(m, d)
+        state = np.empty(mj.mj_stateSize(m, self._spec_state))
+        mj.mj_getState(m, d, state, self._spec_state)
+        return state
+
+    def _vertical_slide(self) -> int:
+        mj, m = self._mj, self.model
+        for j in range(m.njnt):
+            if m.jnt_type[j] == mj.mjtJoint.mjJNT_SLIDE and np.allclose(np.abs(m.jnt_axis[j]), [0, 0, 1]):
+                return j
+        raise BackendError("planar world: no vertical prismatic joint found in the URDF")
+
+    # -- read-back ----------------------------------------------------------
+    def model_info(self) -> ModelInfo:
+        m, mj = self.model, self._mj
+        masses, inertias = {}, {}
+        for b in range(1, m.nbody):
+            name = mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, b)
+            masses[name] = float(m.body_mass[b])
+            inertias[name] = tuple(sorted(float(v) for v in m.body_inertia[b]))
+        joints = []
+        for jname in self.joint_names:
+            j = m.joint(jname)
+            a = m.actuator(f"act_{jname}")
+            joints.append(JointInfo(jname, tuple(float(v) for v in j.axis), float(j.range[0]),
+                                    float(j.range[1]), float(a.forcerange[1])))
+        return ModelInfo(masses, inertias, tuple(joints))
+
+    # -- batch path ---------------------------------------------------------
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+        cmd = check_commands(commands, len(self.joint_names))
+        B, T, J = cmd.shape
+        control = np.concatenate([cmd, cmd[:, -1:, :]], axis=1)  # T+1 steps: sensors lag one step
+        state, sensors = self._pool.rollout(
+            self.model, self._datas, self._initial_state[None, :], control, nstep=T + 1,
+        )
+        time = state[:, :, 0]
+        reset = np.any(np.diff(time, axis=1) <= 0.0, axis=1)
+        finite = np.all(np.isfinite(sensors), axis=(1, 2))
+        diverged = reset | ~finite
+        reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
+                   for r, f in zip(reset, finite)]
+        links, quats = self._link_frames(state) if record_links else (None, None)
+        return Trajectory(
+            dt=self.dt,
+            base_pos=sensors[:, :, 0:3],
+            base_quat=sensors[:, :, 3:7],
+            com=sensors[:, :, 7:10],
+            joint_pos=sensors[:, :, 10:10 + J],
+            diverged=diverged,
+            reasons=reasons,
+            link_names=self.robot.subtree if record_links else (),
+            link_pos=links,
+            link_quat=quats,
+        )
+
+    def _link_frames(self, state: np.ndarray):
+        """Body frames at t = k dt: the initial state, then the state after each step."""
+        mj, m, d = self._mj, self.model, self._data
+        ids = [m.body(n).id for n in self.robot.subtree]
+        B, S, _ = state.shape
+        pos, quat = np.empty((B, S, len(ids), 3)), np.empty((B, S, len(ids), 4))
+        for b in range(B):
+            for k in range(S):
+                mj.mj_setState(m, d, self._initial_state if k == 0 else state[b, k - 1], self._spec_state)
+                mj.mj_kinematics(m, d)
+                pos[b, k], quat[b, k] = d.xpos[ids], d.xquat[ids]
+        return pos, quat
+
+    def bare_rollout(self, commands: np.ndarray) -> None:
+        """The engine alone: one mujoco.rollout of the same model and controls, no read-out
+        processing. The speed baseline of ``gaitbench bench``."""
+        self._pool.rollout(self.model, self._datas, self._initial_state[None, :], commands,
+                           nstep=commands.shape[1])
+
+    # -- stepping path ------------------------------------------------------
+    def _observe(self) -> Observation:
+        s, J = self._data.sensordata, len(self.joint_names)
+        return Observation(self._data.time, s[0:3].copy(), s[3:7].copy(), s[7:10].copy(),
+                           s[10:10 + J].copy(), s[10 + J:10 + 2 * J].copy())
+
+    def reset(self) -> Observation:
+        mj = self._mj
+        mj.mj_setState(self.model, self._data, self._initial_state, self._spec_state)
+        mj.mj_forward(self.model, self._data)
+        return self._observe()
+
+    def step(self, command: np.ndarray) -> Observation:
+        self._data.ctrl[:] = command
+        self._mj.mj_step(self.model, self._data)
+        self._mj.mj_forward(self.model, self._data)
+        return self._observe()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None

@@ -1,0 +1,197 @@
+"""ODE adapter: the harness's URDF model handed to a C shim that runs whole episodes.
+
+- ODE 0.16 (Debian's libode, double precision), compiled into ``backends/ode/_shim``
+  by the package's own build (setup.py, pkg-config). Called through ctypes once per
+  population: the batch of episodes runs in C.
+- Stepper: ``dWorldStep`` (the direct, deterministic solver). QuickStep is not offered:
+  it shuffles constraints with ODE's global random generator and is known to be
+  unreliable for legged robots on the ground.
+- Actuators: hinge velocity motors (``dParamVel``, ``dParamFMax`` = effort); the spring
+  commands dParamVel = (kp / kd) (q* - q) each step, a hard servo whose error decays
+  with time constant kd / kp.
+- Contacts: floor plane, ``dContactApprox1`` friction pyramid with mu = friction,
+  restitution 0, world ERP 0.2 and CFM 1e-6, robot geoms against the floor only.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+from pathlib import Path
+
+import numpy as np
+
+from ..base import ActuatorSpec, BackendUnavailable, JointInfo, ModelInfo, Observation, Trajectory, WorldSpec
+from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix
+from ..parallel import ParallelRollout
+
+HERE = Path(__file__).resolve().parent
+INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
+           "(pip install -e . builds backends/ode/_shim)")
+
+FUDGE = 0.0  # dParamFudgeFactor: ODE's default 1 makes a joint resting on a stop jump (see README)
+D = ctypes.POINTER(ctypes.c_double)
+I = ctypes.POINTER(ctypes.c_int)
+
+
+class _Model(ctypes.Structure):
+    _fields_ = [
+        ("nbody", ctypes.c_int), ("ngeom", ctypes.c_int), ("njoint", ctypes.c_int), ("nmotor", ctypes.c_int),
+        ("body_mass", D), ("body_inertia", D), ("body_pos", D), ("body_quat", D), ("body_com_weight", D),
+        ("geom_body", I), ("geom_size", D), ("geom_pos", D), ("geom_quat", D),
+        ("joint_type", I), ("joint_parent", I), ("joint_child", I), ("joint_anchor", D), ("joint_axis", D),
+        ("joint_lower", D), ("joint_upper", D), ("joint_effort", D), ("joint_limited", I), ("joint_motor", I),
+        ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
+        ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("gravity", ctypes.c_double * 3),
+        ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
+        ("bare", ctypes.c_int),
+    ]
+
+
+_LIB = None
+
+
+def _lib():
+    global _LIB
+    if _LIB is None:
+        found = glob.glob(str(HERE / "_shim*.so"))
+        if not found:
+            raise BackendUnavailable(INSTALL)
+        try:
+            lib = ctypes.CDLL(found[0])
+        except OSError as exc:
+            raise BackendUnavailable(f"{INSTALL} ({exc})") from None
+        lib.gb_init.restype = ctypes.c_int
+        lib.gb_version.restype = ctypes.c_char_p
+        lib.gb_rollout.restype = ctypes.c_int
+        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D]
+        lib.gb_begin.restype = ctypes.c_void_p
+        lib.gb_begin.argtypes = [ctypes.POINTER(_Model)]
+        lib.gb_read.restype = ctypes.c_int
+        lib.gb_read.argtypes = [ctypes.c_void_p, D, D, D, D, D, D, D]
+        lib.gb_step.restype = None
+        lib.gb_step.argtypes = [ctypes.c_void_p, D, D]
+        lib.gb_end.restype = None
+        lib.gb_end.argtypes = [ctypes.c_void_p]
+        if lib.gb_init() != 1:
+            raise BackendUnavailable("libode is not built with double precision (need dDOUBLE)")
+        _LIB = lib
+    return _LIB
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(I if a.dtype == np.int32 else D)
+
+
+class OdeBackend:
+    name = "ode"
+    install_hint = "apt-get install -y libode-dev; pip install -e ."
+
+    def version(self) -> str:
+        return _lib().gb_version().decode()
+
+    def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
+        return ParallelRollout.load(self.name, OdeSimulation, urdf, world, actuator, threads)
+
+
+class OdeSimulation:
+    def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
+        self._lib = _lib()
+        self.robot, self.rigid = load_robot(urdf, world)
+        self.joint_names = self.robot.actuated
+        self.dt, self.world, self.actuator = world.dt, world, actuator
+        r = self.rigid
+        self._keep = []
+        m = _Model()
+        m.nbody, m.ngeom, m.njoint, m.nmotor = len(r.body_mass), len(r.geom_body), len(r.joint_type), len(
+            self.joint_names)
+        arrays = {"body_quat": quat_from_matrices(r.body_rot), "geom_quat": quat_from_matrices(r.geom_rot)}
+        for name in ("body_mass", "body_inertia", "body_pos", "body_quat", "body_com_weight", "geom_body",
+                     "geom_size", "geom_pos", "geom_quat", "joint_type", "joint_parent", "joint_child",
+                     "joint_anchor", "joint_axis", "joint_lower", "joint_upper", "joint_effort", "joint_limited",
+                     "joint_motor"):
+            a = np.ascontiguousarray(arrays[name] if name in arrays else getattr(r, name))
+            self._keep.append(a)
+            setattr(m, name, _ptr(a))
+        m.base_body = r.base_body
+        m.dt, m.friction, m.kp, m.kd = world.dt, world.friction, actuator.kp, actuator.kd
+        m.gravity[:] = list(world.gravity_vector())
+        m.model = 0 if actuator.model == "velocity" else 1
+        m.fudge = FUDGE
+        m.weld_base = 1 if world.world == "fixed" else 0
+        self._model = m
+
+    def model_info(self) -> ModelInfo:
+        r = self.rigid
+        masses = {n: float(m) for n, m in zip(r.body_names, r.body_mass)}
+        inertias = {n: tuple(sorted(np.linalg.eigvalsh(I))) for n, I in zip(r.body_names, r.body_inertia)}
+        joints = []
+        for k, name in enumerate(self.joint_names):
+            j = r.joint_names.index(name)
+            joints.append(JointInfo(name, tuple(float(v) for v in r.joint_axis[j]), float(r.joint_lower[j]),
+                                    float(r.joint_upper[j]), float(r.joint_effort[j])))
+        return ModelInfo(masses, inertias, tuple(joints))
+
+    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+        cmd = check_commands(commands, len(self.joint_names))
+        B, T, J = cmd.shape
+        pos = np.empty((B, T + 1, 3))
+        quat = np.empty((B, T + 1, 4))
+        com = np.empty((B, T + 1, 3))
+        q = np.empty((B, T + 1, J))
+        status = np.zeros(B, dtype=np.int32)
+        nb = len(self.rigid.body_mass)
+        bpos = np.empty((B, T + 1, nb, 3)) if record_links else None
+        bquat = np.empty((B, T + 1, nb, 4)) if record_links else None
+        rc = self._lib.gb_rollout(ctypes.byref(self._model), B, T, _ptr(cmd), _ptr(pos), _ptr(quat), _ptr(com),
+                                  _ptr(q), _ptr(status), None if bpos is None else _ptr(bpos),
+                                  None if bquat is None else _ptr(bquat))
+        if rc != 0:
+            raise RuntimeError(f"ODE shim failed with code {rc}")
+        diverged = status != 0
+        links = lquat = None
+        if record_links:  # link frame = body (COM) frame moved back by the inertial offset
+            idx = [self.rigid.body_names.index(n) for n in self.robot.subtree]
+            R = quat_to_matrix(bquat[:, :, idx])
+            links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
+            lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
+        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
+                          self.robot.subtree if record_links else (), links, lquat)
+
+    def bare_rollout(self, commands: np.ndarray) -> None:
+        """The shim stepping the same episodes, reading joint angles only (speed baseline)."""
+        self._model.bare = 1
+        try:
+            self.rollout(commands)
+        finally:
+            self._model.bare = 0
+
+    # -- stepping path: the same C episode, one gb_step per call ------------
+    def _observe(self) -> Observation:
+        J = len(self.joint_names)
+        pos, quat, com, q, qd = np.empty(3), np.empty(4), np.empty(3), np.empty(J), np.empty(J)
+        self._lib.gb_read(self._episode, _ptr(pos), _ptr(quat), _ptr(com), _ptr(q), _ptr(qd), None, None)
+        self._q = q
+        return Observation(self._t * self.dt, pos, quat, com, q.copy(), qd)
+
+    def reset(self) -> Observation:
+        self._end_episode()
+        self._episode = self._lib.gb_begin(ctypes.byref(self._model))
+        if not self._episode:
+            raise RuntimeError("ODE shim could not start an episode")
+        self._t = 0
+        return self._observe()
+
+    def step(self, command) -> Observation:
+        cmd = np.ascontiguousarray(command, dtype=np.float64)
+        self._lib.gb_step(self._episode, _ptr(cmd), _ptr(self._q))
+        self._t += 1
+        return self._observe()
+
+    def _end_episode(self) -> None:
+        if getattr(self, "_episode", None):
+            self._lib.gb_end(self._episode)
+        self._episode = None
+
+    def close(self) -> None:
+        self._end_episode()
+        self._keep = []

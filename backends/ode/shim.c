@@ -1,0 +1,281 @@
+/*
+ * gaitbench ODE shim: one call rolls out a batch of whole episodes in C.
+ *
+ * The shim owns no robot knowledge: the harness parses the URDF and hands over
+ * bodies (mass, inertia, initial pose of the centre of mass), box geoms, joints
+ * (hinge, slider or fixed; parent -1 is the world) and per-step joint commands.
+ * Each episode builds a fresh world, so episodes are independent; dWorldStep (the
+ * direct solver, no random constraint order) makes them reproducible.
+ *
+ * Actuators (both hard velocity motors with a torque cap = the joint's effort):
+ *   model 0 "velocity": dParamVel = command (rad/s).
+ *   model 1 "spring":   dParamVel = (kp / kd) * (command - q), command a target angle.
+ * Contacts: robot geoms against the floor plane z = 0 only (no self-collision),
+ * Coulomb friction mu, restitution 0.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <ode/ode.h>
+
+#define GB_MAX_CONTACTS 8
+
+typedef struct {
+    int nbody, ngeom, njoint, nmotor;
+    const double *body_mass;    /* nbody */
+    const double *body_inertia; /* nbody x 9, about the COM, body frame */
+    const double *body_pos;     /* nbody x 3, COM in the world at t = 0 */
+    const double *body_quat;    /* nbody x 4 (w, x, y, z) */
+    const double *body_com_weight; /* nbody: mass counted in the robot's centre of mass */
+    const int *geom_body;       /* ngeom */
+    const double *geom_size;    /* ngeom x 3, box full sizes */
+    const double *geom_pos;     /* ngeom x 3, offset from the body COM, body frame */
+    const double *geom_quat;    /* ngeom x 4 */
+    const int *joint_type;      /* njoint: 0 hinge, 1 slider, 2 fixed */
+    const int *joint_parent;    /* -1 = world */
+    const int *joint_child;
+    const double *joint_anchor; /* njoint x 3, world */
+    const double *joint_axis;   /* njoint x 3, world */
+    const double *joint_lower, *joint_upper, *joint_effort;
+    const int *joint_limited;
+    const int *joint_motor;     /* motor index or -1 */
+    int base_body;
+    double dt, friction, kp, kd;
+    double gravity[3];
+    int model;   /* 0 velocity, 1 spring */
+    double fudge; /* dParamFudgeFactor of the hinges */
+    int weld_base; /* 1: the base body is fixed to the world where it starts */
+    int bare;      /* 1: read joint angles only (the speed baseline of the benchmark) */
+} gb_model;
+
+typedef struct {
+    dWorldID world;
+    dSpaceID space;
+    dJointGroupID contacts;
+    dGeomID floor;
+    double mu;
+} gb_ctx;
+
+static int gb_initialised = 0;
+
+int gb_init(void) {
+    if (!gb_initialised) {
+        if (!dInitODE2(0)) return -1;
+        dAllocateODEDataForThread(dAllocateMaskAll);
+        gb_initialised = 1;
+    }
+    return dCheckConfiguration("ODE_double_precision") ? 1 : 0;
+}
+
+#ifndef GB_ODE_VERSION
+#define GB_ODE_VERSION "unknown"
+#endif
+
+/* The libode version seen by pkg-config at build time. */
+const char *gb_version(void) { return GB_ODE_VERSION; }
+
+static void near_callback(void *data, dGeomID a, dGeomID b) {
+    gb_ctx *ctx = (gb_ctx *)data;
+    if (a != ctx->floor && b != ctx->floor) return; /* no self-collision */
+    dContact contact[GB_MAX_CONTACTS];
+    int n = dCollide(a, b, GB_MAX_CONTACTS, &contact[0].geom, sizeof(dContact));
+    dBodyID ba = dGeomGetBody(a), bb = dGeomGetBody(b);
+    for (int i = 0; i < n; i++) {
+        contact[i].surface.mode = dContactApprox1;
+        contact[i].surface.mu = ctx->mu;
+        contact[i].surface.bounce = 0.0;
+        dJointID c = dJointCreateContact(ctx->world, ctx->contacts, &contact[i]);
+        dJointAttach(c, ba, bb);
+    }
+}
+
+static double joint_value(dJointID j, int type) {
+    if (type == 0) return dJointGetHingeAngle(j);
+    if (type == 1) return dJointGetSliderPosition(j);
+    return 0.0;
+}
+
+static double joint_rate(dJointID j, int type) {
+    if (type == 0) return dJointGetHingeAngleRate(j);
+    if (type == 1) return dJointGetSliderPositionRate(j);
+    return 0.0;
+}
+
+/* One episode: a world built from the model, stepped by gb_step, freed by gb_end. */
+typedef struct {
+    const gb_model *m;
+    gb_ctx ctx;
+    dBodyID bodies[256];
+    dJointID joints[256];
+    int motor_joint[64];
+    double total_w;
+} gb_episode;
+
+gb_episode *gb_begin(const gb_model *m) {
+    if (!gb_initialised && gb_init() < 0) return NULL;
+    if (m->nmotor > 64 || m->nbody > 256 || m->njoint > 256) return NULL;
+    gb_episode *e = (gb_episode *)calloc(1, sizeof(gb_episode));
+    if (!e) return NULL;
+    e->m = m;
+    for (int j = 0; j < m->njoint; j++)
+        if (m->joint_motor[j] >= 0) e->motor_joint[m->joint_motor[j]] = j;
+    for (int i = 0; i < m->nbody; i++) e->total_w += m->body_com_weight[i];
+    gb_ctx *ctx = &e->ctx;
+    ctx->world = dWorldCreate();
+    ctx->space = dHashSpaceCreate(0);
+    ctx->contacts = dJointGroupCreate(0);
+    ctx->mu = m->friction;
+    dWorldSetGravity(ctx->world, m->gravity[0], m->gravity[1], m->gravity[2]);
+    dWorldSetERP(ctx->world, 0.2);
+    dWorldSetCFM(ctx->world, 1e-6);
+    ctx->floor = dCreatePlane(ctx->space, 0, 0, 1, 0);
+    for (int i = 0; i < m->nbody; i++) {
+        dBodyID body = dBodyCreate(ctx->world);
+        const double *I = m->body_inertia + 9 * i;
+        dMass mass;
+        dMassSetZero(&mass);
+        dMassSetParameters(&mass, m->body_mass[i], 0, 0, 0, I[0], I[4], I[8], I[1], I[2], I[5]);
+        dBodySetMass(body, &mass);
+        dBodySetPosition(body, m->body_pos[3 * i], m->body_pos[3 * i + 1], m->body_pos[3 * i + 2]);
+        dQuaternion q = {m->body_quat[4 * i], m->body_quat[4 * i + 1], m->body_quat[4 * i + 2],
+                         m->body_quat[4 * i + 3]};
+        dBodySetQuaternion(body, q);
+        dBodySetAutoDisableFlag(body, 0);
+        e->bodies[i] = body;
+    }
+    for (int g = 0; g < m->ngeom; g++) {
+        const double *sz = m->geom_size + 3 * g;
+        dGeomID geom = dCreateBox(ctx->space, sz[0], sz[1], sz[2]);
+        dGeomSetBody(geom, e->bodies[m->geom_body[g]]);
+        dGeomSetOffsetPosition(geom, m->geom_pos[3 * g], m->geom_pos[3 * g + 1], m->geom_pos[3 * g + 2]);
+        dQuaternion q = {m->geom_quat[4 * g], m->geom_quat[4 * g + 1], m->geom_quat[4 * g + 2],
+                         m->geom_quat[4 * g + 3]};
+        dGeomSetOffsetQuaternion(geom, q);
+    }
+    for (int j = 0; j < m->njoint; j++) {
+        int type = m->joint_type[j];
+        dJointID jt;
+        if (type == 0) jt = dJointCreateHinge(ctx->world, 0);
+        else if (type == 1) jt = dJointCreateSlider(ctx->world, 0);
+        else jt = dJointCreateFixed(ctx->world, 0);
+        dBodyID parent = m->joint_parent[j] >= 0 ? e->bodies[m->joint_parent[j]] : 0;
+        /* (child, parent): ODE measures body1 relative to body2, the URDF's sign. */
+        dJointAttach(jt, e->bodies[m->joint_child[j]], parent);
+        const double *a = m->joint_anchor + 3 * j, *ax = m->joint_axis + 3 * j;
+        if (type == 0) {
+            dJointSetHingeAnchor(jt, a[0], a[1], a[2]);
+            dJointSetHingeAxis(jt, ax[0], ax[1], ax[2]);
+        } else if (type == 1) {
+            dJointSetSliderAxis(jt, ax[0], ax[1], ax[2]);
+        } else {
+            dJointSetFixed(jt);
+        }
+        if (type == 0) {
+            if (m->joint_limited[j]) {
+                dJointSetHingeParam(jt, dParamLoStop, m->joint_lower[j]);
+                dJointSetHingeParam(jt, dParamHiStop, m->joint_upper[j]);
+            }
+            dJointSetHingeParam(jt, dParamFMax, m->joint_motor[j] >= 0 ? m->joint_effort[j] : 0.0);
+            /* At a stop, a motor driving away from it gets too much force for one step
+               (ODE manual, dParamFudgeFactor): scale that excess away. */
+            dJointSetHingeParam(jt, dParamFudgeFactor, m->fudge);
+        } else if (type == 1 && m->joint_limited[j]) {
+            dJointSetSliderParam(jt, dParamLoStop, m->joint_lower[j]);
+            dJointSetSliderParam(jt, dParamHiStop, m->joint_upper[j]);
+        }
+        e->joints[j] = jt;
+    }
+    if (m->weld_base) {
+        dJointID weld = dJointCreateFixed(ctx->world, 0);
+        dJointAttach(weld, e->bodies[m->base_body], 0);
+        dJointSetFixed(weld);
+    }
+    return e;
+}
+
+/* Read the state at the current time; any output may be NULL. Returns 1 if the base is finite
+ * and within 1e6 m, else 0. */
+int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *com, double *joint_pos,
+            double *joint_vel, double *body_pos, double *body_quat) {
+    const gb_model *m = e->m;
+    const dReal *p = dBodyGetPosition(e->bodies[m->base_body]), *q = dBodyGetQuaternion(e->bodies[m->base_body]);
+    int finite = 1;
+    for (int k = 0; k < 3; k++) if (!isfinite(p[k]) || fabs(p[k]) > 1e6) finite = 0;
+    if (base_pos) for (int k = 0; k < 3; k++) base_pos[k] = p[k];
+    if (base_quat) for (int k = 0; k < 4; k++) base_quat[k] = q[k];
+    if (com) {
+        com[0] = com[1] = com[2] = 0.0;
+        for (int i = 0; i < m->nbody && !m->bare; i++) {
+            const dReal *bp = dBodyGetPosition(e->bodies[i]);
+            for (int k = 0; k < 3; k++) com[k] += m->body_com_weight[i] * bp[k] / e->total_w;
+        }
+    }
+    for (int k = 0; k < m->nmotor; k++) {
+        int j = e->motor_joint[k];
+        if (joint_pos) joint_pos[k] = joint_value(e->joints[j], m->joint_type[j]);
+        if (joint_vel) joint_vel[k] = joint_rate(e->joints[j], m->joint_type[j]);
+    }
+    if (body_pos && body_quat)
+        for (int i = 0; i < m->nbody; i++) {
+            const dReal *bp = dBodyGetPosition(e->bodies[i]), *bq = dBodyGetQuaternion(e->bodies[i]);
+            for (int k = 0; k < 3; k++) body_pos[i * 3 + k] = bp[k];
+            for (int k = 0; k < 4; k++) body_quat[i * 4 + k] = bq[k];
+        }
+    return finite;
+}
+
+/* Actuate with one command (joint_pos: the angles read at this time, for the spring) and advance. */
+void gb_step(gb_episode *e, const double *command, const double *joint_pos) {
+    const gb_model *m = e->m;
+    for (int k = 0; k < m->nmotor; k++) {
+        double v = command[k];
+        if (m->model == 1) v = (m->kp / m->kd) * (command[k] - joint_pos[k]);
+        dJointSetHingeParam(e->joints[e->motor_joint[k]], dParamVel, v);
+    }
+    dSpaceCollide(e->ctx.space, &e->ctx, near_callback);
+    dWorldStep(e->ctx.world, m->dt);
+    dJointGroupEmpty(e->ctx.contacts);
+}
+
+void gb_end(gb_episode *e) {
+    if (!e) return;
+    dJointGroupDestroy(e->ctx.contacts);
+    dSpaceDestroy(e->ctx.space);
+    dWorldDestroy(e->ctx.world);
+    free(e);
+}
+
+/* A batch of whole episodes. Returns 0; status[b] = 0 ok, 1 non-finite or absurd state (the
+ * rest of that episode is NaN). body_pos (B x (T+1) x nbody x 3) and body_quat (... x 4) are
+ * filled when not NULL. */
+int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
+               double *base_pos, double *base_quat, double *com, double *joint_pos, int *status,
+               double *body_pos, double *body_quat) {
+    int J = m->nmotor;
+    for (int b = 0; b < batch; b++) {
+        gb_episode *e = gb_begin(m);
+        if (!e) return -1;
+        int ok = 1;
+        for (int t = 0; t <= steps; t++) {
+            size_t o = (size_t)b * (steps + 1) + t;
+            double *jp = joint_pos + o * J;
+            ok = gb_read(e, base_pos + o * 3, base_quat + o * 4, com + o * 3, jp, NULL,
+                         body_pos ? body_pos + o * m->nbody * 3 : NULL,
+                         body_quat ? body_quat + o * m->nbody * 4 : NULL);
+            if (!ok) { /* fill the rest with NaN: the harness reads it as diverged */
+                for (int r = t; r <= steps; r++) {
+                    size_t w = (size_t)b * (steps + 1) + r;
+                    for (int k = 0; k < 3; k++) base_pos[w * 3 + k] = com[w * 3 + k] = NAN;
+                    for (int k = 0; k < 4; k++) base_quat[w * 4 + k] = NAN;
+                    for (int k = 0; k < J; k++) joint_pos[w * J + k] = NAN;
+                }
+                break;
+            }
+            if (t == steps) break;
+            gb_step(e, commands + ((size_t)b * steps + t) * J, jp);
+        }
+        status[b] = ok ? 0 : 1;
+        gb_end(e);
+    }
+    return 0;
+}

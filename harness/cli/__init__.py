@@ -1,0 +1,34 @@
+"""gaitbench: the command line. Every subcommand has --help; --json prints machine output.
+
+A command parses its options, calls a study (``harness.studies``) or a run
+(``harness.run``), and prints; it does no work of its own. Errors a user can fix (bad
+input, unknown or missing engine, out-of-range parameters) print one line naming the
+file, field or option and exit with 2. One module per command group:
+``run`` (evolve, resume, runs, eval), ``engines`` (backends, check-urdf, conformance,
+bench), ``studies`` (census, phase, gait, coef-sweep, report), ``experiments``.
+"""
+from __future__ import annotations
+
+import click
+
+from .common import USER_ERRORS, fail
+
+
+class _Group(click.Group):
+    """Turns the user-fixable errors of any subcommand into one line and exit status 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except USER_ERRORS as exc:
+            fail(str(exc))
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+def main():
+    """Evolve CTRNN gaits for a URDF biped and compare them across physics engines."""
+
+
+from . import engines, experiments, run, studies  # noqa: E402  (each registers its commands on main)
+
+__all__ = ["main", "engines", "experiments", "run", "studies"]

@@ -1,0 +1,85 @@
+"""What the commands share: the error policy, output, option sets, and argument checks."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import click
+
+import backends
+from backends.base import BackendError
+from robots.model import UrdfError
+
+from ..core import genome as genome_mod
+from ..core.config import ConfigError, EvalConfig, from_dict
+from ..core.genome import GenomeError
+from ..run.store import DEFAULT_DB, StoreError
+
+USER_ERRORS = (BackendError, ConfigError, GenomeError, StoreError, UrdfError)
+
+
+def fail(message: str) -> None:
+    click.echo(f"gaitbench: error: {message}", err=True)
+    sys.exit(2)
+
+
+def emit(obj, as_json: bool, text: str) -> None:
+    click.echo(json.dumps(obj, indent=2, default=jsonable) if as_json else text)
+
+
+def jsonable(x):
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    if dataclasses.is_dataclass(x):
+        return dataclasses.asdict(x)
+    raise TypeError(f"not serialisable: {type(x).__name__}")
+
+
+def load_genome(path: Path):
+    """A genome file and the evaluation configuration stored in it (the defaults if none)."""
+    g = genome_mod.load(path)
+    try:
+        return g, (from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig())
+    except (ConfigError, BackendError, TypeError) as exc:
+        raise GenomeError(f"{path}: evaluation: {exc}") from None
+
+
+def check_backend(name: str, allow_all: bool = False) -> list:
+    """The engines a --backend value names ('all' = every known engine, where allowed)."""
+    if allow_all and name == "all":
+        return list(backends.known())
+    if name not in backends.known():
+        extra = " (or all)" if allow_all else ""
+        raise BackendError(f"unknown backend {name!r}; known: {', '.join(backends.known())}{extra}")
+    return [name]
+
+
+def db_option(help_text: str | None = "The result is stored here (for reports).", **kw):
+    return click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB,
+                        show_default=True, help=help_text, **kw)
+
+
+def out_option(help_text: str | None = None):
+    return click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+                        show_default=True, help=help_text)
+
+
+def eval_options(f):
+    f = click.option("--robot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+                     help="Any URDF that passes check-urdf (default: the paper's biped).")(f)
+    f = click.option("--world", type=click.Choice(["planar", "3d"]), default=None,
+                     help="Sagittal-plane (planar) or floating-base (3d) robot.")(f)
+    f = click.option("--actuator", type=click.Choice(["spring", "velocity"]), default=None,
+                     help="Joint actuator model (README: Actuators).")(f)
+    f = click.option("--slope", type=float, default=None, help="Ground slope in degrees, uphill along +x.")(f)
+    return f
+
+
+def eval_config(base: EvalConfig, robot, world, actuator, slope) -> EvalConfig:
+    w = base.world
+    w = dataclasses.replace(w, world=world or w.world, slope_deg=w.slope_deg if slope is None else slope)
+    a = base.actuator if actuator is None else dataclasses.replace(base.actuator, model=actuator)
+    r = base.robot if robot is None else str(robot)
+    return dataclasses.replace(base, robot=r, world=w, actuator=a)

@@ -1,0 +1,81 @@
+"""Commands about the engines and the robot: backends, check-urdf, conformance, bench."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+import backends
+from robots import model as robot_model
+
+from ..run.store import Store
+from ..studies import bench, conformance
+from . import main
+from .common import check_backend, db_option, emit
+
+
+@main.command("backends")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON list.")
+def backends_cmd(as_json):
+    """List each engine, whether it is available here, and its version."""
+    rows = backends.available()
+    lines = [f"{r['name']:<8} {'yes' if r['available'] else 'no ':<4} {r['version'] or r.get('hint', '')}"
+             for r in rows]
+    emit(rows, as_json, "engine   ok   version\n" + "\n".join(lines))
+
+
+@main.command("check-urdf")
+@click.argument("urdf", type=click.Path(path_type=Path))
+def check_urdf(urdf):
+    """Validate a URDF: one line per problem (file, element, attribute); exit 1 if any.
+    What passes loads on every engine (the engines read the file through the same reader)."""
+    problems = robot_model.check(urdf)
+    if problems:
+        for p in problems:
+            click.echo(p, err=True)
+        sys.exit(1)
+    robot = robot_model.read(urdf)
+    click.echo(f"{urdf}: ok; root '{robot.root}', base '{robot.base}'; motor order (one neuron each): "
+               f"{', '.join(robot.actuated)}")
+
+
+@main.command("conformance")
+@click.option("--backend", default="all", show_default=True, help="An engine, or all.")
+@click.option("--robot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="A floating-base URDF (default: the paper's biped).")
+@db_option()
+@click.option("--json", "as_json", is_flag=True)
+def conformance_cmd(backend, robot, db, as_json):
+    """Cross-engine checks (import parity, free fall, hanging open loop, limits, standing,
+    determinism); exit status 1 when any check fails."""
+    engines = check_backend(backend, allow_all=True)
+    if robot is not None:
+        robot_model.read(robot)  # a bad robot is one clear error before the store is opened
+    with Store(db) as store:
+        rows = conformance.run(engines, robot, store)
+    width = max(len(r["name"]) for r in rows)
+    text = "\n".join(f"{r['name']:<{width}}  {r['backends']:<14} {r['value']:>10.3g}  <= {r['limit']:<8.3g} "
+                     f"{'ok' if r['passed'] else 'FAIL'}" for r in rows)
+    emit({"checks": rows}, as_json, text)
+    if not all(r["passed"] for r in rows):
+        sys.exit(1)
+
+
+@main.command("bench")
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--population", type=int, default=100, show_default=True)
+@click.option("--repeats", type=int, default=5, show_default=True)
+@click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@db_option()
+@click.option("--json", "as_json", is_flag=True)
+def bench_cmd(backend, population, repeats, threads, db, as_json):
+    """Population evaluation speed as a ratio to the bare engine, measured in the same run."""
+    names = check_backend(backend, allow_all=True)
+    with Store(db) as store:
+        rows = bench.run(names, population, repeats, store, threads=threads)
+    head = (f"population {population} x {rows[0]['steps']} physics steps, median of {repeats}\n"
+            f"{'engine':<8}{'version':<10}{'bare steps/s':>14}{'eval steps/s':>14}{'ratio':>7}{'pop/s':>8}")
+    lines = [f"{r['backend']:<8}{r['engine_version']:<10}{r['bare_steps_per_s']:>14.0f}"
+             f"{r['evaluation_steps_per_s']:>14.0f}{r['ratio']:>7.2f}{r['populations_per_s']:>8.3f}" for r in rows]
+    emit(rows if backend == "all" else rows[0], as_json, "\n".join([head, *lines]))

@@ -1,0 +1,120 @@
+"""Commands that run and keep evolutions: evolve, resume, runs, eval."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..core.config import EvalConfig, GAConfig, RunConfig
+from ..core.evaluate import Evaluator
+from ..core.genome import STRATEGIES
+from ..run import evolve as evolve_mod
+from ..run.store import Store, StoreError
+from ..studies import gait
+from . import main
+from .common import check_backend, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
+
+
+@main.command()
+@click.option("--backend", default="mujoco", show_default=True, help="Physics engine.")
+@click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
+@eval_options
+@click.option("--generations", type=int, default=GAConfig.generations, show_default=True)
+@click.option("--population", type=int, default=GAConfig.population, show_default=True)
+@click.option("--seed", type=int, default=RunConfig.seed, show_default=True)
+@click.option("--coef", type=float, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
+@click.option("--mutation-probability", type=float, default=GAConfig.mutation_probability, show_default=True)
+@db_option(None)
+@out_option("Folder for champion genome files.")
+@click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option("--report/--no-report", default=True, show_default=True,
+              help="Afterwards: record the champion's gait and write OUT/report.html from the store.")
+def evolve(backend, strategy, robot, world, actuator, slope, generations, population, seed, coef,
+           mutation_probability, db, out, threads, as_json, quiet, report):
+    """Run the paper's GA on one engine; store every generation; write the champion."""
+    check_backend(backend)
+    ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
+                  mutation_probability=mutation_probability)
+    cfg = RunConfig(backend=backend, seed=seed, ga=ga, eval=eval_config(EvalConfig(), robot, world, actuator, slope))
+    with Store(db) as store:
+        try:
+            summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads)
+        except KeyboardInterrupt:
+            fail(f"interrupted; finished generations are in {db}: resume with 'gaitbench runs --db {db}' "
+                 "and 'gaitbench resume RUN_ID'")
+        if report:
+            from reports.render import write
+
+            from ..run.records import load_study
+
+            champion, _ = load_genome(Path(summary.champion))
+            gait.run(champion, summary.champion, [cfg.backend], cfg.eval, "flat", store)
+            summary.report = str(write(load_study(store.path), Path(out) / "report.html"))
+    text = summary_text(summary) + (f"\nreport: {Path(summary.report).resolve()}" if report else "")
+    emit(summary.to_json(), as_json, text)
+
+
+def summary_text(s) -> str:
+    c = s.champion_scores
+    verdict = "WALKER" if c["walker"] else "not a walker"
+    return (f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): "
+            f"best fitness {s.best_fitness:.3f} in {len(s.history)} generations, {s.seconds:.1f} s, "
+            f"{s.evaluations_per_second:.0f} evaluations/s\n"
+            f"champion: {c['distance']:.2f} m, fell={c['fell']}, hip sign changes {c['hip_sign_changes']}, "
+            f"halves {c['half_distances'][0]:.2f}/{c['half_distances'][1]:.2f} m, "
+            f"height error {c['height_error']:.3f} m -> {verdict}\n"
+            f"results: {Path(s.db).resolve()}\nchampion: {Path(s.champion).resolve()}")
+
+
+@main.command()
+@click.argument("run_id", type=int)
+@db_option(None)
+@out_option()
+@click.option("--json", "as_json", is_flag=True)
+@click.option("--quiet", is_flag=True)
+def resume(run_id, db, out, as_json, quiet):
+    """Continue an interrupted run from its last finished generation."""
+    with Store(db) as store:
+        summary = evolve_mod.resume(store, run_id, out, progress=not quiet and not as_json)
+    emit(summary.to_json(), as_json, summary_text(summary))
+
+
+@main.command()
+@db_option(None)
+@click.option("--json", "as_json", is_flag=True)
+def runs(db, as_json):
+    """List the runs in the store."""
+    if not Path(db).exists():
+        raise StoreError(f"{db}: no such store")
+    with Store(db) as store:
+        rows = store.runs()
+    lines = [f"{r['id']:>4} {r['status']:<9} {r['backend']:<7} {r['strategy']:<16} {r['world']:<7} "
+             f"seed {r['seed']:<5} gens {r['generations']:<5} best {r['best'] if r['best'] is None else round(r['best'], 3)}"
+             for r in rows]
+    emit(rows, as_json, "\n".join(lines) or "no runs")
+
+
+@main.command("eval")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@eval_options
+@click.option("--json", "as_json", is_flag=True, help="One object; a list of them with --backend all.")
+def eval_cmd(genome_file, backend, robot, world, actuator, slope, as_json):
+    """Walk a saved genome with the evaluation settings stored in it (options override them)."""
+    engines = check_backend(backend, allow_all=True)
+    g, base = load_genome(genome_file)
+    if world is None and not g.evaluation:
+        world = g.world
+    cfg = eval_config(base, robot, world, actuator, slope)
+    results = []
+    for name in engines:
+        with Evaluator(name, cfg) as ev:
+            row = ev.evaluate_genome(g).scores.row(0)
+            results.append({"backend": name, "engine_version": ev.version(), "genome": str(genome_file),
+                            "world": cfg.world.world, **row})
+    text = "\n".join(f"{r['backend']:<7} {r['engine_version']:<12} fitness {r['fitness']:7.3f}  distance "
+                     f"{r['distance']:6.3f} m  fell={r['fell']!s:<5} diverged={r['diverged']!s:<5} "
+                     f"walker={r['walker']}" for r in results)
+    emit(results if backend == "all" else results[0], as_json, text)

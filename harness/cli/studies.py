@@ -1,0 +1,129 @@
+"""Commands for the single studies: census, phase (Fig. 1), gait (Fig. 3), coef-sweep, report."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..core import genome as genome_mod
+from ..core.genome import GenomeError
+from ..run.store import Store
+from ..studies import census, gait, phase, rhythm
+from . import main
+from .common import check_backend, db_option, emit, eval_config, load_genome
+
+
+@main.command("census")
+@click.option("--mode", type=click.Choice(census.MODES), default="center-crossing", show_default=True)
+@click.option("--n", "n", type=click.IntRange(1, 10**7), default=10000, show_default=True, help="Circuits.")
+@click.option("--neurons", type=click.IntRange(1, 64), default=5, show_default=True)
+@click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True, help="Eq. 3 (adaptive).")
+@click.option("--seed", type=int, default=1, show_default=True)
+@db_option(None)
+@click.option("--json", "as_json", is_flag=True)
+def census_cmd(mode, n, neurons, coef, seed, db, as_json):
+    """Oscillation census of random circuits (Beer's protocol; reference [3]: 26.6 % of
+    center-crossing and 1.2 % of random 5-neuron circuits oscillate). Stored; a rerun with
+    the same settings prints the stored result."""
+    with Store(db) as store:
+        result = census.run(census.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed), store)
+    pct = lambda f, ci: f"{100 * f:5.1f} % (95% CI {100 * ci[0]:.1f}-{100 * ci[1]:.1f})"  # noqa: E731
+    r = result
+    text = (f"{mode}, {n} circuits of {neurons} neurons:\n"
+            f"  active (Beer's criterion)       {pct(r['active_fraction'], r['active_ci95'])}\n"
+            f"  periodic (measured limit cycle) {pct(r['periodic_fraction'], r['periodic_ci95'])}, "
+            f"median period {r['median_period']}\n"
+            f"  controller window: active       {pct(r['controller_active_fraction'], r['controller_active_ci95'])}\n"
+            f"  controller window: periodic     "
+            f"{pct(r['controller_periodic_fraction'], r['controller_periodic_ci95'])}")
+    emit(result, as_json, text)
+
+
+@main.command("phase")
+@click.option("--genome", "genome_file", type=click.Path(path_type=Path), default=None,
+              help="A genome file (its weights and taus); default: a random center-crossing network.")
+@click.option("--k", type=click.IntRange(2, 1000), default=20, show_default=True, help="Initial states.")
+@click.option("--neurons", nargs=2, type=int, default=(0, 1), show_default=True, help="The two plotted neurons.")
+@click.option("--steps", type=click.IntRange(100, 10**6), default=3000, show_default=True)
+@click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True)
+@click.option("--seed", type=int, default=1, show_default=True)
+@db_option()
+@click.option("--json", "as_json", is_flag=True, help="Include the trajectories.")
+def phase_cmd(genome_file, k, neurons, steps, coef, seed, db, as_json):
+    """Phase planes of one network from K initial states (paper, figure 1), center-crossing
+    against adaptive biases, and the fraction of initial states ending on the same attractor."""
+    g = genome_mod.load(genome_file) if genome_file is not None else None
+    with Store(db) as store:
+        r = phase.run(store, g, k=k, neurons=neurons, steps=steps, coef=coef, seed=seed,
+                      genome_file=str(genome_file or ""))
+    text = "\n".join(f"{mode:<16} same attractor {100 * m['same_attractor_fraction']:5.1f} % of {k} initial states, "
+                     f"{m['attractors']} attractors, {100 * m['fraction_on_cycles']:.0f} % moving at the end"
+                     for mode, m in r["modes"].items())
+    emit(r, as_json, text)
+
+
+@main.command("gait")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--terrain", default="flat", show_default=True, help="flat or slope:DEG (uphill along +x).")
+@db_option()
+@click.option("--json", "as_json", is_flag=True, help="Include phases, output traces and sampled poses.")
+def gait_cmd(genome_file, backend, terrain, db, as_json):
+    """The gait of a champion (paper, figure 3): step period, duty factor, stride length,
+    speed, stance and swing phases of each leg, hip and knee output traces, link poses."""
+    engines = check_backend(backend, allow_all=True)
+    slope = gait.parse_terrain(terrain)
+    g, base = load_genome(genome_file)
+    with Store(db) as store:
+        out = gait.run(g, str(genome_file), engines, eval_config(base, None, None, None, slope), terrain, store)
+    lines = []
+    for r in out:
+        duty = ", ".join(f"{k} {v['duty_factor']:.2f}" for k, v in r["feet"].items())
+        slip = ", ".join("-" if v["stance_slip"] is None else f"{v['stance_slip']:.2f}" for v in r["feet"].values())
+        period = "-" if r["period"] is None else f"{r['period']:.2f} s"
+        stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
+        lines.append(f"{r['backend']:<7} period {period:<8} speed {r['speed']:6.3f} m/s  stride {stride:<7} "
+                     f"duty {duty}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
+    emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
+
+
+@main.command("coef-sweep")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--coef", "coefs", type=click.FloatRange(0, 1), multiple=True,
+              help="Repeatable; default 0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05.")
+@db_option()
+@click.option("--json", "as_json", is_flag=True)
+def coef_sweep_cmd(genome_file, backend, coefs, db, as_json):
+    """Rhythm control: step period and speed of an adaptive champion as coef changes at run time."""
+    engines = check_backend(backend, allow_all=True)
+    g, cfg = load_genome(genome_file)
+    coefs = coefs or (0.0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05)
+    if g.bias_mode != "adaptive":
+        raise GenomeError(f"{genome_file}: coef-sweep needs an adaptive genome (bias mode is {g.bias_mode!r})")
+    with Store(db) as store:
+        out = rhythm.run(g, str(genome_file), engines, cfg, coefs, store)
+    lines = []
+    for sweep in out:
+        for r in sweep["rows"]:
+            period = "-" if r["period"] is None else f"{r['period']:.2f} s"
+            net = "-" if r["network_period"] is None else f"{r['network_period']:.2f} s"
+            lines.append(f"{sweep['backend']:<7} coef {r['coef']:<7g} gait period {period:<9} network period "
+                         f"{net:<9} speed {r['speed']:6.3f} m/s  fell={r['fell']!s:<5} walker={r['walker']}")
+    emit([{"backend": s["backend"], "rows": s["rows"]} for s in out] if backend == "all"
+         else {"backend": out[0]["backend"], "rows": out[0]["rows"]}, as_json, "\n".join(lines))
+
+
+@main.command("report")
+@db_option(None)
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=Path("results") / "report.html",
+              show_default=True)
+@click.option("--run", "run_ids", type=int, multiple=True, help="Only these runs (repeatable).")
+def report_cmd(db, out, run_ids):
+    """Render the store into one self-contained HTML page (no network needed to read it)."""
+    from reports.render import write
+
+    from ..run.records import load_study
+
+    path = write(load_study(db, set(run_ids) or None), out)
+    click.echo(f"report: {path} ({path.stat().st_size / 1e6:.2f} MB)")

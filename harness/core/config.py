@@ -1,0 +1,203 @@
+"""Typed, frozen, strict configuration: one dataclass per section, the single source.
+
+``from_dict`` rejects unknown keys naming their section; ``to_dict`` gives the
+resolved configuration stored with every run and every genome file.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from backends.base import ActuatorSpec, WorldSpec
+
+from .genome import STRATEGIES
+
+ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
+FITNESS_VERSION = 1  # bump on any change to the fitness or the fall rule (see CHANGELOG in README)
+
+
+class ConfigError(ValueError):
+    """A configuration value out of range or unknown; the message names the option."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """How network outputs o in (0, 1) become joint commands.
+
+    warmup: network steps run before the network takes the joints (paper: ~100).
+    physics_per_network_step: physics steps each network step is held for (1 = the
+      paper's one network step of dt 0.1 per physics step of 0.01 s).
+    velocity: command v_max * (2o - 1), v_max = joint range / reach_time.
+    spring: target angle lo + o * (hi - lo) in the band [max(lower, -band), min(upper, band)]
+      around the standing posture (all joints 0).
+    """
+
+    warmup: int = 100
+    network_dt: float = 0.1
+    physics_per_network_step: int = 1
+    reach_time: float = 1.0  # s, velocity model
+    spring_band: float = 0.5  # rad, spring model
+
+    def __post_init__(self):
+        if not 0 <= self.warmup <= 100000:
+            raise ConfigError(f"controller.warmup must be in [0, 100000], got {self.warmup}")
+        if not 0 < self.network_dt <= 1:
+            raise ConfigError(f"controller.network_dt must be in (0, 1], got {self.network_dt}")
+        if not (isinstance(self.physics_per_network_step, int) and self.physics_per_network_step >= 1):
+            raise ConfigError(f"controller.physics_per_network_step must be an integer >= 1, "
+                              f"got {self.physics_per_network_step}")
+        if not self.reach_time > 0:
+            raise ConfigError(f"controller.reach_time must be > 0, got {self.reach_time}")
+        if not self.spring_band > 0:
+            raise ConfigError(f"controller.spring_band must be > 0, got {self.spring_band}")
+
+
+@dataclass(frozen=True)
+class FitnessConfig:
+    """Fitness and the fall rule (all heights relative to the standing pose at t = 0).
+
+    Fall: the centre of mass drops below fall_height * its standing height, or the
+    base tilts more than fall_tilt rad from upright. The episode is scored up to the
+    fall. Fitness = max(0, forward distance of the base up to the fall; with
+    progress 'halves' and no fall, twice the smaller of the two half-episode distances,
+    which gives nothing for a lunge at the start or the end)
+    * (1 if it stayed up, else fall_factor * the fraction of the episode it was up)
+    * max(0, 1 - low_penalty * fraction of the episode with the centre of mass below
+    low_height * standing height) (the paper's penalty for a sagging centre of gravity)
+    * min(1, (1 + c) / (1 + alternation_target)), c the sign changes of (left hip -
+    right hip) (a stepping factor against shuffles and scoots; 0 disables it)
+    * clip(2 - e / end_height_tolerance, 0, 1), e = |final - standing base height|
+    (full credit within the tolerance, none beyond twice it; 0 disables it)
+    + alive_bonus * the fraction of the episode it was up (a gradient toward
+    staying up while nobody walks yet).
+    """
+
+    fall_height: float = 0.7
+    fall_tilt: float = 1.0
+    low_height: float = 0.9
+    low_penalty: float = 1.0
+    fall_factor: float = 0.5
+    alternation_target: int = 4
+    progress: str = "halves"
+    end_height_tolerance: float = 0.1
+    alive_bonus: float = 0.2
+    hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
+
+    def __post_init__(self):
+        if not 0 < self.fall_height < 1:
+            raise ConfigError(f"fitness.fall_height must be in (0, 1), got {self.fall_height}")
+        if not 0 < self.fall_tilt <= math.pi:
+            raise ConfigError(f"fitness.fall_tilt must be in (0, pi], got {self.fall_tilt}")
+        if not self.fall_height <= self.low_height <= 1:
+            raise ConfigError(f"fitness.low_height must be in [fall_height, 1], got {self.low_height}")
+        if self.progress not in ("total", "halves"):
+            raise ConfigError(f"fitness.progress must be 'total' or 'halves', got {self.progress!r}")
+        if not self.alive_bonus >= 0:
+            raise ConfigError(f"fitness.alive_bonus must be >= 0, got {self.alive_bonus}")
+        if not self.end_height_tolerance >= 0:
+            raise ConfigError(f"fitness.end_height_tolerance must be >= 0, got {self.end_height_tolerance}")
+        if not 0 <= self.fall_factor <= 1:
+            raise ConfigError(f"fitness.fall_factor must be in [0, 1], got {self.fall_factor}")
+        if not self.low_penalty >= 0:
+            raise ConfigError(f"fitness.low_penalty must be >= 0, got {self.low_penalty}")
+        object.__setattr__(self, "hip_joints", tuple(self.hip_joints))
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Everything that decides the fitness of one genome on one engine."""
+
+    robot: str = ""  # URDF path; '' = the paper's biped for the world ('fixed' uses the 3d one)
+    world: WorldSpec = field(default_factory=WorldSpec)
+    actuator: ActuatorSpec = field(default_factory=ActuatorSpec)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    fitness: FitnessConfig = field(default_factory=FitnessConfig)
+    duration: float = 8.0  # s
+    fitness_version: int = FITNESS_VERSION
+
+    def __post_init__(self):
+        if not 0 < self.duration <= 600:
+            raise ConfigError(f"duration must be in (0, 600] s, got {self.duration}")
+        steps = self.duration / self.world.dt
+        if abs(steps - round(steps)) > 1e-6:
+            raise ConfigError(f"duration {self.duration} s is not a whole number of physics steps "
+                              f"of {self.world.dt} s")
+
+    @property
+    def physics_steps(self) -> int:
+        return int(round(self.duration / self.world.dt))
+
+    def robot_path(self) -> Path:
+        if self.robot:
+            return Path(self.robot)
+        return ROBOTS_DIR / ("biped_planar.urdf" if self.world.world == "planar" else "biped_3d.urdf")
+
+
+@dataclass(frozen=True)
+class GAConfig:
+    """The paper's GA: truncation to the best 25 %, Gaussian mutation in gene space, elitism."""
+
+    strategy: str = "adaptive"
+    population: int = 100
+    generations: int = 100
+    truncation: float = 0.25
+    mutation_variance: float = 0.05
+    mutation_probability: float = 0.2
+    elites: int = 1
+    coef: float = 0.005  # Eq. 3, adaptive strategy only
+    neurons: int = 0  # 0 = one per actuated joint
+
+    def __post_init__(self):
+        if self.strategy not in STRATEGIES:
+            raise ConfigError(f"ga.strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}")
+        if not 2 <= self.population <= 100000:
+            raise ConfigError(f"ga.population must be in [2, 100000], got {self.population}")
+        if not 0 <= self.generations <= 100000:
+            raise ConfigError(f"ga.generations must be in [0, 100000], got {self.generations}")
+        if not 0 < self.truncation <= 1:
+            raise ConfigError(f"ga.truncation must be in (0, 1], got {self.truncation}")
+        if not self.mutation_variance >= 0:
+            raise ConfigError(f"ga.mutation_variance must be >= 0, got {self.mutation_variance}")
+        if not 0 <= self.mutation_probability <= 1:
+            raise ConfigError(f"ga.mutation_probability must be in [0, 1], got {self.mutation_probability}")
+        if not 0 <= self.elites < self.population:
+            raise ConfigError(f"ga.elites must be in [0, population), got {self.elites}")
+        if not 0 <= self.coef <= 1:
+            raise ConfigError(f"ga.coef must be in [0, 1], got {self.coef}")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    backend: str = "mujoco"
+    seed: int = 4  # the first of seeds 1-10 whose default run ends with a walker (README, Walkers)
+    ga: GAConfig = field(default_factory=GAConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def __post_init__(self):
+        if not (isinstance(self.seed, int) and 0 <= self.seed < 2**63):
+            raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
+
+
+def to_dict(cfg) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+def from_dict(cls, data: dict, section: str = ""):
+    """Build ``cls`` from a dict, recursing into nested dataclasses; unknown keys are errors."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{section or cls.__name__}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"unknown key(s) in {section or 'config'}: {', '.join(unknown)}")
+    kwargs = {}
+    for name, value in data.items():
+        f = fields[name]
+        sub = f.default_factory if f.default_factory is not dataclasses.MISSING else None
+        if sub is not None and dataclasses.is_dataclass(sub):
+            kwargs[name] = from_dict(sub, value, f"{section}.{name}" if section else name)
+        else:
+            kwargs[name] = value
+    return cls(**kwargs)

@@ -1,0 +1,94 @@
+"""Genomes -> fitness on one engine: the pipeline of the harness, in one place.
+
+genes -> network parameters -> command sequences -> backend rollout -> trajectory
+-> scores. The evaluator owns its simulation (one engine instance, its worker
+threads); close it, or use it as a context manager.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import backends
+from robots.model import read
+
+from .config import EvalConfig
+from .controller import MotorMap, Networks, command_sequences
+from .fitness import Scores, score
+from .genome import Genome, bias_mode_of, decode
+
+
+@dataclass
+class Evaluation:
+    scores: Scores
+    trajectory: object  # backends.base.Trajectory
+    outputs: np.ndarray  # (T, B, N) network outputs during the episode
+
+
+def default_hips(names: list) -> tuple:
+    """The two joints whose alternation counts as stepping: the first two named '*hip*',
+    else the first two actuated joints."""
+    hips = [n for n in names if "hip" in n.lower()]
+    return tuple(hips[:2]) if len(hips) >= 2 else tuple(names[:2])
+
+
+class Evaluator:
+    def __init__(self, backend: str, cfg: EvalConfig, threads: int | None = None):
+        self.cfg = cfg
+        self.backend_name = backend
+        self.backend = backends.get(backend)
+        self.urdf = cfg.robot_path()
+        self.robot = read(self.urdf)  # validated: one clear error before any engine sees the file
+        self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
+        self.motor = MotorMap.build(cfg.actuator.model, self.robot.limits, cfg.controller)
+        names = list(self.robot.actuated)
+        hips = cfg.fitness.hip_joints or default_hips(names)
+        missing = [h for h in hips if h not in names]
+        if missing:
+            raise backends.BackendError(f"{self.urdf}: fitness.hip_joints {missing} are not actuated joints "
+                                        f"(actuated: {', '.join(names)})")
+        self.hip_index = tuple(names.index(h) for h in hips)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.robot.actuated)
+
+    def version(self) -> str:
+        return self.backend.version()
+
+    def evaluate_networks(self, nets: Networks, record_links: bool = False) -> Evaluation:
+        T = self.cfg.physics_steps
+        commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, T)
+        traj = self.sim.rollout(commands, record_links=record_links)
+        return Evaluation(score(traj, self.cfg.fitness, self.hip_index), traj, outputs)
+
+    def networks(self, genes: np.ndarray, strategy: str, coef: float) -> Networks:
+        """Decode (B, G) genes for this robot's motors."""
+        w, b, t = decode(genes, self.n_joints, strategy)
+        mode = bias_mode_of(strategy)
+        return Networks(w, b, t, mode, coef if mode == "adaptive" else 0.0)
+
+    def commands(self, nets: Networks) -> np.ndarray:
+        """(B, T, J) joint commands of the episode (the first half of evaluate_networks)."""
+        return command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)[0]
+
+    def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float) -> Evaluation:
+        return self.evaluate_networks(self.networks(genes, strategy, coef))
+
+    def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
+        if genome.weights.shape[0] != self.n_joints:
+            raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
+                                        f"{self.n_joints} actuated joints")
+        nets = Networks(genome.weights[None], genome.biases[None], genome.taus[None], genome.bias_mode,
+                        genome.coef)
+        return self.evaluate_networks(nets, record_links=record_links)
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,87 @@
+"""The paper's genetic algorithm with an ask/tell interface (pycma style).
+
+Each generation: rank by fitness, keep the best ``truncation`` fraction as parents,
+replicate them in rank order to refill the population, add Gaussian noise of
+variance ``mutation_variance`` to each gene with probability ``mutation_probability``,
+clip to [-1, 1]; the best ``elites`` individuals are copied unchanged. No crossover.
+The whole state (population, generation, best, random generator) is one
+JSON-serialisable record, so a run resumes bit for bit.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .config import GAConfig
+from .genome import center_crossing_genes, n_genes
+
+
+class GA:
+    def __init__(self, cfg: GAConfig, n_neurons: int, rng: np.random.Generator):
+        self.cfg = cfg
+        self.n_neurons = n_neurons
+        self.n_genes = n_genes(n_neurons, cfg.strategy)
+        self.rng = rng
+        self.generation = 0
+        self.evaluations = 0
+        self.best_genes = None
+        self.best_fitness = -np.inf
+        self.population = self._initial_population()
+
+    def _initial_population(self) -> np.ndarray:
+        pop = self.rng.uniform(-1.0, 1.0, size=(self.cfg.population, self.n_genes))
+        if self.cfg.strategy == "cc-seeded":
+            pop = center_crossing_genes(pop, self.n_neurons)
+        return pop
+
+    def ask(self) -> np.ndarray:
+        """The population to evaluate, (population, genes); a copy."""
+        return self.population.copy()
+
+    def tell(self, genes: np.ndarray, fitness: np.ndarray) -> None:
+        """Rank ``genes`` by ``fitness`` (higher is better) and breed the next population."""
+        genes = np.asarray(genes, dtype=np.float64)
+        fitness = np.asarray(fitness, dtype=np.float64)
+        P = self.cfg.population
+        if genes.shape != (P, self.n_genes) or fitness.shape != (P,):
+            raise ValueError(f"tell expects genes ({P}, {self.n_genes}) and fitness ({P},), "
+                             f"got {genes.shape} and {fitness.shape}")
+        if not np.all(np.isfinite(fitness)):
+            raise ValueError("fitness must be finite (score diverged individuals with the worst fitness)")
+        order = np.argsort(-fitness, kind="stable")
+        if fitness[order[0]] > self.best_fitness:
+            self.best_fitness = float(fitness[order[0]])
+            self.best_genes = genes[order[0]].copy()
+        n_parents = max(1, int(round(self.cfg.truncation * P)))
+        parents = genes[order[:n_parents]]
+        children = parents[np.arange(P - self.cfg.elites) % n_parents]
+        mask = self.rng.random(children.shape) < self.cfg.mutation_probability
+        noise = self.rng.normal(0.0, np.sqrt(self.cfg.mutation_variance), size=children.shape)
+        children = np.clip(children + mask * noise, -1.0, 1.0)
+        self.population = np.concatenate([genes[order[: self.cfg.elites]], children], axis=0)
+        self.generation += 1
+        self.evaluations += P
+
+    def stop(self) -> dict:
+        """Why the run should stop: {} while generations remain."""
+        if self.generation >= self.cfg.generations:
+            return {"generations": self.generation}
+        return {}
+
+    # -- state -------------------------------------------------------------
+    def state(self) -> dict:
+        return {
+            "generation": self.generation,
+            "evaluations": self.evaluations,
+            "population": self.population.tolist(),
+            "best_genes": None if self.best_genes is None else self.best_genes.tolist(),
+            "best_fitness": None if not np.isfinite(self.best_fitness) else self.best_fitness,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def restore(self, state: dict) -> None:
+        self.generation = int(state["generation"])
+        self.evaluations = int(state["evaluations"])
+        self.population = np.asarray(state["population"], dtype=np.float64)
+        self.best_genes = None if state["best_genes"] is None else np.asarray(state["best_genes"])
+        self.best_fitness = -np.inf if state["best_fitness"] is None else float(state["best_fitness"])
+        self.rng.bit_generator.state = state["rng"]

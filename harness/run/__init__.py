@@ -1,0 +1,1 @@
+"""Running and keeping results: evolution runs, the SQLite store, records for reports."""

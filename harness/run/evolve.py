@@ -1,0 +1,166 @@
+"""One evolutionary run: GA x evaluator x store, resumable, with a progress bar.
+
+Randomness: one root SeedSequence per run (the run's seed); the GA's generator is
+its first child. Nothing uses numpy's global generator.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..core.config import EvalConfig, GAConfig, RunConfig, from_dict, to_dict
+from ..core.evaluate import Evaluator
+from ..core.ga import GA
+from ..core.genome import genome_from_genes
+from .store import Store
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def ga_rng(seed: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+
+
+@dataclass
+class RunSummary:
+    run_id: int
+    db: str
+    backend: str
+    engine_version: str
+    strategy: str
+    world: str
+    seed: int
+    best_fitness: float
+    champion: str
+    champion_scores: dict
+    history: list = field(default_factory=list)
+    seconds: float = 0.0
+    evaluations_per_second: float = 0.0
+    report: str = ""
+
+    def to_json(self) -> dict:
+        return dict(self.__dict__)
+
+
+class _Progress:
+    """tqdm bar on stderr: generation, best and mean fitness, evaluations per second."""
+
+    def __init__(self, total: int, initial: int, enabled: bool):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=initial, unit="gen", file=sys.stderr, dynamic_ncols=True)
+
+    def update(self, best: float, mean: float, eps: float, walkers: int):
+        if self.bar is not None:
+            self.bar.set_postfix(best=f"{best:.3f}", mean=f"{mean:.3f}", walkers=walkers, evals_s=f"{eps:.0f}")
+            self.bar.update(1)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = None, progress: bool = True,
+           threads: int | None = None, on_generation=None) -> RunSummary:
+    """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations.
+
+    ``on_generation(generation, scores)`` is called after each stored generation.
+    """
+    started = time.perf_counter()
+    evaluator = Evaluator(cfg.backend, cfg.eval, threads=threads)
+    try:
+        n = cfg.ga.neurons or evaluator.n_joints
+        ga = GA(cfg.ga, n, ga_rng(cfg.seed))
+        version = evaluator.version()
+        if run_id is None:
+            run_id = store.create_run(backend=cfg.backend, engine_version=version, seed=cfg.seed,
+                                      strategy=cfg.ga.strategy, world=cfg.eval.world.world,
+                                      git_commit=git_commit(), config=to_dict(cfg))
+        else:
+            state = store.run(run_id)["ga_state"]
+            if state is not None:
+                ga.restore(state)
+        bar = _Progress(cfg.ga.generations, ga.generation, progress)
+        evals, eval_secs = 0, 0.0
+        try:
+            while not ga.stop():
+                t0 = time.perf_counter()
+                genes = ga.ask()
+                scores = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef).scores
+                generation = ga.generation
+                ga.tell(genes, scores.fitness)
+                secs = time.perf_counter() - t0
+                store.commit_generation(run_id, generation, genes, scores, ga.state(), secs)
+                evals += len(genes)
+                eval_secs += secs
+                bar.update(float(scores.fitness.max()), float(scores.fitness.mean()), evals / eval_secs,
+                           int(scores.walker.sum()))
+                if on_generation is not None:
+                    on_generation(generation, scores)
+        finally:
+            bar.close()
+        champion_path, champion_scores = _write_champion(cfg, store, run_id, evaluator, version, out_dir)
+    finally:
+        evaluator.close()
+    elapsed = time.perf_counter() - started
+    history = [{"generation": h["generation"], "best": h["best"], "mean": h["mean"]} for h in store.history(run_id)]
+    return RunSummary(run_id, str(store.path), cfg.backend, version, cfg.ga.strategy, cfg.eval.world.world,
+                      cfg.seed, float(champion_scores["fitness"]), str(champion_path), champion_scores, history,
+                      elapsed, (evals / eval_secs) if eval_secs else 0.0)
+
+
+def _write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Evaluator, version: str, out_dir: Path):
+    best = store.best_individual(run_id)
+    if best is None:
+        raise RuntimeError(f"run {run_id} has no evaluated individuals")
+    # Re-walk the champion: it must score exactly what the store holds (determinism check).
+    scores = evaluator.evaluate_genes(best["genes"][None], cfg.ga.strategy, cfg.ga.coef).scores.row(0)
+    if scores["fitness"] != best["fitness"]:
+        raise RuntimeError(f"run {run_id}: champion re-evaluated to {scores['fitness']!r}, stored "
+                           f"{best['fitness']!r}: the engine is not deterministic here")
+    genome = genome_from_genes(
+        best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
+        robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
+        provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
+                    "generation": best["generation"], "fitness": best["fitness"], "scores": scores,
+                    "git_commit": git_commit()},
+    )
+    path = genome.save(Path(out_dir) / f"run-{run_id}" / "champion.json")
+    store.finish_run(run_id, str(path))
+    return path, scores
+
+
+def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None) -> RunSummary:
+    rec = store.run(run_id)
+    cfg = from_dict(RunConfig, rec["config"])
+    return evolve(cfg, store, out_dir, run_id=run_id, progress=progress, threads=threads)
+
+
+def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, population: int, ev: EvalConfig,
+                store: Store, out_dir, progress: bool = True) -> list:
+    """Seeds 1..n_runs of one strategy; RunSummary per run. A run already in the store with
+    the same configuration is reused (finished) or resumed (interrupted), so re-running a
+    multi-run experiment continues where it stopped."""
+    summaries = []
+    for seed in range(1, n_runs + 1):
+        cfg = RunConfig(backend=backend, seed=seed, eval=ev,
+                        ga=GAConfig(strategy=strategy, generations=generations, population=population))
+        previous = store.find_run(to_dict(cfg))  # re-running the command continues where it stopped
+        summaries.append(evolve(cfg, store, out_dir, progress=progress, run_id=previous and previous["id"]))
+    return summaries

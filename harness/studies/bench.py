@@ -1,0 +1,60 @@
+"""Speed of a population evaluation against the bare engine, measured in the same run.
+
+Figures are physics steps per second (B individuals x T steps per call); the
+ratio is what the harness keeps of the engine's own batch speed.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from ..core.config import EvalConfig, GAConfig
+from ..core.evaluate import Evaluator
+from ..core.genome import n_genes
+
+
+def _median_rate(fn, steps: int, repeats: int) -> float:
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        rates.append(steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str = "adaptive",
+          threads: int | None = None, cfg: EvalConfig = EvalConfig()) -> dict:
+    """Median steps/s of the bare engine and of the full evaluation, same model and controls.
+
+    Bare: MuJoCo's rollout with no read-out processing; Bullet and DART their own Python
+    loop of command + step + read joints; ODE its C shim reading joint angles only.
+    """
+    rng = np.random.default_rng(0)
+    coef = GAConfig().coef
+    with Evaluator(backend, cfg, threads=threads) as ev:
+        genes = rng.uniform(-1, 1, (population, n_genes(ev.n_joints, strategy)))
+        if not hasattr(ev.sim, "bare_rollout"):
+            raise NotImplementedError(f"backend {backend!r} has no bare_rollout baseline")
+        nets = ev.networks(genes, strategy, coef)
+        commands = ev.commands(nets)
+        T = commands.shape[1]
+        steps = population * T
+        ev.evaluate_genes(genes, strategy, coef)  # warm-up (thread pool, caches)
+        bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats)
+        full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
+        net = _median_rate(lambda: ev.commands(nets), steps, repeats)
+        version = ev.version()
+    return {"backend": backend, "engine_version": version, "population": population, "steps": T,
+            "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,
+            "ratio": full / bare, "network_steps_per_s": net,
+            "populations_per_s": full / steps}
+
+
+def run(names, population: int, repeats: int, store, threads: int | None = None) -> list[dict]:
+    """``bench`` on each engine, stored."""
+    rows = [bench(name, population, repeats, threads=threads) for name in names]
+    store.save_experiment("bench", {"backends": list(names), "population": population, "repeats": repeats},
+                          {"rows": rows})
+    return rows

@@ -1,0 +1,221 @@
+"""Cross-engine conformance checks: where the engines agree, with numbers.
+
+Each check returns rows {name, backends, value, limit, passed}; tolerances are written
+next to each check with their reason, and are not loosened to make an engine pass.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+import backends
+from backends.base import ActuatorSpec, WorldSpec
+from robots.biped import urdf_path
+from robots.model import read
+
+from ..core.config import EvalConfig, to_dict
+from ..core.evaluate import Evaluator
+from ..core.genome import genome_from_genes, n_genes
+
+G = 9.81
+DT = 0.01
+
+# Import parity: relative error allowed between the URDF and the engine's own model.
+# 1e-6: every engine stores masses, inertias and limits as doubles (DART, MuJoCo) or
+# floats parsed from the same text (Bullet: float32 inertia diagonal -> 1e-6 relative).
+PARITY_REL = 1e-6
+# Free fall, 0.3 s: a first-order integrator is off by at most g t dt (semi-implicit
+# Euler: g t dt / 2 = 0.0147 m at 0.3 s); beyond that the engine adds something.
+FREE_FALL_T = 0.3
+FREE_FALL_LIMIT = G * FREE_FALL_T * DT
+# Hanging open loop: RMS joint-angle difference between two engines, 4 s of velocity
+# commands. 0.05 rad: hard velocity motors tracking the same command agree to a few
+# mrad; a compliant servo that lets gravity pull it off the command does not.
+HANGING_LIMIT = 0.05
+# Limits: overshoot past the URDF range while driven at 2 rad/s into the stops.
+# 0.02 rad: a 2 rad/s approach integrated over one 0.01 s step (soft constraints).
+LIMIT_OVERSHOOT = 0.02
+# Standing: zero spring targets for 2 s in the planar world; the pelvis may sink by
+# at most 0.01 m (contact penetration plus servo sag).
+STANDING_SINK = 0.01
+
+
+def _row(name, backend, value, limit, passed=None):
+    v = float(value)
+    return {"name": name, "backends": backend, "value": v, "limit": float(limit),
+            "passed": bool(v <= limit) if passed is None else bool(passed)}
+
+
+def _urdf_reference(urdf: Path):
+    """Masses, sorted principal inertias and (axis, lower, upper, effort) of the revolute
+    joints, as the file states them (robots.model, the one reader)."""
+    robot = read(urdf)
+    links = {n: l for n, l in robot.links.items() if l.mass > 0}
+    masses = {n: l.mass for n, l in links.items()}
+    inertias = {n: np.sort(np.linalg.eigvalsh(l.inertia)) for n, l in links.items()}
+    joints = {j.name: (j.axis, j.lower, j.upper, j.effort) for j in robot.joints if j.type == "revolute"}
+    return masses, inertias, joints
+
+
+def _rel(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12)))
+
+
+def import_parity(engines, urdf: Path, world: str):
+    masses, inertias, joints = _urdf_reference(urdf)
+    rows = []
+    for name in engines:
+        sim = backends.get(name).load(urdf, WorldSpec(world=world), ActuatorSpec())
+        try:
+            info = sim.model_info()
+        finally:
+            sim.close()
+        errs = [_rel(sum(info.link_masses.values()), sum(masses.values()))]
+        errs += [_rel(info.link_masses.get(l, np.nan), m) for l, m in masses.items()]
+        errs += [_rel(np.sort(info.principal_inertias[l]), inertias[l]) for l in masses if l in info.principal_inertias]
+        for j in info.joints:
+            axis, lo, hi, eff = joints[j.name]
+            errs += [float(np.max(np.abs(np.asarray(j.axis) - axis))), abs(j.lower - lo), abs(j.upper - hi),
+                     _rel(j.effort, eff)]
+        value = float(np.nanmax(errs)) if not np.isnan(errs).any() else float("inf")
+        rows.append(_row("import parity (max rel. error)", name, value, PARITY_REL))
+    return rows
+
+
+def free_fall(engines, urdf3d: Path):
+    rows = []
+    T = int(round(FREE_FALL_T / DT))
+    t = np.arange(T + 1) * DT
+    for name in engines:
+        sim = backends.get(name).load(urdf3d, WorldSpec(world="3d", drop=2.0), ActuatorSpec(model="velocity"))
+        try:
+            z = sim.rollout(np.zeros((1, T, len(sim.joint_names)))).com[0, :, 2]
+        finally:
+            sim.close()
+        err = np.abs(z - (z[0] - 0.5 * G * t**2)).max()
+        rows.append(_row("free fall 0.3 s: max |z - (z0 - g t^2/2)| (m)", name, err, FREE_FALL_LIMIT))
+    return rows
+
+
+def _hanging_commands(J: int, seconds: float = 4.0):
+    t = np.arange(int(round(seconds / DT))) * DT
+    freqs = np.array([0.5, 1.0, 2.0, 0.7, 1.3, 2.5])[:J]
+    amp = np.array([0.6, -0.8, -0.3, 0.6, -0.8, -0.3])[:J]  # position amplitude (rad), inside the ranges
+    w = 2 * np.pi * freqs
+    # q(t) = amp (1 - cos w t) / 2 starts at 0 and stays on the joints' side of their stops.
+    return (amp * w / 2 * np.sin(np.outer(t, w)))[None]
+
+
+def hanging(engines, urdf3d: Path):
+    traj = {}
+    for name in engines:
+        sim = backends.get(name).load(urdf3d, WorldSpec(world="fixed", drop=1.0), ActuatorSpec(model="velocity"))
+        try:
+            traj[name] = sim.rollout(_hanging_commands(len(sim.joint_names))).joint_pos[0]
+        finally:
+            sim.close()
+    rows = []
+    for a, b in itertools.combinations(engines, 2):
+        rms = np.sqrt(np.mean((traj[a] - traj[b]) ** 2))
+        rows.append(_row("hanging open loop: joint RMS difference (rad)", f"{a}-{b}", rms, HANGING_LIMIT))
+    return rows, traj
+
+
+def limits(engines, urdf3d: Path):
+    rows = []
+    for name in engines:
+        sim = backends.get(name).load(urdf3d, WorldSpec(world="fixed", drop=1.0), ActuatorSpec(model="velocity"))
+        try:
+            J = len(sim.joint_names)
+            cmd = np.concatenate([np.full((150, J), -2.0), np.full((150, J), 2.0)])[None]
+            q = sim.rollout(cmd).joint_pos[0]
+            info = sim.model_info()
+        finally:
+            sim.close()
+        lo = np.array([j.lower for j in info.joints])
+        hi = np.array([j.upper for j in info.joints])
+        over = np.maximum(np.max(lo - q, axis=0), np.max(q - hi, axis=0)).max()
+        rows.append(_row("limits: worst overshoot past the URDF range (rad)", name, max(over, 0.0), LIMIT_OVERSHOOT))
+    return rows
+
+
+def standing(engines, urdf_planar: Path):
+    rows = []
+    for name in engines:
+        sim = backends.get(name).load(urdf_planar, WorldSpec(world="planar"), ActuatorSpec(model="spring"))
+        try:
+            z = sim.rollout(np.zeros((1, 200, len(sim.joint_names)))).base_pos[0, :, 2]
+        finally:
+            sim.close()
+        rows.append(_row(f"standing 2 s: pelvis sink (m), final height {z[-1]:.4f}", name, z[0] - z[-1],
+                         STANDING_SINK, passed=abs(z[0] - z[-1]) <= STANDING_SINK))
+    return rows
+
+
+def determinism(engines, cfg: EvalConfig = EvalConfig()):
+    """The same genome twice in this process, once as the last of a batch after two others,
+    and once in a fresh process: bit-identical fitness (an episode may not depend on the
+    episodes before it, or the GA's champions could not be walked again from their files)."""
+    rng = np.random.default_rng(12345)
+    genes = rng.uniform(-1, 1, n_genes(6, "adaptive"))
+    genome = genome_from_genes(genes, 6, "adaptive", 0.005, cfg.controller.network_dt, robot="",
+                               world=cfg.world.world, evaluation=to_dict(cfg), provenance={})
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        path = genome.save(Path(tmp) / "probe.json")
+        for name in engines:
+            with Evaluator(name, cfg) as ev:
+                e1, e2 = ev.evaluate_genome(genome), ev.evaluate_genome(genome)
+                batch = np.stack([rng.uniform(-1, 1, genes.shape), rng.uniform(-1, 1, genes.shape), genes])
+                e4 = ev.evaluate_genes(batch, "adaptive", 0.005)
+            f1, f2, f4 = e1.scores.fitness[0], e2.scores.fitness[0], e4.scores.fitness[2]
+            q1, q2, q4 = e1.trajectory.joint_pos[0], e2.trajectory.joint_pos[0], e4.trajectory.joint_pos[2]
+            drift = float(max(np.abs(q1 - q2).max(), np.abs(q1 - q4).max()))  # rad, whole trajectories
+            out = subprocess.run([sys.executable, "-m", "harness.cli", "eval", str(path), "--backend", name, "--json"],
+                                 capture_output=True, text=True, timeout=600)
+            f3 = json.loads(out.stdout)["fitness"] if out.returncode == 0 else float("nan")
+            same = f1 == f2 == f3 == f4 and drift == 0.0
+            value = max(abs(f1 - f2), abs(f1 - f3), abs(f1 - f4), drift)
+            rows.append(_row("determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
+                             name, value, 0.0, passed=same))
+    return rows
+
+
+CHECKS = ("parity", "free-fall", "hanging", "limits", "standing", "determinism")
+
+
+def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
+    """The rows of the named checks; ``robot`` (a floating-base URDF) replaces the biped
+    where a check does not need the biped's planar world or its default genome."""
+    urdf3d = Path(robot) if robot else urdf_path("3d")
+    planar = urdf_path("planar")
+    rows = []
+    if "parity" in names:
+        rows += import_parity(engines, urdf3d, "3d")
+    if "free-fall" in names:
+        rows += free_fall(engines, urdf3d)
+    if "hanging" in names:
+        rows += hanging(engines, urdf3d)[0]
+    if "limits" in names:
+        rows += limits(engines, urdf3d)
+    if "standing" in names and robot is None:
+        rows += standing(engines, planar)
+    if "determinism" in names and robot is None:
+        rows += determinism(engines)
+    return rows
+
+
+def run(engines, robot: Path | None, store) -> list[dict]:
+    """Every check on ``engines``, stored (kind "conformance")."""
+    if robot is not None:
+        read(robot)  # one clear error for a bad robot before any engine loads it
+    rows = checks(engines, robot)
+    store.save_experiment("conformance", {"backends": list(engines), "robot": str(robot or "")}, {"checks": rows})
+    return rows

@@ -1,0 +1,100 @@
+"""Fig. 3: the gait of a champion from its recorded link poses and network outputs.
+
+Stance: the lowest corner of the foot's collision boxes (from the URDF, placed with the
+recorded link frames) within ``contact_height`` of the floor. Slip: the median horizontal
+speed of that corner while in stance (a planted foot has ~0; a gliding one does not). Duty factor: the fraction
+of the episode in stance, per foot. Step period: rhythm.hip_period of the hip angles.
+Stride length: speed x period. Poses are sampled every ``every`` steps for drawing.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from backends.common import quat_to_matrix
+
+from ..core.config import ConfigError
+from ..core.evaluate import Evaluator
+from .rhythm import hip_period
+
+
+def phases(stance: np.ndarray, dt: float) -> list[dict]:
+    """Contiguous stance and swing intervals of a boolean (T,) signal."""
+    out, start = [], 0
+    for k in range(1, len(stance) + 1):
+        if k == len(stance) or stance[k] != stance[start]:
+            out.append({"phase": "stance" if stance[start] else "swing", "start": start * dt, "end": k * dt})
+            start = k
+    return out
+
+
+def lowest_corner(pos: np.ndarray, quat: np.ndarray, boxes) -> np.ndarray:
+    """pos (T, 3), quat (T, 4) of a link; its collision boxes (robots.model.Box) -> (T, 3)
+    the lowest box corner over time."""
+    R = quat_to_matrix(quat)  # (T, 3, 3)
+    signs = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
+    corners = np.concatenate([(b.origin[:3, :3] @ (signs * b.size).T).T + b.origin[:3, 3] for b in boxes])
+    world = pos[:, None, :] + np.einsum("tij,cj->tci", R, corners)  # (T, C, 3)
+    return world[np.arange(len(pos)), np.argmin(world[:, :, 2], axis=1)]
+
+
+def analyse(evaluation, evaluator, *, contact_height=0.005, every=5) -> dict:
+    """evaluation: an Evaluation recorded with link frames; evaluator: the Evaluator that made it."""
+    joint_names, hip_index, robot = evaluator.robot.actuated, evaluator.hip_index, evaluator.robot
+    tr, sc = evaluation.trajectory, evaluation.scores
+    if tr.link_pos is None or tr.link_quat is None:
+        raise ValueError("gait analysis needs a rollout with record_links=True")
+    names = list(tr.link_names)
+    feet = [i for i, n in enumerate(names) if "foot" in n.lower()][:2]
+    if len(feet) < 2:
+        raise ValueError(f"gait analysis needs two links named '*foot*'; links: {', '.join(names)}")
+    dt = tr.dt
+    links = tr.link_pos[0]  # (T+1, L, 3)
+    result = {"feet": {}}
+    for f in feet:
+        corner = lowest_corner(links[:, f], tr.link_quat[0, :, f], robot.boxes(names[f]))
+        stance = corner[:, 2] < contact_height
+        slip = np.abs(np.gradient(corner[:, 0], dt))[stance]
+        result["feet"][names[f]] = {"duty_factor": float(stance.mean()), "phases": phases(stance, dt),
+                                    "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])),
+                                    "stance_slip": float(np.median(slip)) if slip.size else None}
+    i, j = hip_index
+    period = hip_period(tr.joint_pos[0, :, i] - tr.joint_pos[0, :, j], dt)
+    duration = float(sc.fall_time[0])
+    speed = float(sc.distance[0] / duration) if duration > 0 else 0.0
+    outs = evaluation.outputs[:, 0]  # (T, N)
+    traces = {n: outs[::every, k].round(4).tolist() for k, n in enumerate(joint_names)
+              if "hip" in n.lower() or "knee" in n.lower()}
+    result.update({
+        "period": period, "speed": speed, "stride_length": None if period is None else speed * period,
+        "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
+        "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,
+        "link_names": names, "link_parents": list(robot.parents),
+        "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])
+    })
+    return result
+
+
+def parse_terrain(terrain: str) -> float:
+    """'flat' -> 0; 'slope:DEG' -> DEG (uphill along +x)."""
+    if terrain == "flat":
+        return 0.0
+    kind, _, deg = terrain.partition(":")
+    try:
+        slope = float(deg)
+    except ValueError:
+        slope = None
+    if kind != "slope" or slope is None or not np.isfinite(slope):
+        raise ConfigError(f"--terrain: expected flat or slope:DEG, got {terrain!r}")
+    return slope
+
+
+def run(genome, genome_file: str, engines, cfg, terrain: str, store) -> list[dict]:
+    """The gait of ``genome`` on each engine under ``cfg`` (its slope set from ``terrain``), stored."""
+    out = []
+    for name in engines:
+        with Evaluator(name, cfg) as ev:
+            r = analyse(ev.evaluate_genome(genome, record_links=True), ev)
+        r["backend"], r["terrain"] = name, terrain
+        store.save_experiment("gait", {"genome": genome_file, "backend": name, "terrain": terrain}, r)
+        out.append(r)
+    return out

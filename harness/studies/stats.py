@@ -1,0 +1,32 @@
+"""Intervals and tests shared by the studies, from scipy (no hand-written statistics)."""
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (scipy's ``binomtest``)."""
+    if n <= 0:
+        raise ValueError(f"a proportion needs at least one trial, got n = {n}")
+    ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return (float(ci.low), float(ci.high))
+
+
+def mean_band(values: np.ndarray, confidence: float = 0.95) -> tuple:
+    """Mean over runs (axis 0) and its Student-t confidence band (NaN for fewer than 2 runs:
+    one run says nothing about the spread)."""
+    values = np.asarray(values, float)
+    mean = values.mean(axis=0)
+    n = values.shape[0]
+    if n < 2:
+        nan = np.full_like(mean, np.nan)
+        return mean, nan, nan
+    half = stats.t.ppf(0.5 + confidence / 2, n - 1) * stats.sem(values, axis=0)
+    return mean, mean - half, mean + half
+
+
+def mann_whitney(a, b) -> tuple[float, float]:
+    """Two-sided Mann-Whitney U test: (U, p)."""
+    u, p = stats.mannwhitneyu(a, b, alternative="two-sided")
+    return float(u), float(p)

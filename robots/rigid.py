@@ -1,0 +1,110 @@
+"""A RobotModel flattened into world-frame arrays at the zero joint configuration.
+
+Every adapter takes its standing start (``lift``) from here, so all four engines start
+the robot at the same height; the ODE adapter (ODE has no URDF loader) hands the arrays
+to its shim. The robot is lifted so that its lowest collision corner sits ``clearance``
+above the floor, plus ``drop``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import RobotModel
+
+JOINT_KINDS = {"revolute": 0, "continuous": 0, "prismatic": 1, "fixed": 2}
+_CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
+
+
+@dataclass
+class RigidModel:
+    body_names: list  # the links with mass (every link but a root named 'world')
+    body_mass: np.ndarray  # (nb,)
+    body_inertia: np.ndarray  # (nb, 3, 3) about the COM, in the body frame
+    body_pos: np.ndarray  # (nb, 3) COM in the world
+    body_rot: np.ndarray  # (nb, 3, 3) body frame in the world
+    body_com_weight: np.ndarray  # (nb,) mass if part of the robot's centre of mass, else 0
+    geom_body: np.ndarray  # (ng,) int
+    geom_size: np.ndarray  # (ng, 3) box full sizes
+    geom_pos: np.ndarray  # (ng, 3) offset from the body COM, body frame
+    geom_rot: np.ndarray  # (ng, 3, 3)
+    joint_names: list
+    joint_type: np.ndarray  # 0 hinge, 1 slider, 2 fixed
+    joint_parent: np.ndarray  # body index, -1 world
+    joint_child: np.ndarray
+    joint_anchor: np.ndarray  # (nj, 3) world
+    joint_axis: np.ndarray  # (nj, 3) world
+    joint_lower: np.ndarray
+    joint_upper: np.ndarray
+    joint_effort: np.ndarray
+    joint_limited: np.ndarray  # int
+    joint_motor: np.ndarray  # motor index or -1
+    base_body: int
+    lift: float  # m added to every z so the lowest collision point is `clearance` above the floor
+    subtree: tuple  # bodies of the base's subtree: the robot's centre of mass
+    link_offset: np.ndarray  # (nb, 3) link frame origin relative to the body (COM) frame, body frame
+    link_rotation: np.ndarray  # (nb, 3, 3) link frame orientation relative to the body frame
+
+
+def link_transforms(robot: RobotModel) -> dict:
+    """Link name -> (4, 4) link frame in the root frame at q = 0."""
+    out = {robot.root: np.eye(4)}
+    pending = list(robot.joints)
+    while pending:  # joints may come in any order in the file
+        rest = []
+        for j in pending:
+            if j.parent in out:
+                out[j.child] = out[j.parent] @ j.origin
+            else:
+                rest.append(j)
+        pending = rest
+    return out
+
+
+def lowest_corner_z(robot: RobotModel, transforms: dict) -> float:
+    """The lowest collision-box corner at q = 0 (root frame)."""
+    lowest = np.inf
+    for name, link in robot.links.items():
+        for box in link.boxes:
+            W = transforms[name] @ box.origin
+            lowest = min(lowest, (W[:3, 3] + (_CORNERS * box.size) @ W[:3, :3].T)[:, 2].min())
+    return float(lowest)
+
+
+def rigid_model(robot: RobotModel, clearance: float = 1e-3, drop: float = 0.0) -> RigidModel:
+    world_T = link_transforms(robot)
+    links = [l for l in robot.links.values() if l.mass > 0]
+    index = {l.name: i for i, l in enumerate(links)}
+    body_T = np.array([world_T[l.name] @ l.com for l in links])
+    g_body, g_size, g_T = [], [], []
+    for l in links:
+        for box in l.boxes:
+            g_body.append(index[l.name])
+            g_size.append(box.size)
+            g_T.append(np.linalg.inv(body_T[index[l.name]]) @ world_T[l.name] @ box.origin)
+    lift = clearance - lowest_corner_z(robot, world_T) + drop
+    body_T[:, 2, 3] += lift
+    cols = {k: [] for k in ("name", "type", "parent", "child", "anchor", "axis", "lower", "upper", "effort",
+                            "limited", "motor")}
+    for j in robot.joints:
+        T = world_T[j.parent] @ j.origin
+        T[2, 3] += lift
+        for k, v in (("name", j.name), ("type", JOINT_KINDS[j.type]), ("parent", index.get(j.parent, -1)),
+                     ("child", index[j.child]), ("anchor", T[:3, 3]), ("axis", T[:3, :3] @ j.axis),
+                     ("lower", j.lower if j.limited else 0.0), ("upper", j.upper if j.limited else 0.0),
+                     ("effort", j.effort), ("limited", int(j.limited)),
+                     ("motor", robot.actuated.index(j.name) if j.name in robot.actuated else -1)):
+            cols[k].append(v)
+    arr = lambda x, dt=float: np.ascontiguousarray(np.asarray(x, dtype=dt))  # noqa: E731
+    sub = set(robot.subtree)
+    return RigidModel(
+        [l.name for l in links], arr([l.mass for l in links]), arr([l.inertia for l in links]),
+        arr(body_T[:, :3, 3]), arr(body_T[:, :3, :3]), arr([l.mass if l.name in sub else 0.0 for l in links]),
+        arr(g_body, np.int32), arr(g_size).reshape(-1, 3), arr([T[:3, 3] for T in g_T]).reshape(-1, 3),
+        arr([T[:3, :3] for T in g_T]).reshape(-1, 3, 3),
+        cols["name"], arr(cols["type"], np.int32), arr(cols["parent"], np.int32), arr(cols["child"], np.int32),
+        arr(cols["anchor"]).reshape(-1, 3), arr(cols["axis"]).reshape(-1, 3), arr(cols["lower"]),
+        arr(cols["upper"]), arr(cols["effort"]), arr(cols["limited"], np.int32), arr(cols["motor"], np.int32),
+        index[robot.base], float(lift), tuple(l.name for l in links if l.name in sub),
+        arr([-l.com[:3, :3].T @ l.com[:3, 3] for l in links]), arr([l.com[:3, :3].T for l in links]))

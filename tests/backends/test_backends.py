@@ -1,0 +1,172 @@
+"""Every engine behind the same protocol, and the conformance checks as tests.
+
+Findings (an engine outside a tolerance chosen from physics) are strict xfails: the
+test documents the finding and fails loudly if the engine starts to conform.
+"""
+import numpy as np
+import pytest
+
+import backends
+from backends.base import ActuatorSpec, Simulation, WorldSpec
+from harness.studies import conformance as C
+from robots.biped import urdf_path
+
+from conftest import ENGINES, require
+
+
+def _load(engine, world="planar", **kw):
+    return backends.get(engine).load(urdf_path("planar" if world == "planar" else "3d"), WorldSpec(world=world),
+                                     ActuatorSpec(**kw))
+
+
+def test_protocol_shapes(engine):
+    sim = _load(engine)
+    try:
+        assert isinstance(sim, Simulation)
+        assert sim.joint_names == ("left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle")
+        tr = sim.rollout(np.zeros((2, 30, 6)))
+        assert tr.base_pos.shape == (2, 31, 3) and tr.base_quat.shape == (2, 31, 4)
+        assert tr.com.shape == (2, 31, 3) and tr.joint_pos.shape == (2, 31, 6)
+        np.testing.assert_allclose(np.linalg.norm(tr.base_quat, axis=-1), 1.0, atol=1e-6)
+        assert tr.base_pos[0, 0, 2] == pytest.approx(0.901, abs=1e-6)  # 1 mm above the floor
+        with pytest.raises(ValueError, match="trailing dimension of commands must be 6, got 5"):
+            sim.rollout(np.zeros((1, 10, 5)))
+    finally:
+        sim.close()
+
+
+def test_import_parity(engine):
+    for world in ("3d", "planar"):
+        (row,) = C.import_parity([engine], urdf_path(world), world)
+        assert row["passed"], row
+
+
+def test_free_fall(engine):
+    (row,) = C.free_fall([engine], urdf_path("3d"))
+    assert row["passed"], row
+
+
+def test_standing(engine):
+    (row,) = C.standing([engine], urdf_path("planar"))
+    assert row["passed"], row
+
+
+MUJOCO_VELOCITY_FINDING = pytest.mark.xfail(
+    strict=True, reason="finding: MuJoCo's velocity damper, saturated at its torque cap, loses its implicit "
+                        "damping and whips the joints (ankles 0.7 rad past their soft limits at dt 0.01; "
+                        "README, Engines)")
+
+
+@pytest.mark.parametrize("engine_name", [pytest.param(e, marks=MUJOCO_VELOCITY_FINDING) if e == "mujoco" else e
+                                         for e in ENGINES])
+def test_limits(engine_name):
+    require(engine_name)
+    (row,) = C.limits([engine_name], urdf_path("3d"))
+    assert row["passed"], row
+
+
+def test_limits_mujoco_finding_still_holds():
+    require("mujoco")
+    (row,) = C.limits(["mujoco"], urdf_path("3d"))
+    assert not row["passed"] and row["value"] > 0.3
+
+
+@pytest.fixture(scope="module")
+def hanging_rows():
+    for e in ENGINES:
+        require(e)
+    rows, _ = C.hanging(list(ENGINES), urdf_path("3d"))
+    return {row["backends"]: row for row in rows}
+
+
+@pytest.mark.parametrize("pair", [pytest.param(f"{a}-{b}", marks=MUJOCO_VELOCITY_FINDING) if "mujoco" in (a, b)
+                                  else f"{a}-{b}" for i, a in enumerate(ENGINES) for b in ENGINES[i + 1:]])
+def test_hanging_open_loop(pair, hanging_rows):
+    assert hanging_rows[pair]["passed"], hanging_rows[pair]
+
+
+def test_determinism(engine):
+    (row,) = C.determinism([engine])
+    assert row["passed"], row
+
+
+@pytest.mark.parametrize("engine_name", ["bullet", "dart", "ode"])
+def test_stepping_path_matches_rollout(engine_name):
+    require(engine_name)
+    sim = _load(engine_name)
+    try:
+        t = np.arange(80) * 0.01
+        cmd = (0.3 * np.sin(2 * np.pi * t))[None, :, None] * np.ones((1, 1, 6))
+        tr = sim.rollout(cmd)
+        obs = [sim.reset()] + [sim.step(cmd[0, k]) for k in range(80)]
+        stepped = np.array([o.joint_pos for o in obs])
+        if engine_name == "dart":  # reading poses between steps refreshes DART's lazily cached kinematics in
+            np.testing.assert_allclose(stepped, tr.joint_pos[0], rtol=0, atol=1e-6)  # another order: 3.6e-7 rad
+        else:  # Bullet and ODE: bit for bit
+            np.testing.assert_array_equal(stepped, tr.joint_pos[0])
+    finally:
+        sim.close()
+
+
+def test_world_mismatch_names_the_file(engine):
+    with pytest.raises(backends.BackendError, match="biped_3d.urdf: world 'planar' needs a URDF rooted"):
+        backends.get(engine).load(urdf_path("3d"), WorldSpec(world="planar"), ActuatorSpec())
+
+
+@pytest.mark.parametrize("engine_name", ["bullet", "dart", "ode"])
+def test_worker_processes_change_nothing(engine_name):
+    """A batch split over two worker processes gives the single-process result bit for bit."""
+    require(engine_name)
+    cmd = np.random.default_rng(1).uniform(-0.5, 0.5, (4, 120, 6))
+    one = backends.get(engine_name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=1)
+    two = backends.get(engine_name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=2)
+    try:
+        a, b = one.rollout(cmd), two.rollout(cmd, record_links=True)
+        for name in ("base_pos", "base_quat", "com", "joint_pos"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert b.link_pos.shape == (4, 121, 7, 3)
+    finally:
+        one.close()
+        two.close()
+
+
+OTHER_ROBOT = """<robot name="two_legged_box">
+  <link name="body"><inertial><mass value="4"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/></inertial>
+    <collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision></link>
+  <link name="leg_b"><inertial><origin xyz="0 0 -0.15"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial>
+    <collision><origin xyz="0 0 -0.15"/><geometry><box size="0.05 0.05 0.3"/></geometry></collision></link>
+  <link name="leg_a"><inertial><origin xyz="0 0 -0.15"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial>
+    <collision><origin xyz="0 0 -0.15"/><geometry><box size="0.05 0.05 0.3"/></geometry></collision></link>
+  <joint name="swing_b" type="revolute"><parent link="body"/><child link="leg_b"/><origin xyz="0 0.1 -0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="20" velocity="5"/></joint>
+  <joint name="swing_a" type="revolute"><parent link="body"/><child link="leg_a"/><origin xyz="0 -0.1 -0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="20" velocity="5"/></joint>
+</robot>
+"""
+
+
+def test_any_urdf_gets_one_neuron_per_revolute_joint(tmp_path, engine):
+    """A robot that is not ours: motor order is the file's joint order; every engine loads it."""
+    import dataclasses
+
+    from harness.core.config import EvalConfig
+    from harness.core.evaluate import Evaluator
+    from robots.model import check
+
+    urdf = tmp_path / "other.urdf"
+    urdf.write_text(OTHER_ROBOT)
+    assert check(urdf) == []
+    cfg = dataclasses.replace(EvalConfig(robot=str(urdf), world=WorldSpec(world="3d")), duration=1.0)
+    with Evaluator(engine, cfg, threads=1) as ev:
+        assert ev.robot.actuated == ("swing_b", "swing_a") and ev.n_joints == 2
+        assert ev.hip_index == (0, 1)  # no '*hip*' joints: the first two
+        result = ev.evaluate_genes(np.random.default_rng(0).uniform(-1, 1, (2, 6)), "adaptive", 0.005)
+        info = ev.sim.model_info()
+    assert result.trajectory.joint_pos.shape == (2, 101, 2)
+    assert info.total_mass == pytest.approx(6.0, rel=1e-9)
+
+
+def test_spring_needs_damping_on_every_engine():
+    with pytest.raises(backends.BackendError, match="actuator.kd must be > 0 for the spring model"):
+        ActuatorSpec(model="spring", kd=0.0)
+    assert ActuatorSpec(model="velocity", kd=0.0).kd == 0.0

@@ -1,0 +1,112 @@
+"""The HTML report: rendered from a small real store made by the real pipeline, then opened
+in headless Chromium (Debian's) with every network request blocked."""
+import os
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from conftest import REQUIRE_ALL
+from harness.core.config import EvalConfig, GAConfig, RunConfig
+from harness.core.genome import load
+from harness.run.evolve import evolve
+from harness.run.records import load_study
+from harness.studies import bench, census, conformance, gait, phase, rhythm, strategies, transfer, walkers
+from harness.studies.census import CensusConfig
+from harness.run.store import Store
+from reports.render import render
+
+ARTIFACTS = Path(__file__).resolve().parents[2] / "results" / "test-artifacts"
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm"]
+
+
+@pytest.fixture(scope="module")
+def store_path(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("report")
+    db = tmp / "study.sqlite"
+    ev = EvalConfig()
+    with Store(db) as store:
+        runs = [evolve(RunConfig(seed=s, ga=GAConfig(strategy=st, population=10, generations=3)), store, tmp,
+                       progress=False) for s, st in ((1, "adaptive"), (2, "random"))]
+        c = CensusConfig(mode="center-crossing", n=60, chunk=60, initial_states=2, transient=50.0)
+        census.run(c, store)
+        phase.run(store, k=6, steps=600, seed=1)
+        g = load(runs[0].champion)
+        gait.run(g, runs[0].champion, ["mujoco"], ev, "flat", store)
+        rhythm.run(g, runs[0].champion, ["mujoco"], ev, [0.0, 0.005, 0.01], store)
+        transfer.run(["mujoco", "ode"], 1, 2, 4, "adaptive", ev, store, tmp, progress=False)
+        store.save_experiment("conformance", {}, {"checks": conformance.checks(["mujoco", "ode"],
+                                                                               names=("parity", "standing"))})
+        bench.run(["mujoco"], 4, 1, store)
+        strategies.run("mujoco", ("random", "adaptive"), 2, 2, 6, ev, store, tmp, progress=False)
+        walkers.run("mujoco", ("adaptive",), 2, 2, 6, ev, store, tmp, progress=False)
+    return db
+
+
+def test_report_has_every_section_and_stays_small(store_path):
+    html = render(load_study(store_path))
+    for f in FIGURES:
+        assert f'data-figure="{f}"' in html, f
+    assert "Not in this store yet" not in html
+    assert "Mann-Whitney U" in html and "best @ 1" in html  # the Fig. 2 summary table
+    assert 'id="walkers"' in html and "adaptive</td><td>" in html  # the stored walker census
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)  # nothing fetched from a network
+    assert len(html) < 5e6
+
+
+def test_empty_and_partial_stores_say_what_is_missing(tmp_path, store_path):
+    html = render(load_study(tmp_path / "none.sqlite"))
+    assert "Not in this store yet" in html and "oscillation census" in html
+    with Store(tmp_path / "partial.sqlite") as store:
+        evolve(RunConfig(ga=GAConfig(population=4, generations=1)), store, tmp_path, progress=False)
+    html = render(load_study(tmp_path / "partial.sqlite"))
+    assert 'data-figure="fig2-mujoco"' in html and "transfer matrix" in html and "speed table" in html
+
+
+def test_report_in_headless_chromium(store_path, tmp_path):
+    if not os.path.exists(CHROMIUM):
+        if REQUIRE_ALL:
+            pytest.fail("chromium missing in CI: apt-get install -y chromium")
+        pytest.skip("chromium is not installed: apt-get install -y chromium")
+    from playwright.sync_api import sync_playwright
+
+    page_path = tmp_path / "report.html"
+    page_path.write_text(render(load_study(store_path)))
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    errors, failed, blocked = [], [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync"])
+        try:
+            page = browser.new_page(viewport={"width": 1000, "height": 900})
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("requestfailed", lambda r: failed.append(r.url))
+
+            def route(r):
+                if r.request.url.startswith("file://"):
+                    r.continue_()
+                else:
+                    blocked.append(r.request.url)
+                    r.abort()
+
+            page.route("**/*", route)
+            page.goto(page_path.as_uri())
+            for f in FIGURES:
+                box = page.locator(f'[data-figure="{f}"] svg')
+                assert box.count() == 1, f
+                assert box.bounding_box()["width"] > 100 and page.locator(f'[data-figure="{f}"] svg path').count() > 5
+            anim = page.locator(".anim").first
+            assert anim.get_attribute("data-frame") == "0"
+            anim.locator(".play").click()
+            page.wait_for_timeout(600)
+            frame = int(anim.get_attribute("data-frame"))
+            anim.locator(".pause").click()
+            assert frame > 0  # the animation advanced
+            page.screenshot(path=str(ARTIFACTS / "report.png"), full_page=True)
+        finally:
+            browser.close()
+    assert errors == [] and failed == [] and blocked == []

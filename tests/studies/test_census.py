@@ -1,0 +1,42 @@
+"""The oscillation census: a known oscillator, a fixed point, and the center-crossing effect."""
+import numpy as np
+
+from harness.studies.census import CensusConfig, census, run_circuits
+from harness.studies.stats import wilson_interval
+
+
+def test_known_two_neuron_oscillator_has_a_period_and_a_fixed_point_has_none():
+    cfg = CensusConfig(mode="random")
+    # Beer (1995)'s two-neuron oscillator: w11 = w22 = 4.5, w12 = -1, w21 = 1 (w[j, i] = w_ji).
+    w = np.array([[[4.5, -1.0], [1.0, 4.5]]])
+    b = np.array([[-2.75, -1.75]])
+    tau = np.ones((1, 2))
+    act, per = run_circuits(w, b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
+    assert (act > cfg.threshold).any() and np.isfinite(per[0]) and 2.0 < per[0] < 100.0
+    act, per = run_circuits(np.zeros((1, 2, 2)), b, tau, np.zeros((1, 2)), 5000, 500, cfg, 1000)
+    assert not (act > cfg.threshold).any() and np.isnan(per[0])
+
+
+def test_center_crossing_circuits_oscillate_more_often():
+    small = dict(n=300, chunk=300, initial_states=4, transient=200.0)
+    cc = census(CensusConfig(mode="center-crossing", **small))
+    rnd = census(CensusConfig(mode="random", **small))
+    assert cc["active_fraction"] > rnd["active_fraction"] + 0.1
+    k = cc["active_fraction"] * cc["n"]
+    assert k == round(k) and tuple(cc["active_ci95"]) == wilson_interval(round(k), cc["n"])
+
+
+def test_census_is_reproducible():
+    a = census(CensusConfig(mode="adaptive", n=50, chunk=50, initial_states=2, transient=50.0))
+    b = census(CensusConfig(mode="adaptive", n=50, chunk=50, initial_states=2, transient=50.0))
+    assert a == b
+
+
+def test_phase_finds_the_two_fixed_points_of_a_bistable_neuron():
+    from harness.studies.phase import phase
+
+    # One self-exciting center-crossing neuron (w = 10, theta = -5): two stable fixed points.
+    r = phase(np.array([[10.0]]), np.array([1.0]), k=20, neurons=(0, 0), steps=2000, seed=3)
+    cc = r["modes"]["center-crossing"]
+    assert cc["attractors"] == 2 and 0.5 <= cc["same_attractor_fraction"] < 1.0
+    assert cc["fraction_on_cycles"] == 0.0

@@ -1,0 +1,106 @@
+"""Multi-run experiments on real MuJoCo: Fig. 2 summary, resumability, rhythm control."""
+import numpy as np
+import pytest
+
+from harness.core.config import EvalConfig, to_dict
+from harness.core.evaluate import Evaluator
+from harness.studies.stats import mean_band, wilson_interval
+from harness.studies.strategies import compare as strategies
+from harness.core.genome import genome_from_genes, n_genes
+from harness.studies.rhythm import coef_sweep, hip_period
+from harness.run.store import Store
+
+
+def test_strategies_summary_and_rerun_continues(tmp_path):
+    with Store(tmp_path / "db.sqlite") as store:
+        kw = dict(n_runs=2, generations=3, population=10, ev=EvalConfig(), store=store, out_dir=tmp_path,
+                  progress=False)
+        r = strategies("mujoco", ("random", "adaptive"), **kw)
+        n_runs = len(store.runs())
+        again = strategies("mujoco", ("random", "adaptive"), **kw)
+        assert len(store.runs()) == n_runs == 4  # the rerun reused every stored run
+    assert again["strategies"]["random"]["final_best"] == r["strategies"]["random"]["final_best"]
+    a = r["strategies"]["adaptive"]
+    with Store(tmp_path / "db.sqlite") as store:
+        best = np.array([[h["best"] for h in store.history(i)] for i in a["runs"]])
+    # Two runs: the 95 % band is Student's t with 1 degree of freedom (12.706), not 1.96.
+    half = 12.7062047 * np.abs(best[0] - best[1]) / 2
+    np.testing.assert_allclose(np.array(a["curves"]["best_hi"]) - np.array(a["curves"]["best"]), half, rtol=1e-6)
+    np.testing.assert_allclose(a["curves"]["best"], best.mean(axis=0), rtol=1e-15)
+    (test,) = r["mann_whitney"]  # U of random against adaptive, counted by hand (ties count one half)
+    fa, fb = r["strategies"]["random"]["final_best"], a["final_best"]
+    assert test["U"] == sum((x > y) + 0.5 * (x == y) for x in fa for y in fb)
+
+
+def test_wilson_interval():
+    lo, hi = wilson_interval(1, 10)  # Wilson (1927) for 1 of 10: 0.0179-0.4042
+    assert lo == pytest.approx(0.01788, abs=1e-4) and hi == pytest.approx(0.40415, abs=1e-4)
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+    with pytest.raises(ValueError, match="at least one trial"):
+        wilson_interval(0, 0)
+
+
+def test_mean_band_is_student_t():
+    v = np.array([[1.0, 2.0], [3.0, 2.0], [2.0, 5.0]])
+    m, lo, hi = mean_band(v)
+    np.testing.assert_allclose(hi - m, 4.302653 * v.std(axis=0, ddof=1) / np.sqrt(3), rtol=1e-6)  # t(0.975, 2)
+    assert np.all(np.isnan(mean_band(v[:1])[1]))  # one run: no band
+
+
+def test_hip_period_of_a_sine():
+    t = np.arange(800) * 0.01
+    assert hip_period(0.5 * np.sin(2 * np.pi * t / 1.6), 0.01) == pytest.approx(1.6, rel=0.02)
+    assert hip_period(np.zeros(800), 0.01) is None
+
+
+def test_coef_sweep_rows():
+    cfg = EvalConfig()
+    genes = np.random.default_rng(4).uniform(-1, 1, n_genes(6, "adaptive"))
+    g = genome_from_genes(genes, 6, "adaptive", 0.005, 0.1, robot="", world="planar", evaluation=to_dict(cfg))
+    with Evaluator("mujoco", cfg) as ev:
+        rows = coef_sweep(g, ev, [0.0, 0.005])
+        at_own_coef = ev.evaluate_genome(g).scores.fitness[0]
+    assert [r["coef"] for r in rows] == [0.0, 0.005]
+    assert rows[1]["fitness"] == at_own_coef  # the sweep at the genome's own coef is its own evaluation
+
+
+@pytest.mark.parametrize("world,duty", [("planar", 1.0), ("fixed", 0.0)])
+def test_gait_duty_factor_standing_and_hanging(world, duty):
+    """Zero spring targets: standing feet are in stance all the time; hanging feet never."""
+    import dataclasses
+
+    from backends.base import WorldSpec
+    from harness.core.controller import Networks
+    from harness.studies.gait import analyse
+
+    cfg = dataclasses.replace(EvalConfig(), world=WorldSpec(world=world, drop=1.0 if world == "fixed" else 0.0),
+                              duration=2.0)
+    with Evaluator("mujoco", cfg) as ev:
+        # A network whose outputs sit at the spring band's zero target: no weights, biases
+        # chosen so that o = -lo / (hi - lo) for every joint.
+        o = np.clip(-ev.motor.offset / ev.motor.scale, 1e-3, 1 - 1e-3)
+        theta = np.log(o / (1 - o))
+        nets = Networks(np.zeros((1, 6, 6)), theta[None], np.ones((1, 6)), "fixed", 0.0)
+        r = analyse(ev.evaluate_networks(nets, record_links=True), ev)
+    for foot in r["feet"].values():
+        assert foot["duty_factor"] == pytest.approx(duty, abs=0.02)
+        assert foot["stance_slip"] is None if duty == 0 else foot["stance_slip"] < 0.01  # planted feet
+    assert r["period"] is None and abs(r["speed"]) < 0.01
+    assert np.array(r["poses"]).shape[1:] == (7, 2)
+
+
+def test_transfer_matrix_diagonal_is_each_champions_stored_fitness(tmp_path):
+    from conftest import ENGINES, require
+
+    from harness.studies.transfer import matrix as transfer
+
+    for e in ENGINES:
+        require(e)
+    with Store(tmp_path / "db.sqlite") as store:
+        r = transfer(list(ENGINES), 1, 2, 4, "adaptive", EvalConfig(), store, tmp_path, progress=False)
+        stored = {run["backend"]: run["best"] for run in store.runs()}
+    for e in ENGINES:
+        (cell,) = r["cells"][f"{e}->{e}"]
+        assert cell["fitness"] == stored[e]  # walked from its file on its own engine: bit for bit
+        assert r["kept"][e][e] == 1.0 or stored[e] <= 0
+    assert set(r["fitness"]) == set(ENGINES) and all(set(row) == set(ENGINES) for row in r["fitness"].values())
