@@ -158,7 +158,10 @@ class BulletSimulation(SteppedRollout):
         joints = []
         for name, j in zip(self.joint_names, self.motor_ids):
             info = p.getJointInfo(body, j, physicsClientId=c)
-            joints.append(JointInfo(name, tuple(float(v) for v in info[13]), float(info[8]), float(info[9]),
+            # Bullet gives the axis in the child's inertial frame; the URDF (and every other engine) in its
+            # link frame.
+            axis = self.robot.links[self.robot.joint(name).child].com[:3, :3] @ np.asarray(info[13], float)
+            joints.append(JointInfo(name, tuple(float(v) for v in axis), float(info[8]), float(info[9]),
                                     float(info[10])))
         return ModelInfo(masses, inertias, tuple(joints))
 

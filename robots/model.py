@@ -143,6 +143,8 @@ def _parse(path: Path):
         return None, f"{f}: cannot read: {exc.strerror or exc}"
     if root.tag != "robot":
         return None, f"{f}: root element is <{root.tag}>, expected <robot>"
+    if not root.get("name"):  # Bullet's and DART's loaders refuse a nameless robot
+        return None, f"{f}: <robot> has no name attribute"
     return root, None
 
 
@@ -214,8 +216,8 @@ def _check_joint(joint, where, problems):
     _vector(joint.find("origin"), "xyz", f"{where}: origin", problems)
     _vector(joint.find("origin"), "rpy", f"{where}: origin", problems)
     axis = _vector(joint.find("axis"), "xyz", f"{where}: axis", problems, default=np.array([1.0, 0, 0]))
-    if axis is not None and np.linalg.norm(axis) == 0:
-        problems.append(f"{where}: axis xyz: must not be zero")
+    if axis is not None and abs(np.linalg.norm(axis) - 1.0) > 1e-3:  # engines disagree on normalising it
+        problems.append(f"{where}: axis xyz: must be a unit vector, got norm {np.linalg.norm(axis):.6g}")
     limit = joint.find("limit")
     if jtype in ("revolute", "prismatic"):
         if limit is None:
@@ -227,8 +229,12 @@ def _check_joint(joint, where, problems):
         _number(limit.get("velocity"), f"{where}: limit velocity", problems)
         if lo is not None and hi is not None and lo > hi:
             problems.append(f"{where}: limit: lower {lo:g} > upper {hi:g}")
+        elif lo is not None and lo == hi and jtype in ACTUATED_TYPES:  # MuJoCo would drop the limit silently
+            problems.append(f"{where}: limit: lower = upper = {lo:g}: the joint cannot move (make it fixed)")
         if eff is not None and eff < 0:
             problems.append(f"{where}: limit effort: must be >= 0, got {eff:g}")
+        elif eff == 0 and jtype in ACTUATED_TYPES:  # a motor with no torque (MuJoCo rejects its force range)
+            problems.append(f"{where}: limit effort: an actuated joint needs effort > 0, got 0")
 
 
 def _problems(path: Path, root) -> list[str]:

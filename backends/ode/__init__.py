@@ -127,7 +127,9 @@ class OdeSimulation:
         joints = []
         for k, name in enumerate(self.joint_names):
             j = r.joint_names.index(name)
-            joints.append(JointInfo(name, tuple(float(v) for v in r.joint_axis[j]), float(r.joint_lower[j]),
+            child = r.joint_child[j]  # the shim's axes are in the world at q = 0; report them in the link frame
+            axis = (r.body_rot[child] @ r.link_rotation[child]).T @ r.joint_axis[j]
+            joints.append(JointInfo(name, tuple(float(v) for v in axis), float(r.joint_lower[j]),
                                     float(r.joint_upper[j]), float(r.joint_effort[j])))
         return ModelInfo(masses, inertias, tuple(joints))
 
