@@ -7,9 +7,9 @@ the base link the fitness follows, and the zero-pose kinematics. ``check-urdf``,
 engine adapter, the ODE shim's rigid model, gait analysis and the conformance reference
 read the file only through here, so whatever ``check-urdf`` accepts loads on every engine.
 
-The XML is parsed with the standard library's ElementTree (the validator has to see the
-raw attribute text to name what is wrong); zero-pose kinematics come from yourdfpy's
-scene graph (a maintained URDF library), after validation.
+The XML is parsed once, with the standard library's ElementTree: the validator has to see
+the raw attribute text to name what is wrong. Rotations come from scipy; the zero-pose
+kinematics are in ``robots.rigid``.
 
 Conventions: motor order is the file's order of revolute joints. The *base* link is the
 one the fitness follows: from the root down through links that have a single,
