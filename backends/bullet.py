@@ -59,7 +59,7 @@ class BulletBackend:
         return version("pybullet")
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return ParallelRollout.load(self.name, BulletSimulation, urdf, world, actuator, threads)
+        return ParallelRollout.load(BulletSimulation, urdf, world, actuator, threads)
 
 
 class BulletSimulation(SteppedRollout):

@@ -41,7 +41,7 @@ class DartBackend:
         return _import().__version__
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return ParallelRollout.load(self.name, DartSimulation, urdf, world, actuator, threads)
+        return ParallelRollout.load(DartSimulation, urdf, world, actuator, threads)
 
 
 class DartSimulation(SteppedRollout):

@@ -20,11 +20,9 @@ from .base import Trajectory
 _SIM = None  # the worker's own simulation
 
 
-def _init(name, urdf, world, actuator):
+def _init(simulation, urdf, world, actuator):
     global _SIM
-    from . import get
-
-    _SIM = get(name).load(urdf, world, actuator, threads=1)
+    _SIM = simulation(urdf, world, actuator)
 
 
 def _rollout(args):
@@ -45,12 +43,12 @@ class ParallelRollout:
         self._inner, self._spec, self._workers, self._pool = inner, spec, workers, None
 
     @classmethod
-    def load(cls, name: str, simulation, urdf, world, actuator, threads: int | None):
+    def load(cls, simulation, urdf, world, actuator, threads: int | None):
         """``simulation(urdf, world, actuator)`` here, plus one more per worker when threads > 1."""
         urdf = Path(urdf)
         inner = simulation(urdf, world, actuator)
         workers = worker_count(threads)
-        return inner if workers == 1 else cls(inner, (name, urdf, world, actuator), workers)
+        return inner if workers == 1 else cls(inner, (simulation, urdf, world, actuator), workers)
 
     def __getattr__(self, name):  # model_info, reset, step, joint_names, dt, tree, ...
         return getattr(self._inner, name)

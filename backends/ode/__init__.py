@@ -90,7 +90,7 @@ class OdeBackend:
         return _lib().gb_version().decode()
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return ParallelRollout.load(self.name, OdeSimulation, urdf, world, actuator, threads)
+        return ParallelRollout.load(OdeSimulation, urdf, world, actuator, threads)
 
 
 class OdeSimulation:

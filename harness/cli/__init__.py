@@ -9,26 +9,7 @@ bench), ``studies`` (census, phase, gait, coef-sweep, report), ``experiments``.
 """
 from __future__ import annotations
 
-import click
+from .group import main
+from . import engines, experiments, run, studies  # noqa: E402,F401  (each registers its commands on main)
 
-from .common import USER_ERRORS, fail
-
-
-class _Group(click.Group):
-    """Turns the user-fixable errors of any subcommand into one line and exit status 2."""
-
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except USER_ERRORS as exc:
-            fail(str(exc))
-
-
-@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
-def main():
-    """Evolve CTRNN gaits for a URDF biped and compare them across physics engines."""
-
-
-from . import engines, experiments, run, studies  # noqa: E402  (each registers its commands on main)
-
-__all__ = ["main", "engines", "experiments", "run", "studies"]
+__all__ = ["main"]

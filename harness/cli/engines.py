@@ -11,7 +11,7 @@ from robots import model as robot_model
 
 from ..run.store import Store
 from ..studies import bench, conformance
-from . import main
+from .group import main
 from .common import check_backend, db_option, emit
 
 

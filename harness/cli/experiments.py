@@ -11,7 +11,7 @@ from ..core.genome import STRATEGIES
 from ..run.store import Store
 from ..studies import strategies as strategies_study
 from ..studies import transfer, walkers
-from . import main
+from .group import main
 from .common import check_backend, db_option, emit, eval_config, eval_options, out_option
 
 

@@ -11,7 +11,7 @@ from ..core.genome import STRATEGIES
 from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
-from . import main
+from .group import main
 from .common import check_backend, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
 
 

@@ -9,7 +9,7 @@ from ..core import genome as genome_mod
 from ..core.genome import GenomeError
 from ..run.store import Store
 from ..studies import census, gait, phase, rhythm
-from . import main
+from .group import main
 from .common import check_backend, db_option, emit, eval_config, load_genome
 
 

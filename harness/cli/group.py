@@ -1,0 +1,21 @@
+"""The click group every command registers on, and the one-line error policy."""
+from __future__ import annotations
+
+import click
+
+from .common import USER_ERRORS, fail
+
+
+class _Group(click.Group):
+    """Turns the user-fixable errors of any subcommand into one line and exit status 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except USER_ERRORS as exc:
+            fail(str(exc))
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+def main():
+    """Evolve CTRNN gaits for a URDF biped and compare them across physics engines."""
