@@ -108,13 +108,33 @@ class ModelInfo:
         return float(sum(self.link_masses.values()))
 
 
+@dataclass(frozen=True)
+class Termination:
+    """When an episode ends early (dm_control-style; the task decides, the engine obeys).
+
+    The episode ends at the first sample k at which the centre of mass is below
+    ``com_fraction`` x its height at t = 0, or the base's z axis is tilted more than
+    ``max_tilt`` rad from the world's (tested as 1 - 2 (x^2 + y^2) < cos(max_tilt) on the base
+    quaternion, the same expression in every adapter and in the C shim). Samples after k
+    repeat sample k, and ``Trajectory.ended`` holds k.
+    """
+
+    com_fraction: float
+    max_tilt: float
+
+    @property
+    def cos_tilt(self) -> float:
+        return math.cos(self.max_tilt)
+
+
 @dataclass
 class Trajectory:
     """Read-outs of a batch rollout, sampled at every physics step, t = 0 .. T.
 
     base_pos (B, T+1, 3) m; base_quat (B, T+1, 4) w, x, y, z; com (B, T+1, 3) m,
     the whole robot's centre of mass; joint_pos (B, T+1, J) rad in motor order.
-    diverged (B,) bool with a reason per individual ('' when fine).
+    diverged (B,) bool with a reason per individual ('' when fine); a diverged episode's
+    read-outs are NaN from the sample at which the engine gave up.
     link_pos (B, T+1, L, 3) m and link_quat (B, T+1, L, 4): the link frames of
     ``link_names`` (the base's subtree), only when the rollout was asked to record them
     (for drawing and gait analysis).
@@ -130,6 +150,7 @@ class Trajectory:
     link_names: tuple = ()
     link_pos: np.ndarray | None = None
     link_quat: np.ndarray | None = None  # (B, T+1, L, 4) w, x, y, z of the link frames
+    ended: np.ndarray | None = None  # (B,) the last simulated sample (T, or where a Termination ended it)
 
     @property
     def batch(self) -> int:
@@ -161,9 +182,11 @@ class Simulation(Protocol):
 
     def model_info(self) -> ModelInfo: ...
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False,
+                termination: Termination | None = None) -> Trajectory:
         """Run B episodes from the standing pose: commands (B, T, J) -> Trajectory
-        (with link poses when ``record_links``)."""
+        (with link poses when ``record_links``; each episode ended early where
+        ``termination`` says, the rest of its samples repeating the last)."""
         ...
 
     def bare_rollout(self, commands: np.ndarray) -> None:

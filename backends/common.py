@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from robots.model import RobotModel, read
 from robots.rigid import RigidModel, rigid_model
 
-from .base import ActuatorSpec, BackendError, WorldSpec
+from .base import ActuatorSpec, BackendError, Termination, WorldSpec
 
 ABSURD = 1e6  # m: a read-out beyond this ends a stepped episode as diverged
 
@@ -68,3 +68,24 @@ def check_commands(commands, n_joints: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError("commands contain non-finite values")
     return arr
+
+
+def upright_cosine(quat: np.ndarray) -> np.ndarray:
+    """cos of the angle between the base's z axis and the world's: 1 - 2 (x^2 + y^2) of a
+    w, x, y, z quaternion (..., 4) -> (...)."""
+    x, y = quat[..., 1], quat[..., 2]
+    return 1.0 - 2.0 * (x * x + y * y)
+
+
+def is_down(com_z: np.ndarray, com_z0, quat: np.ndarray, termination: Termination) -> np.ndarray:
+    """The Termination test on read-outs (shapes broadcast; NaN is never down)."""
+    return (com_z < termination.com_fraction * com_z0) | (upright_cosine(quat) < termination.cos_tilt)
+
+
+def hold_after(arrays, ended: np.ndarray) -> None:
+    """In place: samples after ``ended[b]`` repeat sample ``ended[b]``, for each (B, T+1, ...) array."""
+    T1 = arrays[0].shape[1]
+    for b in np.flatnonzero(ended < T1 - 1):
+        for a in arrays:
+            if a is not None:
+                a[b, ended[b] + 1:] = a[b, ended[b]]

@@ -27,10 +27,13 @@ from .base import (
     JointInfo,
     ModelInfo,
     Observation,
+    Termination,
     Trajectory,
     WorldSpec,
 )
-from .common import check_commands, load_robot
+from .common import check_commands, hold_after, is_down, load_robot
+
+CHUNK = 100  # steps per rollout call when episodes may end early
 
 
 def _import():
@@ -67,6 +70,10 @@ class MujocoSimulation:
         spec.compiler.fusestatic = False
         spec.option.timestep = world.dt
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        # No warm start: the state rollout returns (mjSTATE_FULLPHYSICS) holds no qacc_warmstart,
+        # so with it an episode continued from its state is not the episode run straight through
+        # (measured: 206 m apart after 8 s); without it they are bit-identical, and ~20 % faster here.
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_WARMSTART
         spec.option.gravity = world.gravity_vector()
         base = spec.body(self.robot.base)
         if world.world == "3d":
@@ -129,6 +136,7 @@ class MujocoSimulation:
         mj.mj_forward(m, d)
         state = np.empty(mj.mj_stateSize(m, self._spec_state))
         mj.mj_getState(m, d, state, self._spec_state)
+        self._sensors0 = d.sensordata.copy()  # what sample 0 of every episode must read
         return state
 
     def _vertical_slide(self) -> int:
@@ -155,16 +163,47 @@ class MujocoSimulation:
         return ModelInfo(masses, inertias, tuple(joints))
 
     # -- batch path ---------------------------------------------------------
-    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False,
+                termination: Termination | None = None) -> Trajectory:
+        """One ``mujoco.rollout`` call over the batch; with a termination, one call per chunk
+        of CHUNK steps over the episodes still up (warm start is off, so a chunked episode is
+        bit-identical to one run straight through)."""
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
-        control = np.concatenate([cmd, cmd[:, -1:, :]], axis=1)  # T+1 steps: sensors lag one step
-        state, sensors = self._pool.rollout(
-            self.model, self._datas, self._initial_state[None, :], control, nstep=T + 1,
-        )
-        time = state[:, :, 0]
-        reset = np.any(np.diff(time, axis=1) <= 0.0, axis=1)
-        finite = np.all(np.isfinite(sensors), axis=(1, 2))
+        S = T + 1  # sensors lag one step: step k's sensors are sample k, so T + 1 steps give samples 0..T
+        control = np.concatenate([cmd, cmd[:, -1:, :]], axis=1)
+        state = np.empty((B, S, self._initial_state.size))
+        sensors = np.empty((B, S, self.model.nsensordata))
+        current = np.repeat(self._initial_state[None, :], B, axis=0)
+        active, ended = np.arange(B), np.full(B, T)
+        step = S if termination is None else CHUNK
+        for start in range(0, S, step):
+            stop = min(S, start + step)
+            s, y = self._pool.rollout(self.model, self._datas, current[active], control[active, start:stop],
+                                      nstep=stop - start)
+            state[active, start:stop], sensors[active, start:stop] = s, y
+            current[active] = s[:, -1]
+            if termination is not None:
+                down = is_down(y[:, :, 9], sensors[active, :1, 9], y[:, :, 3:7], termination)
+                hit = down.any(axis=1)
+                ended[active[hit]] = start + np.argmax(down[hit], axis=1)
+                active = active[~hit]
+                if not len(active):
+                    break
+        hold_after([state, sensors], ended)
+        # MuJoCo resets unstable data within a step: then the time after step j + 1 (the state of
+        # sample j + 1) does not advance, and the sensors step j + 1 recorded (sample j) may
+        # already be the reset model's. The episode is NaN from sample j on.
+        # A reset in the first step shows only in sample 0 differing from the standing state's sensors.
+        times = np.concatenate([np.zeros((B, 1)), state[:, :, 0]], axis=1)[:, :S]
+        j = np.arange(S - 1)
+        back = (np.diff(times, axis=1) <= 0.0) & (j[None] < ended[:, None])
+        back[:, 0] |= np.any(sensors[:, 0] != self._sensors0, axis=1)
+        reset = back.any(axis=1)
+        for b in np.flatnonzero(reset):
+            sensors[b, np.argmax(back[b]):] = np.nan
+        with np.errstate(invalid="ignore"):
+            finite = np.all(np.isfinite(sensors), axis=(1, 2)) | reset
         diverged = reset | ~finite
         reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
                    for r, f in zip(reset, finite)]
@@ -180,6 +219,7 @@ class MujocoSimulation:
             link_names=self.robot.subtree if record_links else (),
             link_pos=links,
             link_quat=quats,
+            ended=ended,
         )
 
     def _link_frames(self, state: np.ndarray):

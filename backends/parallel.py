@@ -26,8 +26,8 @@ def _init(simulation, urdf, world, actuator):
 
 
 def _rollout(args):
-    commands, record_links = args
-    return _SIM.rollout(commands, record_links=record_links)
+    commands, record_links, termination = args
+    return _SIM.rollout(commands, record_links=record_links, termination=termination)
 
 
 def _bare(commands):
@@ -58,15 +58,16 @@ class ParallelRollout:
             self._pool = mp.get_context("spawn").Pool(self._workers, initializer=_init, initargs=self._spec)
         return [c for c in np.array_split(commands, min(self._workers, len(commands))) if len(c)]
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False, termination=None) -> Trajectory:
         commands = np.asarray(commands, dtype=np.float64)
         if commands.ndim != 3 or commands.shape[0] < 2:
-            return self._inner.rollout(commands, record_links=record_links)
-        parts = self._pool_map(_rollout, [(c, record_links) for c in self._chunks(commands)])
+            return self._inner.rollout(commands, record_links=record_links, termination=termination)
+        parts = self._pool_map(_rollout, [(c, record_links, termination) for c in self._chunks(commands)])
         cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
         return Trajectory(parts[0].dt, cat("base_pos"), cat("base_quat"), cat("com"), cat("joint_pos"),
                           cat("diverged"), [r for p in parts for r in p.reasons], parts[0].link_names,
-                          cat("link_pos") if record_links else None, cat("link_quat") if record_links else None)
+                          cat("link_pos") if record_links else None, cat("link_quat") if record_links else None,
+                          cat("ended"))
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         if commands.shape[0] < 2:

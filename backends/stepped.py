@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Observation, Trajectory
-from .common import ABSURD, check_commands, servo_velocity
+from .base import Observation, Termination, Trajectory
+from .common import ABSURD, check_commands, hold_after, is_down, servo_velocity
 
 
 class SteppedRollout:
     joint_names: tuple
     dt: float
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False,
+                termination: Termination | None = None) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         L = len(self.robot.subtree)
@@ -29,6 +30,7 @@ class SteppedRollout:
         com = np.full((B, T + 1, 3), np.nan)
         q = np.full((B, T + 1, J), np.nan)
         diverged = np.zeros(B, dtype=bool)
+        ended = np.full(B, T)
         for b in range(B):
             self._start_episode()
             for t in range(T + 1):
@@ -40,12 +42,16 @@ class SteppedRollout:
                     diverged[b] = True
                     pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
                     break
+                if termination is not None and is_down(com[b, t, 2], com[b, 0, 2], quat[b, t], termination):
+                    ended[b] = t
+                    break
                 if t == T:
                     break
                 self._command(servo_velocity(self.actuator, cmd[b, t], q[b, t]))
                 self._advance()
+        hold_after([pos, quat, com, q, links, quats], ended)
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.robot.subtree if record_links else (), links, quats)
+                          self.robot.subtree if record_links else (), links, quats, ended)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: command + step + read joints, nothing else (speed baseline)."""

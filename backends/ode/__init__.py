@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base import ActuatorSpec, BackendUnavailable, JointInfo, ModelInfo, Observation, Trajectory, WorldSpec
+from ..base import (ActuatorSpec, BackendUnavailable, JointInfo, ModelInfo, Observation, Termination, Trajectory,
+                    WorldSpec)
 from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix
 from ..parallel import ParallelRollout
 
@@ -43,7 +44,8 @@ class _Model(ctypes.Structure):
         ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
         ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("gravity", ctypes.c_double * 3),
         ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
-        ("bare", ctypes.c_int),
+        ("bare", ctypes.c_int), ("terminate", ctypes.c_int), ("com_fraction", ctypes.c_double),
+        ("cos_tilt", ctypes.c_double),
     ]
 
 
@@ -63,7 +65,7 @@ def _lib():
         lib.gb_init.restype = ctypes.c_int
         lib.gb_version.restype = ctypes.c_char_p
         lib.gb_rollout.restype = ctypes.c_int
-        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D]
+        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D, I]
         lib.gb_begin.restype = ctypes.c_void_p
         lib.gb_begin.argtypes = [ctypes.POINTER(_Model)]
         lib.gb_read.restype = ctypes.c_int
@@ -133,7 +135,8 @@ class OdeSimulation:
                                     float(r.joint_upper[j]), float(r.joint_effort[j])))
         return ModelInfo(masses, inertias, tuple(joints))
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False,
+                termination: Termination | None = None) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         pos = np.empty((B, T + 1, 3))
@@ -141,12 +144,17 @@ class OdeSimulation:
         com = np.empty((B, T + 1, 3))
         q = np.empty((B, T + 1, J))
         status = np.zeros(B, dtype=np.int32)
+        ended = np.zeros(B, dtype=np.int32)
+        m = self._model
+        m.terminate = int(termination is not None)
+        if termination is not None:
+            m.com_fraction, m.cos_tilt = termination.com_fraction, termination.cos_tilt
         nb = len(self.rigid.body_mass)
         bpos = np.empty((B, T + 1, nb, 3)) if record_links else None
         bquat = np.empty((B, T + 1, nb, 4)) if record_links else None
         rc = self._lib.gb_rollout(ctypes.byref(self._model), B, T, _ptr(cmd), _ptr(pos), _ptr(quat), _ptr(com),
                                   _ptr(q), _ptr(status), None if bpos is None else _ptr(bpos),
-                                  None if bquat is None else _ptr(bquat))
+                                  None if bquat is None else _ptr(bquat), _ptr(ended))
         if rc != 0:
             raise RuntimeError(f"ODE shim failed with code {rc}")
         diverged = status != 0
@@ -157,7 +165,7 @@ class OdeSimulation:
             links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
             lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.robot.subtree if record_links else (), links, lquat)
+                          self.robot.subtree if record_links else (), links, lquat, ended.astype(np.int64))
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The shim stepping the same episodes, reading joint angles only (speed baseline)."""

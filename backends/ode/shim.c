@@ -46,6 +46,8 @@ typedef struct {
     double fudge; /* dParamFudgeFactor of the hinges */
     int weld_base; /* 1: the base body is fixed to the world where it starts */
     int bare;      /* 1: read joint angles only (the speed baseline of the benchmark) */
+    int terminate; /* 1: end an episode at the first sample that is down (com_fraction, cos_tilt) */
+    double com_fraction, cos_tilt;
 } gb_model;
 
 typedef struct {
@@ -245,17 +247,42 @@ void gb_end(gb_episode *e) {
     free(e);
 }
 
+/* Copy sample t of episode b over samples t+1 .. steps (an episode that ended early). */
+static void hold(const gb_model *m, int b, int t, int steps, double *base_pos, double *base_quat, double *com,
+                 double *joint_pos, double *body_pos, double *body_quat) {
+    int J = m->nmotor, nb = m->nbody;
+    size_t o = (size_t)b * (steps + 1) + t;
+    for (int r = t + 1; r <= steps; r++) {
+        size_t w = (size_t)b * (steps + 1) + r;
+        for (int k = 0; k < 3; k++) { base_pos[w * 3 + k] = base_pos[o * 3 + k]; com[w * 3 + k] = com[o * 3 + k]; }
+        for (int k = 0; k < 4; k++) base_quat[w * 4 + k] = base_quat[o * 4 + k];
+        for (int k = 0; k < J; k++) joint_pos[w * J + k] = joint_pos[o * J + k];
+        if (body_pos && body_quat) {
+            for (int k = 0; k < nb * 3; k++) body_pos[w * nb * 3 + k] = body_pos[o * nb * 3 + k];
+            for (int k = 0; k < nb * 4; k++) body_quat[w * nb * 4 + k] = body_quat[o * nb * 4 + k];
+        }
+    }
+}
+
+/* The Termination test of backends.base, written as in backends.common.is_down. */
+static int is_down(const gb_model *m, const double *com, double com_z0, const double *quat) {
+    double x = quat[1], y = quat[2];
+    return com[2] < m->com_fraction * com_z0 || 1.0 - 2.0 * (x * x + y * y) < m->cos_tilt;
+}
+
 /* A batch of whole episodes. Returns 0; status[b] = 0 ok, 1 non-finite or absurd state (the
- * rest of that episode is NaN). body_pos (B x (T+1) x nbody x 3) and body_quat (... x 4) are
- * filled when not NULL. */
+ * rest of that episode is NaN). ended[b]: the last simulated sample (steps, or the first
+ * sample that is down when m->terminate; the samples after it repeat it). body_pos
+ * (B x (T+1) x nbody x 3) and body_quat (... x 4) are filled when not NULL. */
 int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                double *base_pos, double *base_quat, double *com, double *joint_pos, int *status,
-               double *body_pos, double *body_quat) {
+               double *body_pos, double *body_quat, int *ended) {
     int J = m->nmotor;
     for (int b = 0; b < batch; b++) {
         gb_episode *e = gb_begin(m);
         if (!e) return -1;
         int ok = 1;
+        ended[b] = steps;
         for (int t = 0; t <= steps; t++) {
             size_t o = (size_t)b * (steps + 1) + t;
             double *jp = joint_pos + o * J;
@@ -269,6 +296,11 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                     for (int k = 0; k < 4; k++) base_quat[w * 4 + k] = NAN;
                     for (int k = 0; k < J; k++) joint_pos[w * J + k] = NAN;
                 }
+                break;
+            }
+            if (m->terminate && is_down(m, com + o * 3, com[(size_t)b * (steps + 1) * 3 + 2], base_quat + o * 4)) {
+                ended[b] = t;
+                hold(m, b, t, steps, base_pos, base_quat, com, joint_pos, body_pos, body_quat);
                 break;
             }
             if (t == steps) break;

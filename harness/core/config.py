@@ -15,7 +15,7 @@ from backends.base import ActuatorSpec, WorldSpec
 from .genome import STRATEGIES
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
-FITNESS_VERSION = 1  # bump on any change to the fitness or the fall rule (see CHANGELOG in README)
+FITNESS_VERSION = 2  # bump on any change to the fitness or the fall rule (see CHANGELOG in README)
 
 
 class ConfigError(ValueError):

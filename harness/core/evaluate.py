@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import backends
+from backends.base import Termination
 from robots.model import read
 
 from .config import EvalConfig
@@ -34,8 +35,9 @@ def default_hips(names: list) -> tuple:
 
 
 class Evaluator:
-    def __init__(self, backend: str, cfg: EvalConfig, threads: int | None = None):
+    def __init__(self, backend: str, cfg: EvalConfig, threads: int | None = None, early_termination: bool = True):
         self.cfg = cfg
+        self.early_termination = early_termination
         self.backend_name = backend
         self.backend = backends.get(backend)
         self.urdf = cfg.robot_path()
@@ -58,10 +60,15 @@ class Evaluator:
         return self.backend.version()
 
     def evaluate_networks(self, nets: Networks, record_links: bool = False) -> Evaluation:
+        """Episodes end at the fall (the fitness reads nothing after it, so the scores are those
+        of the full episodes: tested), unless ``self.early_termination`` is off or link poses
+        are recorded (drawings show the whole episode)."""
         T = self.cfg.physics_steps
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, T)
-        traj = self.sim.rollout(commands, record_links=record_links)
-        return Evaluation(score(traj, self.cfg.fitness, self.hip_index), traj, outputs)
+        fit = self.cfg.fitness
+        stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not record_links else None
+        traj = self.sim.rollout(commands, record_links=record_links, termination=stop)
+        return Evaluation(score(traj, fit, self.hip_index), traj, outputs)
 
     def networks(self, genes: np.ndarray, strategy: str, coef: float) -> Networks:
         """Decode (B, G) genes for this robot's motors."""

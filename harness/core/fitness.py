@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backends.base import Trajectory
+from backends.base import Termination, Trajectory
+from backends.common import is_down, upright_cosine
 
 from .config import FitnessConfig
 
@@ -33,9 +34,7 @@ WORST_FITNESS = -1.0  # a diverged individual: below anything a finite episode c
 
 def tilt(quat: np.ndarray) -> np.ndarray:
     """Angle (rad) between the base's z axis and the world's z axis; quat (..., 4) w,x,y,z."""
-    x, y = quat[..., 1], quat[..., 2]
-    zz = 1.0 - 2.0 * (x * x + y * y)
-    return np.arccos(np.clip(zz, -1.0, 1.0))
+    return np.arccos(np.clip(upright_cosine(quat), -1.0, 1.0))
 
 
 def sign_changes(signal: np.ndarray, deadband: float) -> np.ndarray:
@@ -77,54 +76,67 @@ class Scores:
 
 
 def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, rule: WalkerRule = WalkerRule()) -> Scores:
+    """Every term is read from the samples up to the fall (fitness version 2): what a robot
+    does after it has fallen, including blowing up, does not count, so an episode that the
+    engine ended at the fall (``Trajectory.ended``) scores exactly as the full one."""
     B, T = traj.batch, traj.steps
     duration = T * traj.dt
-    pos, com = traj.base_pos, traj.com
-    # Divergence: the engine's own flags, non-finite or absurd read-outs.
+    k = np.arange(T + 1)
+    # Divergence, per sample: non-finite or absurd read-outs (the adapters fill a diverged
+    # episode with NaN from the sample where the engine gave up).
     with np.errstate(invalid="ignore"):
-        finite = np.all(np.isfinite(pos), axis=(1, 2)) & np.all(np.isfinite(com), axis=(1, 2)) & \
-            np.all(np.isfinite(traj.joint_pos), axis=(1, 2))
-        safe_pos = np.nan_to_num(pos, nan=np.inf)
-        absurd = np.any(np.abs(safe_pos) > ABSURD_POSITION, axis=(1, 2))
+        finite = (np.all(np.isfinite(traj.base_pos), axis=2) & np.all(np.isfinite(traj.com), axis=2)
+                  & np.all(np.isfinite(traj.joint_pos), axis=2))
+        safe_pos = np.nan_to_num(traj.base_pos, nan=np.inf)
+        absurd = np.any(np.abs(safe_pos) > ABSURD_POSITION, axis=2)
         speed = np.linalg.norm(np.diff(safe_pos, axis=1), axis=2) / traj.dt
-        absurd |= np.any(~(speed < ABSURD_SPEED), axis=1)
-    diverged = traj.diverged | ~finite | absurd
-    reasons = [
-        (traj.reasons[i] if traj.reasons and traj.reasons[i] else
-         "non-finite state" if not finite[i] else "absurd state" if absurd[i] else "") if diverged[i] else ""
-        for i in range(B)
-    ]
-    pos = np.where(diverged[:, None, None], 0.0, pos)
-    com = np.where(diverged[:, None, None], 0.0, com)
-    quat = np.where(diverged[:, None, None], np.array([1.0, 0, 0, 0]), traj.base_quat)
-    # Fall rule.
-    com_z0 = com[:, :1, 2]
-    down = (com[:, :, 2] < cfg.fall_height * com_z0) | (tilt(quat) > cfg.fall_tilt)
-    fell = np.any(down, axis=1)
-    end = np.where(fell, np.argmax(down, axis=1), T)
-    fall_time = end * traj.dt
+        absurd[:, 1:] |= ~(speed < ABSURD_SPEED)
+    bad = ~finite | absurd
+    first_bad = np.where(bad.any(axis=1), np.argmax(bad, axis=1), T + 1)
+    # Fall rule (the same test the engines apply to end an episode early).
+    com_z0 = traj.com[:, :1, 2]
+    with np.errstate(invalid="ignore"):
+        down = is_down(traj.com[:, :, 2], com_z0, traj.base_quat, Termination(cfg.fall_height, cfg.fall_tilt))
+    fell_at = np.where(down.any(axis=1), np.argmax(down, axis=1), T + 1)
+    diverged = first_bad <= np.minimum(fell_at, T)  # a blow-up before (or at) the fall
+    fell = ~diverged & (fell_at <= T)
+    end = np.where(fell, fell_at, T)  # the last sample that counts
+    reasons = [(traj.reasons[i] if traj.reasons and traj.reasons[i] else
+                "non-finite state" if not finite[i, first_bad[i]] else "absurd state") if diverged[i] else ""
+               for i in range(B)]
+    ok = ~diverged[:, None, None]
+    pos = np.where(ok, np.nan_to_num(traj.base_pos), 0.0)
+    com = np.where(ok, np.nan_to_num(traj.com), 0.0)
+    scored = (k[None] <= end[:, None]) & ~(fell[:, None] & (k[None] == end[:, None]))  # up to, not at, a fall
     rows = np.arange(B)
     distance = pos[rows, end, 0] - pos[:, 0, 0]
     alive = end / T
-    low = com[:, :, 2] < cfg.low_height * com_z0
-    low_fraction = low[:, 1:].mean(axis=1)
-    # Walker classifier.
+    low = com[:, :, 2] < cfg.low_height * com[:, :1, 2]
+    low_fraction = (low & scored)[:, 1:].sum(axis=1) / np.maximum(scored[:, 1:].sum(axis=1), 1)
+    last = np.maximum(np.where(fell, end - 1, end), 0)
+    hips = traj.joint_pos[:, :, hip_index[0]] - traj.joint_pos[:, :, hip_index[1]]
+    hips = np.where(scored, np.nan_to_num(hips), np.nan_to_num(hips[rows, last])[:, None])  # held after
+    changes = sign_changes(hips, rule.hip_deadband)
+    # The walker rule's terms (a walker never falls; after a fall they hold the fall's sample).
+    pos = np.where(k[None, :, None] <= end[:, None, None], pos, pos[rows, end][:, None, :])
     mid = T // 2
     halves = np.stack([pos[:, mid, 0] - pos[:, 0, 0], pos[:, T, 0] - pos[:, mid, 0]], axis=1)
     height_error = np.abs(pos[:, T, 2] - pos[:, 0, 2])
-    hips = traj.joint_pos[:, :, hip_index[0]] - traj.joint_pos[:, :, hip_index[1]]
-    changes = sign_changes(np.nan_to_num(hips), rule.hip_deadband)
     survival = np.where(fell, cfg.fall_factor * alive, 1.0)
     upright = np.maximum(0.0, 1.0 - cfg.low_penalty * low_fraction)
     stepping = np.minimum(1.0, (1.0 + changes) / (1.0 + cfg.alternation_target))
     credited = distance if cfg.progress == "total" else np.where(fell, distance, 2.0 * halves.min(axis=1))
     tol = cfg.end_height_tolerance
-    posture = np.clip(2.0 - height_error / tol, 0.0, 1.0) if tol > 0 else 1.0
+    if tol > 0:  # the mean over the scored samples of clip(2 - |z - z0| / tol, 0, 1)
+        per_sample = np.clip(2.0 - np.abs(pos[:, :, 2] - pos[:, :1, 2]) / tol, 0.0, 1.0)
+        posture = (per_sample * scored).sum(axis=1) / np.maximum(scored.sum(axis=1), 1)
+    else:
+        posture = 1.0
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture + cfg.alive_bonus * alive
     fitness = np.where(diverged, WORST_FITNESS, fitness)
     walker = (~diverged & ~fell & (height_error <= rule.max_height_error)
               & (pos[:, T, 0] - pos[:, 0, 0] >= rule.min_distance)
               & np.all(halves >= rule.min_half_distance, axis=1)
               & (changes >= rule.min_hip_sign_changes))
-    return Scores(fitness, distance, fell, np.where(fell, fall_time, duration), low_fraction, diverged,
+    return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
                   reasons, walker, changes, halves, height_error)

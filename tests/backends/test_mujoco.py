@@ -84,7 +84,9 @@ def test_rollout_is_reproducible_and_matches_stepping(sim):
 
 
 def test_divergence_is_reported_not_scored():
-    """A velocity servo far too stiff for dt 0.04 with Euler-like error blows up; it must be flagged."""
+    """A velocity servo far too stiff for dt 0.04 blows up: MuJoCo resets the data, the adapter
+    flags it and the read-outs are NaN from there on; the score counts it only when it came
+    before the fall (fitness version 2)."""
     s = backends.get("mujoco").load(urdf_path("planar"), WorldSpec(world="planar", dt=0.04),
                                     ActuatorSpec(model="velocity", kv=1e7))
     try:
@@ -94,10 +96,14 @@ def test_divergence_is_reported_not_scored():
         from harness.core.config import FitnessConfig
         from harness.core.fitness import WORST_FITNESS, score
 
+        assert traj.diverged[0] and traj.reasons[0] == "engine reset (unstable)"
+        nan = np.isnan(traj.base_pos[0, :, 0])
+        first = int(np.argmax(nan))
+        assert nan[first:].all() and not nan[:first].any()
         sc = score(traj, FitnessConfig(), (0, 3))
-        assert sc.diverged[0], "expected a blow-up"
-        assert sc.fitness[0] == WORST_FITNESS
-        assert sc.reasons[0]
+        fall = round(sc.fall_time[0] / 0.04) if sc.fell[0] else traj.steps + 1
+        assert bool(sc.diverged[0]) is (first <= fall)
+        assert bool(sc.fitness[0] == WORST_FITNESS) is bool(sc.diverged[0])
     finally:
         s.close()
 
