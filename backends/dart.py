@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
-from .common import load_robot, quat_from_matrices
+from .common import load_robot
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 
@@ -146,13 +146,12 @@ class DartSimulation(SteppedRollout):
 
     def _read(self):
         T = self.base_bn.getWorldTransform()
-        R = T.rotation()
         com = sum(m * bn.getCOM() for m, bn in zip(self.com_mass, self.com_bns)) / self.com_mass.sum()
-        return np.array(T.translation()), quat_from_matrices(R), np.asarray(com)
+        return np.array(T.translation()), _wxyz(T.quaternion()), np.asarray(com)
 
     def _link_frames(self):
         T = [self.skel.getBodyNode(n).getWorldTransform() for n in self.robot.subtree]
-        return np.array([t.translation() for t in T]), quat_from_matrices(np.array([t.rotation() for t in T]))
+        return np.array([t.translation() for t in T]), np.array([_wxyz(t.quaternion()) for t in T])
 
     def model_info(self) -> ModelInfo:
         masses, inertias = {}, {}
@@ -170,3 +169,10 @@ class DartSimulation(SteppedRollout):
 
     def close(self) -> None:
         self.world = None
+
+
+def _wxyz(q) -> np.ndarray:
+    """Eigen's quaternion (DART's own conversion of its rotation, 2 us; scipy's takes 80 us
+    per call, too slow for every step) as w, x, y, z with w >= 0."""
+    v = np.array([q.w(), q.x(), q.y(), q.z()])
+    return -v if v[0] < 0 else v

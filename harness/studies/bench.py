@@ -29,7 +29,10 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
     """Median steps/s of the bare engine and of the full evaluation, same model and controls.
 
     Bare: MuJoCo's rollout with no read-out processing; Bullet and DART their own Python
-    loop of command + step + read joints; ODE its C shim reading joint angles only.
+    loop of command + step + read joints; ODE its C shim reading joint angles only. The
+    evaluation is timed with episodes run to the end (``ratio``, the harness's overhead)
+    and ended at the fall (the default; ``termination_speedup``), on a random population
+    (generation 0, where most individuals fall).
     """
     rng = np.random.default_rng(0)
     coef = GAConfig().coef
@@ -41,15 +44,20 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
         commands = ev.commands(nets)
         T = commands.shape[1]
         steps = population * T
-        ev.evaluate_genes(genes, strategy, coef)  # warm-up (thread pool, caches)
+        ended = ev.evaluate_genes(genes, strategy, coef).trajectory.ended  # warm-up (thread pool, caches)
         bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats)
+        ev.early_termination = False
         full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
+        ev.early_termination = True
+        early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
         net = _median_rate(lambda: ev.commands(nets), steps, repeats)
         version = ev.version()
     return {"backend": backend, "engine_version": version, "population": population, "steps": T,
             "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,
             "ratio": full / bare, "network_steps_per_s": net,
-            "populations_per_s": full / steps}
+            "early_termination_steps_per_s": early, "termination_speedup": early / full,
+            "steps_after_fall": float(1.0 - (np.asarray(ended) + 1).sum() / (population * (T + 1))),
+            "populations_per_s": early / steps}
 
 
 def run(names, population: int, repeats: int, store, threads: int | None = None) -> list[dict]:
