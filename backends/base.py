@@ -32,13 +32,17 @@ class WorldSpec:
     world: '3d' (floating base), 'planar' (the URDF's own sagittal constraint) or
     'fixed' (a floating-base URDF with its base welded where it starts: hanging tests).
     drop: extra height (m) of the robot at t = 0 above standing on the floor.
-    dt: physics step (s). slope_deg: ground slope, uphill along +x, made by
+    dt: control step (s): commands are held for it and trajectories are sampled at it.
+    substeps: physics steps per control step (physics_dt = dt / substeps: a whole
+    fraction by construction, dm_control's timing contract); the actuator's torque law
+    is evaluated at every physics step. slope_deg: ground slope, uphill along +x, made by
     rotating gravity (the floor stays the plane z = 0, so "forward" is along the
     slope on every engine). friction: Coulomb coefficient robot-floor; restitution 0.
     """
 
     world: str = "planar"
     dt: float = 0.01
+    substeps: int = 10
     gravity: float = 9.81
     slope_deg: float = 0.0
     friction: float = 1.0
@@ -49,12 +53,18 @@ class WorldSpec:
             raise BackendError(f"unknown world {self.world!r}; known: {', '.join(WORLDS)}")
         if not (0.0 < self.dt <= 0.05):
             raise BackendError(f"world.dt must be in (0, 0.05] s, got {self.dt}")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 1000):
+            raise BackendError(f"world.substeps must be an integer in [1, 1000], got {self.substeps!r}")
         if not (-45.0 < self.slope_deg < 45.0):
             raise BackendError(f"world.slope_deg must be in (-45, 45), got {self.slope_deg}")
         if not (0.0 <= self.drop <= 100.0):
             raise BackendError(f"world.drop must be in [0, 100] m, got {self.drop}")
         if not (self.friction > 0.0):
             raise BackendError(f"world.friction must be > 0, got {self.friction}")
+
+    @property
+    def physics_dt(self) -> float:
+        return self.dt / self.substeps
 
     def gravity_vector(self) -> np.ndarray:
         a = math.radians(self.slope_deg)
@@ -63,27 +73,32 @@ class WorldSpec:
 
 @dataclass(frozen=True)
 class ActuatorSpec:
-    """What a joint command means. Torques are capped by each joint's URDF effort.
+    """What a joint command means: one torque law, applied by every engine at every physics
+    step from that step's joint angle q and rate qdot (explicitly), capped by the joint's
+    URDF effort (backends.common.joint_torque).
 
-    model 'velocity': command is a target joint velocity (rad/s); the servo applies
-      tau = clip(kv * (v_target - qdot), +-effort).
-    model 'spring': command is a target joint angle (rad); a stiff damped torsional
-      spring tau = clip(kp * (q_target - q) - kd * qdot, +-effort).
+    model 'spring': command is a target joint angle q* (rad); a damped torsional spring
+      tau = clip(kp (q* - q) - kd qdot, +-effort).
+    model 'velocity': command is a target joint velocity v* (rad/s); a velocity servo
+      tau = clip(kv_j (v* - qdot), +-effort) with a per-joint gain kv_j = M_jj / tv, M_jj
+      the joint's inertia about its axis (base fixed, zero pose): every joint reaches its
+      target rate with the same time constant tv (s), and the explicit law is stable for
+      physics steps below 2 tv.
     """
 
     model: str = "spring"
-    kv: float = 200.0  # N m s / rad (velocity servo gain)
     kp: float = 200.0  # N m / rad (spring stiffness)
     kd: float = 10.0  # N m s / rad (spring damping)
+    velocity_time_constant: float = 0.002  # s, tv of the velocity servo
 
     def __post_init__(self):
         if self.model not in ACTUATOR_MODELS:
             raise BackendError(f"unknown actuator model {self.model!r}; known: {', '.join(ACTUATOR_MODELS)}")
-        for name in ("kv", "kp", "kd"):
+        for name in ("kp", "kd"):
             if not getattr(self, name) >= 0.0:
                 raise BackendError(f"actuator.{name} must be >= 0, got {getattr(self, name)}")
-        if self.model == "spring" and not self.kd > 0.0:  # the hard-servo engines move at (kp / kd)(q* - q)
-            raise BackendError(f"actuator.kd must be > 0 for the spring model, got {self.kd}")
+        if not self.velocity_time_constant > 0.0:
+            raise BackendError(f"actuator.velocity_time_constant must be > 0 s, got {self.velocity_time_constant}")
 
 
 @dataclass(frozen=True)

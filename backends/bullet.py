@@ -3,11 +3,11 @@
 - loadURDF with URDF_USE_INERTIA_FROM_FILE (otherwise Bullet recomputes inertia from
   the collision shapes); self-collision off (Bullet's default without
   URDF_USE_SELF_COLLISION); fixed base for the planar world (root link 'world').
-- Hidden defaults set explicitly: time step, linear and angular damping 0, joint
-  damping 0, joint velocity clamp 100 rad/s, lateral friction on every link and the
-  plane, restitution 0; the default velocity motors are replaced by ours.
-- Actuators: VELOCITY_CONTROL with force = effort (a hard velocity motor); the spring
-  commands the velocity (kp / kd) (q* - q) (backends.common.servo_velocity).
+- Hidden defaults set explicitly: time step (the physics step), linear and angular
+  damping 0, joint damping 0, joint velocity clamp 100 rad/s, lateral friction on every
+  link and the plane, restitution 0; the default velocity motors are released (force 0).
+- Actuators: TORQUE_CONTROL at every physics step with the harness's torque law
+  (backends.common.joint_torque) from that step's joint angles and rates.
 - Quaternions come as x, y, z, w and are returned as w, x, y, z.
 """
 from __future__ import annotations
@@ -67,14 +67,16 @@ class BulletSimulation(SteppedRollout):
         self.p = _import()
         self.robot, self.rigid = load_robot(urdf, world)
         self.urdf, self.world, self.actuator, self.dt = urdf, world, actuator, world.dt
+        self.world_spec = world
         self.joint_names = self.robot.actuated
         self.client = self.p.connect(self.p.DIRECT)
         self._start_episode()
+        self._init_law()
 
     def _start_episode(self) -> None:
         p, c = self.p, self.client
         p.resetSimulation(physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0, numSolverIterations=50,
+        p.setPhysicsEngineParameter(fixedTimeStep=self.world.physics_dt, numSubSteps=0, numSolverIterations=50,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
         p.setGravity(*self.world.gravity_vector(), physicsClientId=c)
         plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
@@ -100,7 +102,6 @@ class BulletSimulation(SteppedRollout):
         all_joints = list(range(p.getNumJoints(body, physicsClientId=c)))
         p.setJointMotorControlArray(body, all_joints, p.VELOCITY_CONTROL, forces=[0.0] * len(all_joints),
                                     physicsClientId=c)
-        self.forces = [float(e) for _, _, e, _ in self.robot.limits]
         self.base_link = -1 if self.robot.base == self.robot.root else names["link:" + self.robot.base]
         subtree = [(-1 if n == self.robot.root else names["link:" + n]) for n in self.rigid.subtree]
         self.com_base = -1 in subtree  # the base link's COM comes from getBasePositionAndOrientation
@@ -109,17 +110,12 @@ class BulletSimulation(SteppedRollout):
         self.com_mass = np.array([p.getDynamicsInfo(body, l, physicsClientId=c)[0] for l in order])
         self._t = 0
 
-    def _joint_positions(self) -> np.ndarray:
+    def _joint_state(self):
         states = self.p.getJointStates(self.body, self.motor_ids, physicsClientId=self.client)
-        return np.array([s[0] for s in states])
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def _joint_velocities(self) -> np.ndarray:
-        states = self.p.getJointStates(self.body, self.motor_ids, physicsClientId=self.client)
-        return np.array([s[1] for s in states])
-
-    def _command(self, velocity: np.ndarray) -> None:
-        self.p.setJointMotorControlArray(self.body, self.motor_ids, self.p.VELOCITY_CONTROL,
-                                         targetVelocities=list(velocity), forces=self.forces,
+    def _torque(self, tau: np.ndarray) -> None:
+        self.p.setJointMotorControlArray(self.body, self.motor_ids, self.p.TORQUE_CONTROL, forces=list(tau),
                                          physicsClientId=self.client)
 
     def _advance(self) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from robots.model import RobotModel, read
-from robots.rigid import RigidModel, rigid_model
+from robots.rigid import RigidModel, joint_inertia, rigid_model
 
 from .base import ActuatorSpec, BackendError, Termination, WorldSpec
 
@@ -47,15 +47,20 @@ def quat_from_matrices(R: np.ndarray) -> np.ndarray:
     return flat.reshape(*R.shape[:-2], 4)
 
 
-def servo_velocity(actuator: ActuatorSpec, command: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Target joint velocity for engines whose motors are hard velocity servos.
+def velocity_gains(actuator: ActuatorSpec, rigid: RigidModel, joints) -> np.ndarray:
+    """kv_j (N m s / rad) of the velocity law, per joint in motor order (0 for the spring)."""
+    if actuator.model != "velocity":
+        return np.zeros(len(joints))
+    return joint_inertia(rigid, joints) / actuator.velocity_time_constant
 
-    velocity: the command itself. spring: (kp / kd) (q* - q), the velocity at which a
-    spring-damper kp, kd closes its error; the motor's torque cap is the joint effort.
-    """
+
+def joint_torque(actuator: ActuatorSpec, command, q, qdot, effort, kv) -> np.ndarray:
+    """The torque law of ``actuator`` (ActuatorSpec's docstring), per joint."""
     if actuator.model == "velocity":
-        return command
-    return (actuator.kp / actuator.kd) * (command - q)
+        tau = kv * (command - qdot)
+    else:
+        tau = actuator.kp * (command - q) - actuator.kd * qdot
+    return np.clip(tau, -effort, effort)
 
 
 def check_commands(commands, n_joints: int) -> np.ndarray:

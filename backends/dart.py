@@ -4,9 +4,9 @@
   naming the file); the root gets a FreeJoint for '3d'; a root link named 'world'
   keeps the URDF's planar carriage.
 - Position limits enforced (``setLimitEnforcement(True)``: DART parses but ignores them
-  by default). Actuated joints are SERVO (VELOCITY ignores force and position limits)
-  with force limits = the URDF effort; the spring commands the velocity
-  (kp / kd) (q* - q). Passive joints are PASSIVE.
+  by default). Actuated joints are FORCE actuators given the harness's torque law
+  (backends.common.joint_torque, capped at the URDF effort) at every physics step.
+  Passive joints are PASSIVE.
 - Every episode gets a freshly built world: ``World.reset()`` keeps state that made an
   episode depend on the previous one in the batch.
 - Ground: a welded box skeleton, top face at z = 0. Collision detector FCL (DART's
@@ -51,6 +51,7 @@ class DartSimulation(SteppedRollout):
         self.urdf, self.world_spec, self.actuator, self.dt = urdf, world, actuator, world.dt
         self.joint_names = self.robot.actuated
         self._build()
+        self._init_law()
 
     def _build(self) -> None:
         dart = self.dart
@@ -63,7 +64,7 @@ class DartSimulation(SteppedRollout):
         if skel is None:
             raise BackendError(f"{self.urdf}: DART's URDF loader rejected the file (it names no element)")
         world = dart.simulation.World()
-        world.setTimeStep(self.dt)
+        world.setTimeStep(self.world_spec.physics_dt)
         world.setGravity(self.world_spec.gravity_vector())
         mu = self.world_spec.friction
         for i in range(skel.getNumBodyNodes()):
@@ -72,7 +73,7 @@ class DartSimulation(SteppedRollout):
             j = skel.getJoint(i)
             j.setLimitEnforcement(True)
             if j.getName() in self.joint_names:
-                j.setActuatorType(dart.dynamics.ActuatorType.SERVO)
+                j.setActuatorType(dart.dynamics.ActuatorType.FORCE)
                 effort = self.robot.limits[self.joint_names.index(j.getName())][2]
                 j.setForceLowerLimit(0, -effort)
                 j.setForceUpperLimit(0, effort)
@@ -131,15 +132,12 @@ class DartSimulation(SteppedRollout):
         self.skel.resetCommands()
         self._t = 0
 
-    def _joint_positions(self) -> np.ndarray:
-        return self.skel.getPositions()[self.dofs]
+    def _joint_state(self):
+        return self.skel.getPositions()[self.dofs], self.skel.getVelocities()[self.dofs]
 
-    def _joint_velocities(self) -> np.ndarray:
-        return self.skel.getVelocities()[self.dofs]
-
-    def _command(self, velocity: np.ndarray) -> None:
-        self._cmd[self.dofs] = velocity
-        self.skel.setCommands(self._cmd)
+    def _torque(self, tau: np.ndarray) -> None:
+        self._cmd[self.dofs] = tau
+        self.skel.setForces(self._cmd)
 
     def _advance(self) -> None:
         self.world.step()

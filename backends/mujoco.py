@@ -3,11 +3,15 @@
 - The URDF importer welds the root to the world; for the '3d' world a free joint is
   added to the root body before compiling. A root link named 'world' becomes the
   world body, so the planar carriage of the URDF is kept as is.
-- Actuators are built here (the importer makes none): a velocity servo is MuJoCo's
-  damper kv * (ctrl - qdot); the spring is a position servo kp * (ctrl - q) - kd * qdot;
-  both clipped to the joint's URDF effort (actuatorfrcrange). The URDF velocity limit
-  is not enforced by MuJoCo.
-- Integrator implicitfast (kv and kd are integrated implicitly: stable at dt 0.01).
+- Actuators are built here (the importer makes none) to give the harness's torque law
+  (backends.common.joint_torque): the spring is a position servo kp (ctrl - q) - kd qdot,
+  the velocity law a velocity servo kv_j (ctrl - qdot), both clipped to the joint's URDF
+  effort (forcerange). The URDF velocity limit is not enforced by MuJoCo.
+- Integrator Euler, physics step world.physics_dt, each control held for world.substeps
+  steps: with Euler MuJoCo applies the actuators' velocity terms explicitly, as the other
+  three engines do (implicitfast would integrate kd qdot implicitly: a different law once
+  the torque is clipped, where MuJoCo drops the implicit term).
+- Warm start off (see below), so that an episode can be rolled out in chunks.
 - Robot geoms collide only with the floor (contype 1 / conaffinity 0 on the robot).
 - Divergence: MuJoCo resets the data to the model's initial state when accelerations
   or positions blow up (with a warning); a reset shows as time going back in the
@@ -31,9 +35,13 @@ from .base import (
     Trajectory,
     WorldSpec,
 )
-from .common import check_commands, hold_after, is_down, load_robot
+from .common import check_commands, hold_after, is_down, load_robot, velocity_gains
 
-CHUNK = 100  # steps per rollout call when episodes may end early
+CHUNK = 100  # control steps per rollout call
+# Joint-limit solref (time constant s, damping ratio): MuJoCo's default 0.02 s let a joint
+# driven at 2 rad/s into its stop overshoot 0.043 rad (conformance limits: 0.02 allowed);
+# 0.005 s is the stiffest that stays above 2 physics steps at the default 1 ms.
+LIMIT_SOLREF = (0.005, 1.0)
 
 
 def _import():
@@ -68,13 +76,15 @@ class MujocoSimulation:
         except Exception as exc:
             raise BackendError(f"{urdf}: MuJoCo could not load the URDF: {exc}") from exc
         spec.compiler.fusestatic = False
-        spec.option.timestep = world.dt
-        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        spec.option.timestep = world.physics_dt
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
         # No warm start: the state rollout returns (mjSTATE_FULLPHYSICS) holds no qacc_warmstart,
         # so with it an episode continued from its state is not the episode run straight through
         # (measured: 206 m apart after 8 s); without it they are bit-identical, and ~20 % faster here.
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_WARMSTART
         spec.option.gravity = world.gravity_vector()
+        for joint in spec.joints:  # joint limits: MuJoCo's soft constraint, stiffer than its default (0.02, 1)
+            joint.solref_limit = list(LIMIT_SOLREF)
         base = spec.body(self.robot.base)
         if world.world == "3d":
             base.add_freejoint()
@@ -87,12 +97,13 @@ class MujocoSimulation:
         )
         del floor
         self.joint_names = self.robot.actuated
-        for jname in self.joint_names:
+        kv = velocity_gains(actuator, rigid, self.joint_names)
+        for jname, kv_j in zip(self.joint_names, kv):
             joint = spec.joint(jname)
             lo, hi = joint.actfrcrange
             act = spec.add_actuator(name=f"act_{jname}", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
             if actuator.model == "velocity":
-                act.set_to_velocity(kv=actuator.kv)
+                act.set_to_velocity(kv=float(kv_j))
             else:
                 act.set_to_position(kp=actuator.kp, kv=actuator.kd)
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -111,6 +122,7 @@ class MujocoSimulation:
         except Exception as exc:
             raise BackendError(f"{urdf}: MuJoCo could not compile the model: {exc}") from exc
         self.dt = world.dt
+        self.substeps = world.substeps
         self.world = world
         self._nthread = threads or os.cpu_count() or 1
         self._datas = [mujoco.MjData(self.model) for _ in range(self._nthread)]
@@ -165,43 +177,42 @@ class MujocoSimulation:
     # -- batch path ---------------------------------------------------------
     def rollout(self, commands: np.ndarray, record_links: bool = False,
                 termination: Termination | None = None) -> Trajectory:
-        """One ``mujoco.rollout`` call over the batch; with a termination, one call per chunk
-        of CHUNK steps over the episodes still up (warm start is off, so a chunked episode is
-        bit-identical to one run straight through)."""
+        """``mujoco.rollout`` over the batch, CHUNK control steps per call (warm start is off,
+        so a chunked episode is bit-identical to one run straight through); with a
+        termination, each call takes only the episodes still up."""
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
-        S = T + 1  # sensors lag one step: step k's sensors are sample k, so T + 1 steps give samples 0..T
-        control = np.concatenate([cmd, cmd[:, -1:, :]], axis=1)
-        state = np.empty((B, S, self._initial_state.size))
+        k, S = self.substeps, T + 1
+        # Sample t is the sensors of the state after t k physics steps, which MuJoCo records at
+        # the start of step t k + 1: samples 0..T take (T + 1) k steps (the last command held).
         sensors = np.empty((B, S, self.model.nsensordata))
+        state = np.empty((B, S, self._initial_state.size))  # state[:, t]: after (t + 1) k steps
         current = np.repeat(self._initial_state[None, :], B, axis=0)
         active, ended = np.arange(B), np.full(B, T)
-        step = S if termination is None else CHUNK
-        for start in range(0, S, step):
-            stop = min(S, start + step)
-            s, y = self._pool.rollout(self.model, self._datas, current[active], control[active, start:stop],
-                                      nstep=stop - start)
-            state[active, start:stop], sensors[active, start:stop] = s, y
+        for start in range(0, S, CHUNK):
+            stop = min(S, start + CHUNK)
+            control = np.repeat(cmd[active][:, np.minimum(np.arange(start, stop), T - 1)], k, axis=1)
+            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=(stop - start) * k)
+            sensors[active, start:stop], state[active, start:stop] = y[:, ::k], s[:, k - 1::k]
             current[active] = s[:, -1]
             if termination is not None:
-                down = is_down(y[:, :, 9], sensors[active, :1, 9], y[:, :, 3:7], termination)
+                down = is_down(y[:, ::k, 9], sensors[active, :1, 9], y[:, ::k, 3:7], termination)
                 hit = down.any(axis=1)
                 ended[active[hit]] = start + np.argmax(down[hit], axis=1)
                 active = active[~hit]
-                if not len(active):
-                    break
+            if not len(active):
+                break
         hold_after([state, sensors], ended)
-        # MuJoCo resets unstable data within a step: then the time after step j + 1 (the state of
-        # sample j + 1) does not advance, and the sensors step j + 1 recorded (sample j) may
-        # already be the reset model's. The episode is NaN from sample j on.
-        # A reset in the first step shows only in sample 0 differing from the standing state's sensors.
-        times = np.concatenate([np.zeros((B, 1)), state[:, :, 0]], axis=1)[:, :S]
-        j = np.arange(S - 1)
-        back = (np.diff(times, axis=1) <= 0.0) & (j[None] < ended[:, None])
-        back[:, 0] |= np.any(sensors[:, 0] != self._sensors0, axis=1)
+        # MuJoCo resets unstable data (to time 0) within a step: sample t's time is then not
+        # t dt; its sensors may already be the reset model's. A reset in the very first step
+        # shows as sample 0 differing from the standing state's sensors.
+        times = np.concatenate([np.zeros((B, 1)), state[:, :-1, 0]], axis=1)
+        t = np.arange(S)
+        back = (np.abs(times - t * self.dt) > 0.5 * self.world.physics_dt) & (t[None] <= ended[:, None])
+        back[:, 0] = np.any(sensors[:, 0] != self._sensors0, axis=1)
         reset = back.any(axis=1)
         for b in np.flatnonzero(reset):
-            sensors[b, np.argmax(back[b]):] = np.nan
+            sensors[b, max(0, np.argmax(back[b]) - 1):] = np.nan
         with np.errstate(invalid="ignore"):
             finite = np.all(np.isfinite(sensors), axis=(1, 2)) | reset
         diverged = reset | ~finite
@@ -236,10 +247,15 @@ class MujocoSimulation:
         return pos, quat
 
     def bare_rollout(self, commands: np.ndarray) -> None:
-        """The engine alone: one mujoco.rollout of the same model and controls, no read-out
-        processing. The speed baseline of ``gaitbench bench``."""
-        self._pool.rollout(self.model, self._datas, self._initial_state[None, :], commands,
-                           nstep=commands.shape[1])
+        """The engine alone: mujoco.rollout of the same model and controls (each held for the
+        substeps), CHUNK control steps per call as in ``rollout``, no read-out processing.
+        The speed baseline of ``gaitbench bench``."""
+        B, T, _ = commands.shape
+        current = np.repeat(self._initial_state[None, :], B, axis=0)
+        for start in range(0, T, CHUNK):
+            control = np.repeat(commands[:, start:start + CHUNK], self.substeps, axis=1)
+            s, _ = self._pool.rollout(self.model, self._datas, current, control, nstep=control.shape[1])
+            current = s[:, -1]
 
     # -- stepping path ------------------------------------------------------
     def _observe(self) -> Observation:
@@ -255,7 +271,8 @@ class MujocoSimulation:
 
     def step(self, command: np.ndarray) -> Observation:
         self._data.ctrl[:] = command
-        self._mj.mj_step(self.model, self._data)
+        for _ in range(self.substeps):
+            self._mj.mj_step(self.model, self._data)
         self._mj.mj_forward(self.model, self._data)
         return self._observe()
 

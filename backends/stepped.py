@@ -1,22 +1,36 @@
 """Batch rollout for engines whose API steps one world at a time (Bullet, DART).
 
-The subclass provides ``_start_episode()``, ``_joint_positions()``, ``_command(v)``
-(target joint velocities of the actuated joints), ``_advance()``, ``_read()``
-(base position, base quaternion w-x-y-z, centre of mass) and ``_link_frames()``
-(origins (L, 3) and quaternions (L, 4) of the link frames of ``robot.subtree``). The episode loop, the
-spring law and divergence checks live here, once.
+The subclass provides ``_start_episode()``, ``_joint_state()`` (angles and rates of the
+actuated joints), ``_torque(tau)`` (joint torques for the next physics step), ``_advance()``
+(one physics step), ``_read()`` (base position, base quaternion w-x-y-z, centre of mass)
+and ``_link_frames()`` (origins (L, 3) and quaternions (L, 4) of the link frames of
+``robot.subtree``), and calls ``_init_law()`` once loaded. The episode loop, the torque law
+at every physics step, termination and divergence checks live here, once.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .base import Observation, Termination, Trajectory
-from .common import ABSURD, check_commands, hold_after, is_down, servo_velocity
+from .common import ABSURD, check_commands, hold_after, is_down, joint_torque, velocity_gains
 
 
 class SteppedRollout:
     joint_names: tuple
     dt: float
+
+    def _init_law(self) -> None:
+        self.effort = np.array([e for _, _, e, _ in self.robot.limits])
+        self.kv = velocity_gains(self.actuator, self.rigid, self.joint_names)
+        self.substeps = self.world_spec.substeps
+
+    def _control_step(self, command: np.ndarray) -> np.ndarray:
+        """Hold ``command`` for one control step; the joint angles after it."""
+        for _ in range(self.substeps):
+            q, qd = self._joint_state()
+            self._torque(joint_torque(self.actuator, command, q, qd, self.effort, self.kv))
+            self._advance()
+        return self._joint_state()[0]
 
     def rollout(self, commands: np.ndarray, record_links: bool = False,
                 termination: Termination | None = None) -> Trajectory:
@@ -34,7 +48,7 @@ class SteppedRollout:
         for b in range(B):
             self._start_episode()
             for t in range(T + 1):
-                q[b, t] = self._joint_positions()
+                q[b, t] = self._joint_state()[0]
                 pos[b, t], quat[b, t], com[b, t] = self._read()
                 if record_links:
                     links[b, t], quats[b, t] = self._link_frames()
@@ -47,21 +61,18 @@ class SteppedRollout:
                     break
                 if t == T:
                     break
-                self._command(servo_velocity(self.actuator, cmd[b, t], q[b, t]))
-                self._advance()
+                self._control_step(cmd[b, t])
         hold_after([pos, quat, com, q, links, quats], ended)
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
                           self.robot.subtree if record_links else (), links, quats, ended)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
-        """The engine's own loop: command + step + read joints, nothing else (speed baseline)."""
+        """The engine's own loop: the torque law, step, read joints, nothing else (speed baseline)."""
         B, T, _ = commands.shape
         for b in range(B):
             self._start_episode()
             for t in range(T):
-                self._command(commands[b, t])
-                self._advance()
-                self._joint_positions()
+                self._control_step(commands[b, t])
 
     def reset(self) -> Observation:
         self._start_episode()
@@ -69,12 +80,11 @@ class SteppedRollout:
         return self._observe()
 
     def step(self, command: np.ndarray) -> Observation:
-        q = self._joint_positions()
-        self._command(servo_velocity(self.actuator, np.asarray(command, float), q))
-        self._advance()
+        self._control_step(np.asarray(command, float))
         self._t += 1
         return self._observe()
 
     def _observe(self) -> Observation:
         pos, quat, com = self._read()
-        return Observation(self._t * self.dt, pos, quat, com, self._joint_positions(), self._joint_velocities())
+        q, qd = self._joint_state()
+        return Observation(self._t * self.dt, pos, quat, com, q, qd)

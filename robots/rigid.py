@@ -108,3 +108,24 @@ def rigid_model(robot: RobotModel, clearance: float = 1e-3, drop: float = 0.0) -
         arr(cols["upper"]), arr(cols["effort"]), arr(cols["limited"], np.int32), arr(cols["motor"], np.int32),
         index[robot.base], float(lift), tuple(l.name for l in links if l.name in sub),
         arr([-l.com[:3, :3].T @ l.com[:3, 3] for l in links]), arr([l.com[:3, :3].T for l in links]))
+
+
+def joint_inertia(rigid: RigidModel, joints) -> np.ndarray:
+    """M_jj of each named joint at the zero pose with the base held: the inertia (kg m^2) of
+    everything beyond the joint about its axis, sum_b a^T (R_b I_b R_b^T) a + m_b |a x (c_b - p)|^2."""
+    children = {}
+    for parent, child in zip(rigid.joint_parent, rigid.joint_child):
+        children.setdefault(int(parent), []).append(int(child))
+    out = []
+    for name in joints:
+        j = rigid.joint_names.index(name)
+        a, p = rigid.joint_axis[j], rigid.joint_anchor[j]
+        stack, total = [int(rigid.joint_child[j])], 0.0
+        while stack:
+            b = stack.pop()
+            stack.extend(children.get(b, []))
+            R = rigid.body_rot[b]
+            r = np.cross(a, rigid.body_pos[b] - p)
+            total += a @ R @ rigid.body_inertia[b] @ R.T @ a + rigid.body_mass[b] * (r @ r)
+        out.append(total)
+    return np.array(out)

@@ -6,9 +6,9 @@
 - Stepper: ``dWorldStep`` (the direct, deterministic solver). QuickStep is not offered:
   it shuffles constraints with ODE's global random generator and is known to be
   unreliable for legged robots on the ground.
-- Actuators: hinge velocity motors (``dParamVel``, ``dParamFMax`` = effort); the spring
-  commands dParamVel = (kp / kd) (q* - q) each step, a hard servo whose error decays
-  with time constant kd / kp.
+- Actuators: the harness's torque law (backends.common.joint_torque) computed in C at
+  every physics step and applied with ``dJointAddHingeTorque`` (hinge motors off); a
+  command is held for world.substeps physics steps.
 - Contacts: floor plane, ``dContactApprox1`` friction pyramid with mu = friction,
   restitution 0, world ERP 0.2 and CFM 1e-6, robot geoms against the floor only.
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 from ..base import (ActuatorSpec, BackendUnavailable, JointInfo, ModelInfo, Observation, Termination, Trajectory,
                     WorldSpec)
-from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix
+from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix, velocity_gains
 from ..parallel import ParallelRollout
 
 HERE = Path(__file__).resolve().parent
@@ -42,7 +42,8 @@ class _Model(ctypes.Structure):
         ("joint_type", I), ("joint_parent", I), ("joint_child", I), ("joint_anchor", D), ("joint_axis", D),
         ("joint_lower", D), ("joint_upper", D), ("joint_effort", D), ("joint_limited", I), ("joint_motor", I),
         ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
-        ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("gravity", ctypes.c_double * 3),
+        ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("substeps", ctypes.c_int), ("motor_gain", D),
+        ("gravity", ctypes.c_double * 3),
         ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
         ("bare", ctypes.c_int), ("terminate", ctypes.c_int), ("com_fraction", ctypes.c_double),
         ("cos_tilt", ctypes.c_double),
@@ -115,7 +116,11 @@ class OdeSimulation:
             self._keep.append(a)
             setattr(m, name, _ptr(a))
         m.base_body = r.base_body
-        m.dt, m.friction, m.kp, m.kd = world.dt, world.friction, actuator.kp, actuator.kd
+        m.dt, m.friction, m.kp, m.kd = world.physics_dt, world.friction, actuator.kp, actuator.kd
+        m.substeps = world.substeps
+        gains = np.ascontiguousarray(velocity_gains(actuator, r, self.joint_names))
+        self._keep.append(gains)
+        m.motor_gain = _ptr(gains)
         m.gravity[:] = list(world.gravity_vector())
         m.model = 0 if actuator.model == "velocity" else 1
         m.fudge = FUDGE

@@ -7,9 +7,12 @@
  * Each episode builds a fresh world, so episodes are independent; dWorldStep (the
  * direct solver, no random constraint order) makes them reproducible.
  *
- * Actuators (both hard velocity motors with a torque cap = the joint's effort):
- *   model 0 "velocity": dParamVel = command (rad/s).
- *   model 1 "spring":   dParamVel = (kp / kd) * (command - q), command a target angle.
+ * Actuators: the harness's torque law (backends.common.joint_torque) at every physics
+ * step, from that step's joint angle q and rate qd, capped at the joint's effort and applied
+ * with dJointAddHingeTorque (the hinge motors are off):
+ *   model 0 "velocity": tau = gain_k (command - qd), command a target rate (rad/s).
+ *   model 1 "spring":   tau = kp (command - q) - kd qd, command a target angle (rad).
+ * A command is held for `substeps` physics steps of dt each (one control step).
  * Contacts: robot geoms against the floor plane z = 0 only (no self-collision),
  * Coulomb friction mu, restitution 0.
  */
@@ -40,7 +43,9 @@ typedef struct {
     const int *joint_limited;
     const int *joint_motor;     /* motor index or -1 */
     int base_body;
-    double dt, friction, kp, kd;
+    double dt, friction, kp, kd; /* dt: the physics step */
+    int substeps;                 /* physics steps per command */
+    const double *motor_gain;     /* nmotor: the velocity law's kv_k */
     double gravity[3];
     int model;   /* 0 velocity, 1 spring */
     double fudge; /* dParamFudgeFactor of the hinges */
@@ -177,7 +182,7 @@ gb_episode *gb_begin(const gb_model *m) {
                 dJointSetHingeParam(jt, dParamLoStop, m->joint_lower[j]);
                 dJointSetHingeParam(jt, dParamHiStop, m->joint_upper[j]);
             }
-            dJointSetHingeParam(jt, dParamFMax, m->joint_motor[j] >= 0 ? m->joint_effort[j] : 0.0);
+            dJointSetHingeParam(jt, dParamFMax, 0.0); /* motors off: torques are applied */
             /* At a stop, a motor driving away from it gets too much force for one step
                (ODE manual, dParamFudgeFactor): scale that excess away. */
             dJointSetHingeParam(jt, dParamFudgeFactor, m->fudge);
@@ -226,17 +231,26 @@ int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *co
     return finite;
 }
 
-/* Actuate with one command (joint_pos: the angles read at this time, for the spring) and advance. */
+/* Hold one command for one control step: at each of the substeps, the torque law from the
+ * current joint state, then one physics step. (joint_pos: unused, kept for the ABI.) */
 void gb_step(gb_episode *e, const double *command, const double *joint_pos) {
     const gb_model *m = e->m;
-    for (int k = 0; k < m->nmotor; k++) {
-        double v = command[k];
-        if (m->model == 1) v = (m->kp / m->kd) * (command[k] - joint_pos[k]);
-        dJointSetHingeParam(e->joints[e->motor_joint[k]], dParamVel, v);
+    (void)joint_pos;
+    for (int s = 0; s < m->substeps; s++) {
+        for (int k = 0; k < m->nmotor; k++) {
+            int j = e->motor_joint[k];
+            dJointID jt = e->joints[j];
+            double q = joint_value(jt, m->joint_type[j]), qd = joint_rate(jt, m->joint_type[j]);
+            double tau = m->model == 1 ? m->kp * (command[k] - q) - m->kd * qd : m->motor_gain[k] * (command[k] - qd);
+            double cap = m->joint_effort[j];
+            if (tau > cap) tau = cap;
+            if (tau < -cap) tau = -cap;
+            dJointAddHingeTorque(jt, tau);
+        }
+        dSpaceCollide(e->ctx.space, &e->ctx, near_callback);
+        dWorldStep(e->ctx.world, m->dt);
+        dJointGroupEmpty(e->ctx.contacts);
     }
-    dSpaceCollide(e->ctx.space, &e->ctx, near_callback);
-    dWorldStep(e->ctx.world, m->dt);
-    dJointGroupEmpty(e->ctx.contacts);
 }
 
 void gb_end(gb_episode *e) {

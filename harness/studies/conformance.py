@@ -24,19 +24,22 @@ from ..core.evaluate import Evaluator
 from ..core.genome import genome_from_genes, n_genes
 
 G = 9.81
-DT = 0.01
+DT = WorldSpec().dt  # the control step: commands held, trajectories sampled
+PHYSICS_DT = WorldSpec().physics_dt
 
 # Import parity: relative error allowed between the URDF and the engine's own model.
 # 1e-6: every engine stores masses, inertias and limits as doubles (DART, MuJoCo) or
 # floats parsed from the same text (Bullet: float32 inertia diagonal -> 1e-6 relative).
 PARITY_REL = 1e-6
-# Free fall, 0.3 s: a first-order integrator is off by at most g t dt (semi-implicit
-# Euler: g t dt / 2 = 0.0147 m at 0.3 s); beyond that the engine adds something.
+# Free fall, 0.3 s: a first-order integrator is off by at most g t h at physics step h
+# (semi-implicit Euler: g t h / 2 = 0.0015 m at 0.3 s, h = 1 ms); beyond that the engine
+# adds something.
 FREE_FALL_T = 0.3
-FREE_FALL_LIMIT = G * FREE_FALL_T * DT
-# Hanging open loop: RMS joint-angle difference between two engines, 4 s of velocity
-# commands. 0.05 rad: hard velocity motors tracking the same command agree to a few
-# mrad; a compliant servo that lets gravity pull it off the command does not.
+FREE_FALL_LIMIT = G * FREE_FALL_T * PHYSICS_DT
+# Hanging open loop: RMS joint-angle difference between two engines, 4 s of commands
+# (the velocity law, and the spring law that evolution uses). 0.05 rad: the same torque
+# law tracking the same command, integrated by four engines, agrees to a few hundredths of
+# a radian; a different law (a hard motor against a compliant servo) does not.
 HANGING_LIMIT = 0.05
 # Limits: overshoot past the URDF range while driven at 2 rad/s into the stops.
 # 0.02 rad: a 2 rad/s approach integrated over one 0.01 s step (soft constraints).
@@ -104,27 +107,31 @@ def free_fall(engines, urdf3d: Path):
     return rows
 
 
-def _hanging_commands(J: int, seconds: float = 4.0):
+def _hanging_commands(J: int, model: str, seconds: float = 4.0):
     t = np.arange(int(round(seconds / DT))) * DT
     freqs = np.array([0.5, 1.0, 2.0, 0.7, 1.3, 2.5])[:J]
     amp = np.array([0.6, -0.8, -0.3, 0.6, -0.8, -0.3])[:J]  # position amplitude (rad), inside the ranges
     w = 2 * np.pi * freqs
-    # q(t) = amp (1 - cos w t) / 2 starts at 0 and stays on the joints' side of their stops.
-    return (amp * w / 2 * np.sin(np.outer(t, w)))[None]
+    # q(t) = amp (1 - cos w t) / 2 starts at 0 and stays on the joints' side of their stops:
+    # its rate for the velocity law, itself as the spring's target.
+    if model == "velocity":
+        return (amp * w / 2 * np.sin(np.outer(t, w)))[None]
+    return (amp * (1 - np.cos(np.outer(t + DT, w))) / 2)[None]
 
 
-def hanging(engines, urdf3d: Path):
+def hanging(engines, urdf3d: Path, model: str = "velocity"):
     traj = {}
     for name in engines:
-        sim = backends.get(name).load(urdf3d, WorldSpec(world="fixed", drop=1.0), ActuatorSpec(model="velocity"))
+        sim = backends.get(name).load(urdf3d, WorldSpec(world="fixed", drop=1.0), ActuatorSpec(model=model))
         try:
-            traj[name] = sim.rollout(_hanging_commands(len(sim.joint_names))).joint_pos[0]
+            traj[name] = sim.rollout(_hanging_commands(len(sim.joint_names), model)).joint_pos[0]
         finally:
             sim.close()
     rows = []
     for a, b in itertools.combinations(engines, 2):
         rms = np.sqrt(np.mean((traj[a] - traj[b]) ** 2))
-        rows.append(_row("hanging open loop: joint RMS difference (rad)", f"{a}-{b}", rms, HANGING_LIMIT))
+        rows.append(_row(f"hanging open loop, {model} law: joint RMS difference (rad)", f"{a}-{b}", rms,
+                         HANGING_LIMIT))
     return rows, traj
 
 
@@ -188,7 +195,7 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
     return rows
 
 
-CHECKS = ("parity", "free-fall", "hanging", "limits", "standing", "determinism")
+CHECKS = ("parity", "free-fall", "hanging", "hanging-spring", "limits", "standing", "determinism")
 
 
 def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
@@ -203,6 +210,8 @@ def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
         rows += free_fall(engines, urdf3d)
     if "hanging" in names:
         rows += hanging(engines, urdf3d)[0]
+    if "hanging-spring" in names:
+        rows += hanging(engines, urdf3d, "spring")[0]
     if "limits" in names:
         rows += limits(engines, urdf3d)
     if "standing" in names and robot is None:

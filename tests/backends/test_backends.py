@@ -51,37 +51,23 @@ def test_standing(engine):
     assert row["passed"], row
 
 
-MUJOCO_VELOCITY_FINDING = pytest.mark.xfail(
-    strict=True, reason="finding: MuJoCo's velocity damper, saturated at its torque cap, loses its implicit "
-                        "damping and whips the joints (ankles 0.7 rad past their soft limits at dt 0.01; "
-                        "README, Engines)")
-
-
-@pytest.mark.parametrize("engine_name", [pytest.param(e, marks=MUJOCO_VELOCITY_FINDING) if e == "mujoco" else e
-                                         for e in ENGINES])
-def test_limits(engine_name):
-    require(engine_name)
-    (row,) = C.limits([engine_name], urdf_path("3d"))
+def test_limits(engine):
+    (row,) = C.limits([engine], urdf_path("3d"))
     assert row["passed"], row
 
 
-def test_limits_mujoco_finding_still_holds():
-    require("mujoco")
-    (row,) = C.limits(["mujoco"], urdf_path("3d"))
-    assert not row["passed"] and row["value"] > 0.3
-
-
-@pytest.fixture(scope="module")
-def hanging_rows():
+@pytest.fixture(scope="module", params=["velocity", "spring"])
+def hanging_rows(request):
     for e in ENGINES:
         require(e)
-    rows, _ = C.hanging(list(ENGINES), urdf_path("3d"))
+    rows, _ = C.hanging(list(ENGINES), urdf_path("3d"), request.param)
     return {row["backends"]: row for row in rows}
 
 
-@pytest.mark.parametrize("pair", [pytest.param(f"{a}-{b}", marks=MUJOCO_VELOCITY_FINDING) if "mujoco" in (a, b)
-                                  else f"{a}-{b}" for i, a in enumerate(ENGINES) for b in ENGINES[i + 1:]])
+@pytest.mark.parametrize("pair", [f"{a}-{b}" for i, a in enumerate(ENGINES) for b in ENGINES[i + 1:]])
 def test_hanging_open_loop(pair, hanging_rows):
+    """One torque law on every engine: the same commands give the same joint trajectories
+    (the spring law, without contacts: within 2e-5 rad RMS, measured)."""
     assert hanging_rows[pair]["passed"], hanging_rows[pair]
 
 
@@ -166,7 +152,21 @@ def test_any_urdf_gets_one_neuron_per_revolute_joint(tmp_path, engine):
     assert info.total_mass == pytest.approx(6.0, rel=1e-9)
 
 
-def test_spring_needs_damping_on_every_engine():
-    with pytest.raises(backends.BackendError, match="actuator.kd must be > 0 for the spring model"):
-        ActuatorSpec(model="spring", kd=0.0)
-    assert ActuatorSpec(model="velocity", kd=0.0).kd == 0.0
+def test_actuator_parameters_are_checked():
+    with pytest.raises(backends.BackendError, match="actuator.velocity_time_constant must be > 0 s"):
+        ActuatorSpec(model="velocity", velocity_time_constant=0.0)
+    with pytest.raises(backends.BackendError, match="actuator.kp must be >= 0"):
+        ActuatorSpec(kp=-1.0)
+    with pytest.raises(backends.BackendError, match="world.substeps must be an integer in"):
+        WorldSpec(substeps=0)
+
+
+def test_the_torque_law_is_the_documented_one():
+    from backends.common import joint_torque
+
+    eff, kv = np.array([80.0, 40.0]), np.array([3.0, 5.0])
+    spring, velocity = ActuatorSpec(), ActuatorSpec(model="velocity")
+    np.testing.assert_array_equal(joint_torque(spring, np.array([0.1, -2.0]), np.zeros(2), np.array([1.0, 0.0]),
+                                               eff, kv), [200 * 0.1 - 10 * 1.0, -40.0])
+    np.testing.assert_array_equal(joint_torque(velocity, np.array([2.0, 100.0]), np.zeros(2), np.array([1.0, 0.0]),
+                                               eff, kv), [3.0, 40.0])

@@ -83,12 +83,16 @@ def test_rollout_is_reproducible_and_matches_stepping(sim):
     np.testing.assert_allclose(np.array([o.com for o in obs]), a.com[2], atol=1e-9)
 
 
-def test_divergence_is_reported_not_scored():
-    """A velocity servo far too stiff for dt 0.04 blows up: MuJoCo resets the data, the adapter
-    flags it and the read-outs are NaN from there on; the score counts it only when it came
-    before the fall (fitness version 2)."""
-    s = backends.get("mujoco").load(urdf_path("planar"), WorldSpec(world="planar", dt=0.04),
-                                    ActuatorSpec(model="velocity", kv=1e7))
+def test_divergence_is_reported_not_scored(tmp_path):
+    """A velocity servo far too stiff for its 40 ms physics step, on joints allowed 1e9 N m,
+    blows up: MuJoCo resets the data, the adapter flags it and the read-outs are NaN from
+    there on; the score counts it only when it came before the fall (fitness version 2)."""
+    import re
+
+    strong = tmp_path / "strong.urdf"
+    strong.write_text(re.sub(r'effort="(80\.0|40\.0)"', 'effort="1e9"', urdf_path("planar").read_text()))
+    s = backends.get("mujoco").load(strong, WorldSpec(world="planar", dt=0.04, substeps=1),
+                                    ActuatorSpec(model="velocity", velocity_time_constant=1e-4))
     try:
         t = np.arange(100) * 0.04
         cmd = 50 * np.sign(np.sin(2 * math.pi * 3 * t))[None, :, None] * np.ones((1, 1, 6))

@@ -139,5 +139,7 @@ def test_conformance_json_and_exit_status():
     checks = json.loads(r.stdout)["checks"]
     assert {"name", "backends", "value", "limit", "passed"} <= set(checks[0])
     names = {c["name"].split(":")[0] for c in checks}
-    assert {"import parity (max rel. error)", "hanging open loop", "determinism"} <= names
-    assert r.returncode == (0 if all(c["passed"] for c in checks) else 1)
+    assert {"import parity (max rel. error)", "hanging open loop, velocity law", "hanging open loop, spring law",
+            "limits", "determinism"} <= names
+    assert all(c["passed"] for c in checks), [c for c in checks if not c["passed"]]  # every engine conforms
+    assert r.returncode == 0
