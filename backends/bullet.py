@@ -80,7 +80,9 @@ class BulletSimulation(SteppedRollout):
                                     deterministicOverlappingPairs=1, physicsClientId=c)
         p.setGravity(*self.world.gravity_vector(), physicsClientId=c)
         plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
-        p.changeDynamics(plane, -1, lateralFriction=self.world.friction, restitution=0.0, physicsClientId=c)
+        # Bullet multiplies the two bodies' coefficients (measured: mu 0.3 on both slid as mu 0.09):
+        # the plane's 1.0 leaves the contact at world.friction, set on the robot's links below.
+        p.changeDynamics(plane, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=c)
         fixed = self.robot.fixed_to_world or self.world.world == "fixed"
         try:
             body = p.loadURDF(str(self.urdf), basePosition=[0, 0, self.rigid.lift], useFixedBase=fixed,

@@ -38,10 +38,16 @@ from .base import (
 from .common import check_commands, hold_after, is_down, load_robot, velocity_gains
 
 CHUNK = 100  # control steps per rollout call
-# Joint-limit solref (time constant s, damping ratio): MuJoCo's default 0.02 s let a joint
-# driven at 2 rad/s into its stop overshoot 0.043 rad (conformance limits: 0.02 allowed);
-# 0.005 s is the stiffest that stays above 2 physics steps at the default 1 ms.
-LIMIT_SOLREF = (0.005, 1.0)
+# Soft constraints (solref: time constant s, damping ratio), stiffer than MuJoCo's default
+# (0.02, 1) so that what is rigid on the other engines is nearly rigid here too; MuJoCo
+# advises a time constant of at least 2 physics steps (2 ms at the default 1 ms).
+# Joint limits: the default let a joint driven at 2 rad/s into its stop overshoot 0.043
+# rad (conformance allows 0.02), and the ankles sank 1.5 mrad into their stops standing.
+LIMIT_SOLREF = (0.002, 1.0)
+# Contacts: with the default, the biped standing 2 s facing 10 degrees downhill slid 8.4 mm
+# (its feet 5.9 mm); with this and the no-slip solver, 0.7 mm (feet 0.2 mm), as the others.
+CONTACT_SOLREF = (0.004, 1.0)
+NOSLIP_ITERATIONS = 5
 
 
 def _import():
@@ -88,12 +94,14 @@ class MujocoSimulation:
         base = spec.body(self.robot.base)
         if world.world == "3d":
             base.add_freejoint()
+        spec.option.noslip_iterations = NOSLIP_ITERATIONS
         for geom in spec.geoms:
             geom.contype, geom.conaffinity = 1, 0
             geom.friction = [world.friction, 0.005, 0.0001]
+            geom.solref = list(CONTACT_SOLREF)
         floor = spec.worldbody.add_geom(
             name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
-            contype=0, conaffinity=1, friction=[world.friction, 0.005, 0.0001],
+            contype=0, conaffinity=1, friction=[world.friction, 0.005, 0.0001], solref=list(CONTACT_SOLREF),
         )
         del floor
         self.joint_names = self.robot.actuated

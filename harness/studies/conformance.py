@@ -22,6 +22,7 @@ from robots.model import read
 from ..core.config import EvalConfig, to_dict
 from ..core.evaluate import Evaluator
 from ..core.genome import genome_from_genes, n_genes
+from . import contacts
 
 G = 9.81
 DT = WorldSpec().dt  # the control step: commands held, trajectories sampled
@@ -195,7 +196,8 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
     return rows
 
 
-CHECKS = ("parity", "free-fall", "hanging", "hanging-spring", "limits", "standing", "determinism")
+CHECKS = ("parity", "free-fall", "hanging", "hanging-spring", "limits", "standing", "rest", "sliding",
+          "static-friction", "determinism")
 
 
 def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
@@ -216,6 +218,7 @@ def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
         rows += limits(engines, urdf3d)
     if "standing" in names and robot is None:
         rows += standing(engines, planar)
+    rows += contacts.checks(engines, names)
     if "determinism" in names and robot is None:
         rows += determinism(engines)
     return rows

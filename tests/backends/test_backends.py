@@ -170,3 +170,11 @@ def test_the_torque_law_is_the_documented_one():
                                                eff, kv), [200 * 0.1 - 10 * 1.0, -40.0])
     np.testing.assert_array_equal(joint_torque(velocity, np.array([2.0, 100.0]), np.zeros(2), np.array([1.0, 0.0]),
                                                eff, kv), [3.0, 40.0])
+
+
+@pytest.mark.parametrize("check", ["rest", "sliding", "static-friction"])
+def test_contacts_hold(engine, check):
+    from harness.studies import contacts
+
+    rows = contacts.checks([engine], (check,))
+    assert rows and all(r["passed"] for r in rows), rows
