@@ -10,9 +10,9 @@ import backends
 from robots import model as robot_model
 
 from ..run.store import Store
-from ..studies import bench, conformance
+from ..studies import accuracy, bench, conformance
 from .group import main
-from .common import check_backend, db_option, emit
+from .common import check_backend, db_option, emit, load_genome
 
 
 @main.command("backends")
@@ -82,3 +82,25 @@ def bench_cmd(backend, population, repeats, threads, db, as_json):
              f"{r['evaluation_steps_per_s']:>14.0f}{r['ratio']:>7.2f}{100 * r['steps_after_fall']:>11.0f}%"
              f"{r['termination_speedup']:>14.2f}x{r['populations_per_s']:>8.3f}" for r in rows]
     emit(rows if backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
+
+
+@main.command("accuracy")
+@click.option("--backend", default="all", show_default=True, help="An engine, or all.")
+@click.option("--genome", "genome_file", type=click.Path(path_type=Path), default=None,
+              help="Also roll out this genome's commands (e.g. a walking champion).")
+@db_option()
+@click.option("--json", "as_json", is_flag=True)
+def accuracy_cmd(backend, genome_file, db, as_json):
+    """Speed against accuracy per physics step (10, 5, 2, 1, 0.5 ms): joint-angle error against
+    the same engine at 0.1 ms and against the other engines, and physics steps per second."""
+    engines = check_backend(backend, allow_all=True)
+    g, cfg = load_genome(genome_file) if genome_file is not None else (None, None)
+    with Store(db) as store:
+        r = accuracy.run(engines, store, g, cfg, str(genome_file or ""))
+    fmt = lambda v: "-" if v is None else ("diverged" if v == float("inf") else f"{v:.2e}")  # noqa: E731
+    lines = [f"episodes: {', '.join(r['episodes'])}; error: RMS joint angle (rad) against the same engine at "
+             f"{1000 * r['reference_dt']:g} ms, worst episode",
+             f"{'engine':<8}{'physics dt':>11}{'error':>11}{'cross-engine':>14}{'steps/s':>11}"]
+    lines += [f"{x['backend']:<8}{1000 * x['physics_dt']:>9g}ms{fmt(x['error']):>11}{fmt(x['cross_engine_error']):>14}"
+              f"{x['steps_per_s']:>11.0f}" for x in r["rows"]]
+    emit({"rows": r["rows"]}, as_json, "\n".join(lines))
