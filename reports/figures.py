@@ -150,3 +150,20 @@ def rhythm(sweeps: list) -> str:
     b.set_ylabel("speed (m/s)")
     a.legend(fontsize=6, frameon=False)
     return _svg(fig)
+
+
+def accuracy(result: dict) -> str:
+    """Error against speed, log-log, one line per engine, each point labelled with its step."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    for engine in dict.fromkeys(r["backend"] for r in result["rows"]):
+        rows = [r for r in result["rows"] if r["backend"] == engine and np.isfinite(r["error"]) and r["error"] > 0]
+        ax.plot([r["steps_per_s"] for r in rows], [r["error"] for r in rows], "o-", label=engine)
+        for r in rows:
+            ax.annotate(f"{1000 * r['physics_dt']:g} ms", (r["steps_per_s"], r["error"]), fontsize=6,
+                        textcoords="offset points", xytext=(3, 3))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("physics steps per second (one episode, one core)")
+    ax.set_ylabel(f"RMS joint error (rad) vs {1000 * result['reference_dt']:g} ms")
+    ax.legend(fontsize=7, frameon=False)
+    return _svg(fig)

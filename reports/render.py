@@ -78,6 +78,10 @@ def build_context(study: dict) -> dict:
     bench = ex["bench"][-1]["result"]["rows"] if ex.get("bench") else None
     if bench is None:
         missing.append("speed table (gaitbench bench)")
+    acc = ex["accuracy"][-1]["result"] if ex.get("accuracy") else None
+    accuracy = {"result": acc, "svg": figures.accuracy(acc)} if acc else None
+    if accuracy is None:
+        missing.append("speed-accuracy curve (gaitbench accuracy)")
     sweeps = [e["result"] for e in _latest(ex.get("coef-sweep", []), lambda e: (e["config"]["genome"],
                                                                                 e["config"]["backend"]))]
     rhythm = figures.rhythm(sweeps) if sweeps else None
@@ -85,7 +89,7 @@ def build_context(study: dict) -> dict:
         missing.append("rhythm control (gaitbench coef-sweep)")
     return {"p": study["provenance"], "runs": study["runs"], "fig2": fig2, "census": census,
             "census_svg": figures.census_bars(census, REFERENCES) if census else None, "references": REFERENCES,
-            "phase": phase, "gaits": gaits, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench,
+            "phase": phase, "gaits": gaits, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench, "accuracy": accuracy,
             "rhythm": rhythm, "sweeps": sweeps, "missing": missing}
 
 

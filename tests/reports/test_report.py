@@ -12,14 +12,15 @@ from harness.core.config import EvalConfig, GAConfig, RunConfig
 from harness.core.genome import load
 from harness.run.evolve import evolve
 from harness.run.records import load_study
-from harness.studies import bench, census, conformance, gait, phase, rhythm, strategies, transfer, walkers
+from harness.studies import accuracy, bench, census, conformance, gait, phase, rhythm, strategies, transfer, walkers
 from harness.studies.census import CensusConfig
 from harness.run.store import Store
 from reports.render import render
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "results" / "test-artifacts"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm"]
+FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm",
+           "accuracy"]
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +41,7 @@ def store_path(tmp_path_factory):
         store.save_experiment("conformance", {}, {"checks": conformance.checks(["mujoco", "ode"],
                                                                                names=("parity", "standing"))})
         bench.run(["mujoco"], 4, 1, store)
+        store.save_experiment("accuracy", {}, accuracy.run_curve(["mujoco", "ode"], dts=(0.002, 0.001)))
         strategies.run("mujoco", ("random", "adaptive"), 2, 2, 6, ev, store, tmp, progress=False)
         walkers.run("mujoco", ("adaptive",), 2, 2, 6, ev, store, tmp, progress=False)
     return db
