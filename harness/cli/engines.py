@@ -74,12 +74,13 @@ def bench_cmd(backend, population, repeats, threads, db, as_json):
     names = check_backend(backend, allow_all=True)
     with Store(db) as store:
         rows = bench.run(names, population, repeats, store, threads=threads)
-    head = (f"population {population} x {rows[0]['steps']} physics steps, median of {repeats}; 'ratio': full "
-            f"episodes against the bare engine; 'ended at fall': the default, episodes stopped at the fall\n"
+    head = (f"population {population} x {rows[0]['steps']} control steps of {rows[0]['substeps']} physics steps, "
+            f"median of {repeats}; steps/s are physics steps; 'ratio': full episodes against the bare engine; "
+            f"'ended at fall': the default, episodes stopped at the fall (generation 0, random genes)\n"
             f"{'engine':<8}{'version':<10}{'bare steps/s':>14}{'eval steps/s':>14}{'ratio':>7}"
             f"{'after fall':>12}{'ended at fall':>15}{'pop/s':>8}")
-    lines = [f"{r['backend']:<8}{r['engine_version']:<10}{r['bare_steps_per_s']:>14.0f}"
-             f"{r['evaluation_steps_per_s']:>14.0f}{r['ratio']:>7.2f}{100 * r['steps_after_fall']:>11.0f}%"
+    lines = [f"{r['backend']:<8}{r['engine_version']:<10}{r['bare_physics_steps_per_s']:>14.0f}"
+             f"{r['evaluation_physics_steps_per_s']:>14.0f}{r['ratio']:>7.2f}{100 * r['steps_after_fall']:>11.0f}%"
              f"{r['termination_speedup']:>14.2f}x{r['populations_per_s']:>8.3f}" for r in rows]
     emit(rows if backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
 

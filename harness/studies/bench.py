@@ -52,7 +52,9 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
         early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
         net = _median_rate(lambda: ev.commands(nets), steps, repeats)
         version = ev.version()
+    k = cfg.world.substeps  # rates below are control steps per second; physics steps are k times as many
     return {"backend": backend, "engine_version": version, "population": population, "steps": T,
+            "substeps": k, "bare_physics_steps_per_s": bare * k, "evaluation_physics_steps_per_s": full * k,
             "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,
             "ratio": full / bare, "network_steps_per_s": net,
             "early_termination_steps_per_s": early, "termination_speedup": early / full,
