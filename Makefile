@@ -14,7 +14,7 @@ system:
 	  DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libode-dev pkg-config chromium; }
 
-$(STAMP): pyproject.toml setup.py backends/ode_shim.c | system
+$(STAMP): pyproject.toml setup.py backends/ode/shim.c | system
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
 	$(VENV)/bin/pip install --quiet -e '.[test]'
