@@ -5,6 +5,9 @@ from pathlib import Path
 
 import click
 
+import backends
+from robots.model import read as read_robot
+
 from ..core.config import EvalConfig, GAConfig, RunConfig
 from ..core.evaluate import Evaluator
 from ..core.genome import STRATEGIES
@@ -38,6 +41,8 @@ def evolve(backend, strategy, robot, world, actuator, slope, generations, popula
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
                   mutation_probability=mutation_probability)
     cfg = RunConfig(backend=backend, seed=seed, ga=ga, eval=eval_config(EvalConfig(), robot, world, actuator, slope))
+    read_robot(cfg.eval.robot_path())  # the robot and the engine are checked before the store is created
+    backends.get(backend).version()
     with Store(db) as store:
         try:
             summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads)

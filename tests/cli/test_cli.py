@@ -1,5 +1,6 @@
 """The command line as a user runs it: JSON outputs and one-line errors with exit status 2."""
 import json
+import os
 import sqlite3
 import subprocess
 import sys
@@ -143,3 +144,13 @@ def test_conformance_json_and_exit_status():
             "limits", "determinism"} <= names
     assert all(c["passed"] for c in checks), [c for c in checks if not c["passed"]]  # every engine conforms
     assert r.returncode == 0
+
+
+def test_a_bad_robot_leaves_no_store(tmp_path):
+    fifo = tmp_path / "fifo.urdf"
+    os.mkfifo(fifo)
+    db = tmp_path / "db.sqlite"
+    r = gaitbench("evolve", "--robot", str(fifo), "--generations", "1", "--db", str(db), "--no-report")
+    _one_error_line(r, str(fifo), "not a regular file")
+    assert not db.exists()
+    assert gaitbench("check-urdf", str(fifo)).returncode == 1  # refused at once: a FIFO is never opened
