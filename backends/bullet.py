@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
-from .common import load_robot
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 
@@ -65,25 +64,21 @@ class BulletBackend:
 class BulletSimulation(SteppedRollout):
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
         self.p = _import()
-        self.robot, self.rigid = load_robot(urdf, world)
-        self.urdf, self.world, self.actuator, self.dt = urdf, world, actuator, world.dt
-        self.world_spec = world
-        self.joint_names = self.robot.actuated
+        self._load(urdf, world, actuator)
         self.client = self.p.connect(self.p.DIRECT)
         self._start_episode()
-        self._init_law()
 
     def _start_episode(self) -> None:
         p, c = self.p, self.client
         p.resetSimulation(physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.world.physics_dt, numSubSteps=0, numSolverIterations=50,
+        p.setPhysicsEngineParameter(fixedTimeStep=self.world_spec.physics_dt, numSubSteps=0, numSolverIterations=50,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
-        p.setGravity(*self.world.gravity_vector(), physicsClientId=c)
+        p.setGravity(*self.world_spec.gravity_vector(), physicsClientId=c)
         plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
         # Bullet multiplies the two bodies' coefficients (measured: mu 0.3 on both slid as mu 0.09):
         # the plane's 1.0 leaves the contact at world.friction, set on the robot's links below.
         p.changeDynamics(plane, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=c)
-        fixed = self.robot.fixed_to_world or self.world.world == "fixed"
+        fixed = self.robot.fixed_to_world or self.world_spec.world == "fixed"
         try:
             body = p.loadURDF(str(self.urdf), basePosition=[0, 0, self.rigid.lift], useFixedBase=fixed,
                               flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
@@ -99,7 +94,7 @@ class BulletSimulation(SteppedRollout):
         self._link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
         links = [-1] + list(range(p.getNumJoints(body, physicsClientId=c)))
         for link in links:
-            p.changeDynamics(body, link, lateralFriction=self.world.friction, restitution=0.0, linearDamping=0.0,
+            p.changeDynamics(body, link, lateralFriction=self.world_spec.friction, restitution=0.0, linearDamping=0.0,
                              angularDamping=0.0, jointDamping=0.0, maxJointVelocity=100.0, physicsClientId=c)
         all_joints = list(range(p.getNumJoints(body, physicsClientId=c)))
         p.setJointMotorControlArray(body, all_joints, p.VELOCITY_CONTROL, forces=[0.0] * len(all_joints),

@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
-from .common import load_robot
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 
@@ -47,11 +46,8 @@ class DartBackend:
 class DartSimulation(SteppedRollout):
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
         self.dart = _import()
-        self.robot, self.rigid = load_robot(urdf, world)
-        self.urdf, self.world_spec, self.actuator, self.dt = urdf, world, actuator, world.dt
-        self.joint_names = self.robot.actuated
+        self._load(urdf, world, actuator)
         self._build()
-        self._init_law()
 
     def _build(self) -> None:
         dart = self.dart

@@ -14,8 +14,9 @@
 - Warm start off (see below), so that an episode can be rolled out in chunks.
 - Robot geoms collide only with the floor (contype 1 / conaffinity 0 on the robot).
 - Divergence: MuJoCo resets the data to the model's initial state when accelerations
-  or positions blow up (with a warning); a reset shows as time going back in the
-  rollout's state, and is reported as diverged, as are non-finite samples.
+  or positions blow up (with a warning); a reset shows as a sample whose time is not
+  t dt (or sample 0 differing from the standing state's sensors); the episode is NaN from
+  there and reported as diverged, as are non-finite samples.
 """
 from __future__ import annotations
 
@@ -137,12 +138,13 @@ class MujocoSimulation:
         self._data = mujoco.MjData(self.model)
         self._pool = rollout.Rollout(nthread=self._nthread if self._nthread > 1 else 0)
         self._spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        self._initial_state = self._standing_state()
+        self._initial_state, self._sensors0 = self._standing_state()
 
     # -- set-up -------------------------------------------------------------
-    def _standing_state(self) -> np.ndarray:
+    def _standing_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Zero joint angles, lifted as robots.rigid computes it for every engine (the lowest
-        collision corner 1 mm above the floor, plus the world's drop)."""
+        collision corner 1 mm above the floor, plus the world's drop): the state, and the
+        sensors it reads (what sample 0 of every episode must read)."""
         mj, m, d = self._mj, self.model, self._data
         mj.mj_resetData(m, d)
         lift = self._lift
@@ -156,8 +158,7 @@ class MujocoSimulation:
         mj.mj_forward(m, d)
         state = np.empty(mj.mj_stateSize(m, self._spec_state))
         mj.mj_getState(m, d, state, self._spec_state)
-        self._sensors0 = d.sensordata.copy()  # what sample 0 of every episode must read
-        return state
+        return state, d.sensordata.copy()
 
     def _vertical_slide(self) -> int:
         mj, m = self._mj, self.model
@@ -222,7 +223,7 @@ class MujocoSimulation:
         for b in np.flatnonzero(reset):
             sensors[b, max(0, np.argmax(back[b]) - 1):] = np.nan
         with np.errstate(invalid="ignore"):
-            finite = np.all(np.isfinite(sensors), axis=(1, 2)) | reset
+            finite = np.all(np.isfinite(sensors), axis=(1, 2))
         diverged = reset | ~finite
         reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
                    for r, f in zip(reset, finite)]

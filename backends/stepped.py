@@ -4,33 +4,39 @@ The subclass provides ``_start_episode()``, ``_joint_state()`` (angles and rates
 actuated joints), ``_torque(tau)`` (joint torques for the next physics step), ``_advance()``
 (one physics step), ``_read()`` (base position, base quaternion w-x-y-z, centre of mass)
 and ``_link_frames()`` (origins (L, 3) and quaternions (L, 4) of the link frames of
-``robot.subtree``), and calls ``_init_law()`` once loaded. The episode loop, the torque law
+``robot.subtree``); its constructor calls ``_load()`` first. The episode loop, the torque law
 at every physics step, termination and divergence checks live here, once.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .base import Observation, Termination, Trajectory
-from .common import ABSURD, check_commands, hold_after, is_down, joint_torque, velocity_gains
+from pathlib import Path
+
+from .base import ActuatorSpec, Observation, Termination, Trajectory, WorldSpec
+from .common import ABSURD, check_commands, hold_after, is_down, joint_torque, load_robot, velocity_gains
 
 
 class SteppedRollout:
     joint_names: tuple
     dt: float
 
-    def _init_law(self) -> None:
+    def _load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec) -> None:
+        """What every stepped adapter keeps: the robot, its rigid model, the world and the
+        actuator, and the torque law's per-joint caps and gains."""
+        self.robot, self.rigid = load_robot(urdf, world)
+        self.urdf, self.world_spec, self.actuator, self.dt = urdf, world, actuator, world.dt
+        self.joint_names = self.robot.actuated
         self.effort = np.array([e for _, _, e, _ in self.robot.limits])
-        self.kv = velocity_gains(self.actuator, self.rigid, self.joint_names)
-        self.substeps = self.world_spec.substeps
+        self.kv = velocity_gains(actuator, self.rigid, self.joint_names)
+        self.substeps = world.substeps
 
-    def _control_step(self, command: np.ndarray) -> np.ndarray:
-        """Hold ``command`` for one control step; the joint angles after it."""
+    def _control_step(self, command: np.ndarray) -> None:
+        """Hold ``command`` for one control step: the torque law at each physics step."""
         for _ in range(self.substeps):
             q, qd = self._joint_state()
             self._torque(joint_torque(self.actuator, command, q, qd, self.effort, self.kv))
             self._advance()
-        return self._joint_state()[0]
 
     def rollout(self, commands: np.ndarray, record_links: bool = False,
                 termination: Termination | None = None) -> Trajectory:

@@ -72,7 +72,7 @@ def _lib():
         lib.gb_read.restype = ctypes.c_int
         lib.gb_read.argtypes = [ctypes.c_void_p, D, D, D, D, D, D, D]
         lib.gb_step.restype = None
-        lib.gb_step.argtypes = [ctypes.c_void_p, D, D]
+        lib.gb_step.argtypes = [ctypes.c_void_p, D]
         lib.gb_end.restype = None
         lib.gb_end.argtypes = [ctypes.c_void_p]
         if lib.gb_init() != 1:
@@ -185,8 +185,7 @@ class OdeSimulation:
         J = len(self.joint_names)
         pos, quat, com, q, qd = np.empty(3), np.empty(4), np.empty(3), np.empty(J), np.empty(J)
         self._lib.gb_read(self._episode, _ptr(pos), _ptr(quat), _ptr(com), _ptr(q), _ptr(qd), None, None)
-        self._q = q
-        return Observation(self._t * self.dt, pos, quat, com, q.copy(), qd)
+        return Observation(self._t * self.dt, pos, quat, com, q, qd)
 
     def reset(self) -> Observation:
         self._end_episode()
@@ -198,7 +197,7 @@ class OdeSimulation:
 
     def step(self, command) -> Observation:
         cmd = np.ascontiguousarray(command, dtype=np.float64)
-        self._lib.gb_step(self._episode, _ptr(cmd), _ptr(self._q))
+        self._lib.gb_step(self._episode, _ptr(cmd))
         self._t += 1
         return self._observe()
 

@@ -232,10 +232,9 @@ int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *co
 }
 
 /* Hold one command for one control step: at each of the substeps, the torque law from the
- * current joint state, then one physics step. (joint_pos: unused, kept for the ABI.) */
-void gb_step(gb_episode *e, const double *command, const double *joint_pos) {
+ * current joint state, then one physics step. */
+void gb_step(gb_episode *e, const double *command) {
     const gb_model *m = e->m;
-    (void)joint_pos;
     for (int s = 0; s < m->substeps; s++) {
         for (int k = 0; k < m->nmotor; k++) {
             int j = e->motor_joint[k];
@@ -318,7 +317,7 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                 break;
             }
             if (t == steps) break;
-            gb_step(e, commands + ((size_t)b * steps + t) * J, jp);
+            gb_step(e, commands + ((size_t)b * steps + t) * J);
         }
         status[b] = ok ? 0 : 1;
         gb_end(e);

@@ -45,6 +45,11 @@ class Networks:
     bias_mode: str
     coef: float
 
+    @classmethod
+    def of_genome(cls, genome) -> "Networks":
+        """A batch of one: the decoded network of a Genome (harness.core.genome)."""
+        return cls(genome.weights[None], genome.biases[None], genome.taus[None], genome.bias_mode, genome.coef)
+
     @property
     def batch(self) -> int:
         return self.weights.shape[0]

@@ -87,9 +87,7 @@ class Evaluator:
         if genome.weights.shape[0] != self.n_joints:
             raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
                                         f"{self.n_joints} actuated joints")
-        nets = Networks(genome.weights[None], genome.biases[None], genome.taus[None], genome.bias_mode,
-                        genome.coef)
-        return self.evaluate_networks(nets, record_links=record_links)
+        return self.evaluate_networks(Networks.of_genome(genome), record_links=record_links)
 
     def close(self) -> None:
         self.sim.close()

@@ -23,7 +23,7 @@ from robots.model import read
 
 from ..core.config import EvalConfig
 from ..core.controller import MotorMap, Networks, command_sequences
-from .conformance import _hanging_commands
+from .conformance import hanging_commands
 
 PHYSICS_DTS = (0.01, 0.005, 0.002, 0.001, 0.0005)  # s
 REFERENCE_DT = 0.0001  # s: 100 physics steps per control step
@@ -35,16 +35,15 @@ def _episodes(genome=None, genome_cfg: EvalConfig | None = None) -> dict:
     J = 6
     eps = {
         "hanging": (urdf_path("3d"), WorldSpec(world="fixed", drop=1.0), ActuatorSpec(),
-                    _hanging_commands(J, "spring")),
+                    hanging_commands(J, "spring")),
         "standing": (urdf_path("planar"), WorldSpec(world="planar"), ActuatorSpec(), np.zeros((1, 200, J))),
     }
     if genome is not None:  # its commands: the network does not depend on the engine
         cfg = genome_cfg or EvalConfig()
         robot = read(cfg.robot_path())
         motor = MotorMap.build(cfg.actuator.model, robot.limits, cfg.controller)
-        nets = Networks(genome.weights[None], genome.biases[None], genome.taus[None], genome.bias_mode, genome.coef)
         eps["genome"] = (cfg.robot_path(), cfg.world, cfg.actuator,
-                         command_sequences(nets, cfg.controller, motor, cfg.physics_steps)[0])
+                         command_sequences(Networks.of_genome(genome), cfg.controller, motor, cfg.physics_steps)[0])
     return eps
 
 

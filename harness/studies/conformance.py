@@ -23,6 +23,7 @@ from ..core.config import EvalConfig, to_dict
 from ..core.evaluate import Evaluator
 from ..core.genome import genome_from_genes, n_genes
 from . import contacts
+from .checks import row
 
 G = 9.81
 DT = WorldSpec().dt  # the control step: commands held, trajectories sampled
@@ -48,12 +49,6 @@ LIMIT_OVERSHOOT = 0.02
 # Standing: zero spring targets for 2 s in the planar world; the pelvis may sink by
 # at most 0.01 m (contact penetration plus servo sag).
 STANDING_SINK = 0.01
-
-
-def _row(name, backend, value, limit, passed=None):
-    v = float(value)
-    return {"name": name, "backends": backend, "value": v, "limit": float(limit),
-            "passed": bool(v <= limit) if passed is None else bool(passed)}
 
 
 def _urdf_reference(urdf: Path):
@@ -89,7 +84,7 @@ def import_parity(engines, urdf: Path, world: str):
             errs += [float(np.max(np.abs(np.asarray(j.axis) - axis))), abs(j.lower - lo), abs(j.upper - hi),
                      _rel(j.effort, eff)]
         value = float(np.nanmax(errs)) if not np.isnan(errs).any() else float("inf")
-        rows.append(_row("import parity (max rel. error)", name, value, PARITY_REL))
+        rows.append(row("import parity (max rel. error)", name, value, PARITY_REL))
     return rows
 
 
@@ -104,11 +99,11 @@ def free_fall(engines, urdf3d: Path):
         finally:
             sim.close()
         err = np.abs(z - (z[0] - 0.5 * G * t**2)).max()
-        rows.append(_row("free fall 0.3 s: max |z - (z0 - g t^2/2)| (m)", name, err, FREE_FALL_LIMIT))
+        rows.append(row("free fall 0.3 s: max |z - (z0 - g t^2/2)| (m)", name, err, FREE_FALL_LIMIT))
     return rows
 
 
-def _hanging_commands(J: int, model: str, seconds: float = 4.0):
+def hanging_commands(J: int, model: str, seconds: float = 4.0):
     t = np.arange(int(round(seconds / DT))) * DT
     freqs = np.array([0.5, 1.0, 2.0, 0.7, 1.3, 2.5])[:J]
     amp = np.array([0.6, -0.8, -0.3, 0.6, -0.8, -0.3])[:J]  # position amplitude (rad), inside the ranges
@@ -125,13 +120,13 @@ def hanging(engines, urdf3d: Path, model: str = "velocity"):
     for name in engines:
         sim = backends.get(name).load(urdf3d, WorldSpec(world="fixed", drop=1.0), ActuatorSpec(model=model))
         try:
-            traj[name] = sim.rollout(_hanging_commands(len(sim.joint_names), model)).joint_pos[0]
+            traj[name] = sim.rollout(hanging_commands(len(sim.joint_names), model)).joint_pos[0]
         finally:
             sim.close()
     rows = []
     for a, b in itertools.combinations(engines, 2):
         rms = np.sqrt(np.mean((traj[a] - traj[b]) ** 2))
-        rows.append(_row(f"hanging open loop, {model} law: joint RMS difference (rad)", f"{a}-{b}", rms,
+        rows.append(row(f"hanging open loop, {model} law: joint RMS difference (rad)", f"{a}-{b}", rms,
                          HANGING_LIMIT))
     return rows, traj
 
@@ -150,7 +145,7 @@ def limits(engines, urdf3d: Path):
         lo = np.array([j.lower for j in info.joints])
         hi = np.array([j.upper for j in info.joints])
         over = np.maximum(np.max(lo - q, axis=0), np.max(q - hi, axis=0)).max()
-        rows.append(_row("limits: worst overshoot past the URDF range (rad)", name, max(over, 0.0), LIMIT_OVERSHOOT))
+        rows.append(row("limits: worst overshoot past the URDF range (rad)", name, max(over, 0.0), LIMIT_OVERSHOOT))
     return rows
 
 
@@ -162,7 +157,7 @@ def standing(engines, urdf_planar: Path):
             z = sim.rollout(np.zeros((1, 200, len(sim.joint_names)))).base_pos[0, :, 2]
         finally:
             sim.close()
-        rows.append(_row(f"standing 2 s: pelvis sink (m), final height {z[-1]:.4f}", name, z[0] - z[-1],
+        rows.append(row(f"standing 2 s: pelvis sink (m), final height {z[-1]:.4f}", name, z[0] - z[-1],
                          STANDING_SINK, passed=abs(z[0] - z[-1]) <= STANDING_SINK))
     return rows
 
@@ -191,7 +186,7 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
             f3 = json.loads(out.stdout)["fitness"] if out.returncode == 0 else float("nan")
             same = f1 == f2 == f3 == f4 and drift == 0.0
             value = max(abs(f1 - f2), abs(f1 - f3), abs(f1 - f4), drift)
-            rows.append(_row("determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
+            rows.append(row("determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
                              name, value, 0.0, passed=same))
     return rows
 

@@ -23,6 +23,8 @@ from backends.base import ActuatorSpec, WorldSpec
 from robots import probe
 from robots.biped import urdf_path
 
+from .checks import row
+
 G = 9.81
 # Rest: penetration of a resting 2 kg box. 1 mm: the clearance every engine starts the
 # robot at; a rigid contact has none, a soft one (MuJoCo) a fraction of a millimetre.
@@ -39,11 +41,6 @@ SLIDING_SLOPE, SLIDING_MU = 30.0, 0.3
 STATIC_SLIDE = 1e-3
 
 
-def _row(name, backend, value, limit):
-    return {"name": name, "backends": backend, "value": float(value), "limit": float(limit),
-            "passed": bool(float(value) <= limit)}
-
-
 def _box_rollout(engine, box: Path, world: WorldSpec, steps: int):
     sim = backends.get(engine).load(box, world, ActuatorSpec(), threads=1)
     try:
@@ -58,9 +55,9 @@ def rest(engines, box: Path) -> list[dict]:
         tr = _box_rollout(e, box, WorldSpec(world="3d", drop=0.1), 150)
         bottom = tr.base_pos[0, :, 2] - probe.SIZE[2] / 2
         landed = int(np.argmax(bottom < 2e-3))
-        rows.append(_row("rest: box dropped 0.1 m, penetration at rest (m)", e, max(0.0, -bottom[-20:].min()),
+        rows.append(row("rest: box dropped 0.1 m, penetration at rest (m)", e, max(0.0, -bottom[-20:].min()),
                          REST_PENETRATION))
-        rows.append(_row("rest: box dropped 0.1 m, rebound (m)", e, max(0.0, bottom[landed:].max()), REST_BOUNCE))
+        rows.append(row("rest: box dropped 0.1 m, rebound (m)", e, max(0.0, bottom[landed:].max()), REST_BOUNCE))
     return rows
 
 
@@ -73,7 +70,7 @@ def sliding(engines, box: Path) -> list[dict]:
         t = np.arange(tr.steps + 1) * tr.dt
         late = t >= 0.5  # after the drop onto the slope has settled
         fitted = 2 * np.polyfit(t[late], tr.base_pos[0, late, 0], 2)[0]
-        rows.append(_row(f"sliding: box on {SLIDING_SLOPE:g} deg, mu {SLIDING_MU:g}, |a - g(sin - mu cos)| / |a|",
+        rows.append(row(f"sliding: box on {SLIDING_SLOPE:g} deg, mu {SLIDING_MU:g}, |a - g(sin - mu cos)| / |a|",
                          e, abs(fitted - expected) / abs(expected), SLIDING_REL))
     return rows
 
@@ -83,7 +80,7 @@ def static_friction(engines, box: Path) -> list[dict]:
     for e in engines:
         for slope in (-10.0, 10.0):
             tr = _box_rollout(e, box, WorldSpec(world="3d", slope_deg=slope), 200)
-            rows.append(_row(f"static friction: box facing {slope:+g} deg, mu 1, slide in 2 s (m)", e,
+            rows.append(row(f"static friction: box facing {slope:+g} deg, mu 1, slide in 2 s (m)", e,
                              abs(tr.base_pos[0, -1, 0] - tr.base_pos[0, 0, 0]), STATIC_SLIDE))
         sim = backends.get(e).load(urdf_path("3d"), WorldSpec(world="3d", slope_deg=-10.0), ActuatorSpec(),
                                    threads=1)
@@ -94,9 +91,9 @@ def static_friction(engines, box: Path) -> list[dict]:
         names = list(tr.link_names)
         feet = [i for i, n in enumerate(names) if "foot" in n]
         creep = max(abs(tr.link_pos[0, -1, f, 0] - tr.link_pos[0, 0, f, 0]) for f in feet)
-        rows.append(_row("static friction: biped facing -10 deg, mu 1, pelvis slide in 2 s (m)", e,
+        rows.append(row("static friction: biped facing -10 deg, mu 1, pelvis slide in 2 s (m)", e,
                          abs(tr.base_pos[0, -1, 0] - tr.base_pos[0, 0, 0]), STATIC_SLIDE))
-        rows.append(_row("static friction: biped facing -10 deg, mu 1, feet creep in 2 s (m)", e, creep,
+        rows.append(row("static friction: biped facing -10 deg, mu 1, feet creep in 2 s (m)", e, creep,
                          STATIC_SLIDE))
     return rows
 
