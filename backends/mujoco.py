@@ -126,6 +126,9 @@ class MujocoSimulation:
             spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
         for jname in self.joint_names:
             spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTVEL, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
+        for link in self.robot.subtree:  # link frames as sensors: recorded by rollout in native code
+            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj, objname=link)
+            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=obj, objname=link)
         try:
             self.model = spec.compile()
         except Exception as exc:
@@ -227,7 +230,10 @@ class MujocoSimulation:
         diverged = reset | ~finite
         reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
                    for r, f in zip(reset, finite)]
-        links, quats = self._link_frames(state) if record_links else (None, None)
+        links = quats = None
+        if record_links:
+            frames = sensors[:, :, 10 + 2 * J:].reshape(B, S, len(self.robot.subtree), 7)
+            links, quats = frames[..., :3], frames[..., 3:]
         return Trajectory(
             dt=self.dt,
             base_pos=sensors[:, :, 0:3],
@@ -241,19 +247,6 @@ class MujocoSimulation:
             link_quat=quats,
             ended=ended,
         )
-
-    def _link_frames(self, state: np.ndarray):
-        """Body frames at t = k dt: the initial state, then the state after each step."""
-        mj, m, d = self._mj, self.model, self._data
-        ids = [m.body(n).id for n in self.robot.subtree]
-        B, S, _ = state.shape
-        pos, quat = np.empty((B, S, len(ids), 3)), np.empty((B, S, len(ids), 4))
-        for b in range(B):
-            for k in range(S):
-                mj.mj_setState(m, d, self._initial_state if k == 0 else state[b, k - 1], self._spec_state)
-                mj.mj_kinematics(m, d)
-                pos[b, k], quat[b, k] = d.xpos[ids], d.xquat[ids]
-        return pos, quat
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine alone: mujoco.rollout of the same model and controls (each held for the

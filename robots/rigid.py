@@ -62,14 +62,28 @@ def link_transforms(robot: RobotModel) -> dict:
     return out
 
 
-def lowest_corner_z(robot: RobotModel, transforms: dict) -> float:
-    """The lowest collision-box corner at q = 0 (root frame)."""
-    lowest = np.inf
+def _link_lowest_z(robot: RobotModel, transforms: dict) -> dict:
+    """Link name -> its lowest collision-box corner at q = 0 (root frame), for links with boxes."""
+    out = {}
     for name, link in robot.links.items():
         for box in link.boxes:
             W = transforms[name] @ box.origin
-            lowest = min(lowest, (W[:3, 3] + (_CORNERS * box.size) @ W[:3, :3].T)[:, 2].min())
-    return float(lowest)
+            z = float((W[:3, 3] + (_CORNERS * box.size) @ W[:3, :3].T)[:, 2].min())
+            out[name] = min(out.get(name, np.inf), z)
+    return out
+
+
+def lowest_corner_z(robot: RobotModel, transforms: dict) -> float:
+    """The lowest collision-box corner at q = 0 (root frame)."""
+    return float(min(_link_lowest_z(robot, transforms).values(), default=np.inf))
+
+
+def ground_links(robot: RobotModel, tolerance: float = 0.005) -> tuple:
+    """The links of the base's subtree that touch the floor standing (q = 0): their lowest
+    collision corner within ``tolerance`` m of the robot's lowest; in the robot's order."""
+    low = _link_lowest_z(robot, link_transforms(robot))
+    floor = min((low[n] for n in robot.subtree if n in low), default=np.inf)
+    return tuple(n for n in robot.subtree if n in low and low[n] <= floor + tolerance)
 
 
 def rigid_model(robot: RobotModel, clearance: float = 1e-3, drop: float = 0.0) -> RigidModel:

@@ -13,9 +13,10 @@ from pathlib import Path
 from backends.base import ActuatorSpec, WorldSpec
 
 from .genome import STRATEGIES
+from .walker import WALKER_RULE_VERSION
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
-FITNESS_VERSION = 2  # bump on any change to the fitness or the fall rule (see CHANGELOG in README)
+FITNESS_VERSION = 3  # bump on any change to the fitness or the fall rule (see CHANGELOG in README)
 
 
 class ConfigError(ValueError):
@@ -68,8 +69,12 @@ class FitnessConfig:
     low_height * standing height) (the paper's penalty for a sagging centre of gravity)
     * min(1, (1 + c) / (1 + alternation_target)), c the sign changes of (left hip -
     right hip) (a stepping factor against shuffles and scoots; 0 disables it)
-    * clip(2 - e / end_height_tolerance, 0, 1), e = |final - standing base height|
-    (full credit within the tolerance, none beyond twice it; 0 disables it)
+    * the mean over the scored samples of clip(2 - e / end_height_tolerance, 0, 1), e =
+    |base height - standing base height| (full credit within the tolerance, none beyond
+    twice it; 0 disables it)
+    * the walker rule's foot and leg factors (version 3; see fitness._legs): planted feet
+    (median stance slip against slip_limit m/s), both feet stepping (against step_target
+    steps) and no prop leg (each hip's range against hip_range_target rad)
     + alive_bonus * the fraction of the episode it was up (a gradient toward
     staying up while nobody walks yet).
     """
@@ -83,7 +88,11 @@ class FitnessConfig:
     progress: str = "halves"
     end_height_tolerance: float = 0.1
     alive_bonus: float = 0.2
+    slip_limit: float = 0.1  # m/s
+    step_target: int = 3
+    hip_range_target: float = 0.25  # rad
     hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
+    foot_links: tuple = ()  # () = the links named '*foot*'
 
     def __post_init__(self):
         if not 0 < self.fall_height < 1:
@@ -100,9 +109,16 @@ class FitnessConfig:
             raise ConfigError(f"fitness.end_height_tolerance must be >= 0, got {self.end_height_tolerance}")
         if not 0 <= self.fall_factor <= 1:
             raise ConfigError(f"fitness.fall_factor must be in [0, 1], got {self.fall_factor}")
+        if not self.slip_limit >= 0:
+            raise ConfigError(f"fitness.slip_limit must be >= 0 m/s, got {self.slip_limit}")
+        if not (isinstance(self.step_target, int) and self.step_target >= 0):
+            raise ConfigError(f"fitness.step_target must be an integer >= 0, got {self.step_target!r}")
+        if not self.hip_range_target >= 0:
+            raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
         if not self.low_penalty >= 0:
             raise ConfigError(f"fitness.low_penalty must be >= 0, got {self.low_penalty}")
         object.__setattr__(self, "hip_joints", tuple(self.hip_joints))
+        object.__setattr__(self, "foot_links", tuple(self.foot_links))
 
 
 @dataclass(frozen=True)
@@ -116,8 +132,15 @@ class EvalConfig:
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     duration: float = 8.0  # s
     fitness_version: int = FITNESS_VERSION
+    walker_rule: int = WALKER_RULE_VERSION
 
     def __post_init__(self):
+        if self.fitness_version != FITNESS_VERSION:
+            raise ConfigError(f"fitness_version {self.fitness_version!r} was computed by another version of the "
+                              f"fitness; this harness computes version {FITNESS_VERSION}")
+        if self.walker_rule != WALKER_RULE_VERSION:
+            raise ConfigError(f"walker_rule {self.walker_rule!r}: this harness classifies walkers with rule "
+                              f"version {WALKER_RULE_VERSION}")
         if not 0 < self.duration <= 600:
             raise ConfigError(f"duration must be in (0, 600] s, got {self.duration}")
         steps = self.duration / self.world.dt

@@ -13,11 +13,13 @@ import numpy as np
 import backends
 from backends.base import Termination
 from robots.model import read
+from robots.rigid import ground_links
 
 from .config import EvalConfig
 from .controller import MotorMap, Networks, command_sequences
 from .fitness import Scores, score
 from .genome import Genome, bias_mode_of, decode
+from .walker import foot_corners, ground_points
 
 
 @dataclass
@@ -32,6 +34,13 @@ def default_hips(names: list) -> tuple:
     else the first two actuated joints."""
     hips = [n for n in names if "hip" in n.lower()]
     return tuple(hips[:2]) if len(hips) >= 2 else tuple(names[:2])
+
+
+def default_feet(robot) -> tuple:
+    """The walker rule's feet: the links whose name contains 'foot', else the links that
+    touch the floor standing (robots.rigid.ground_links), in the robot's order."""
+    named = tuple(n for n in robot.subtree if "foot" in n.lower() and robot.boxes(n))
+    return named or ground_links(robot)
 
 
 class Evaluator:
@@ -51,6 +60,13 @@ class Evaluator:
             raise backends.BackendError(f"{self.urdf}: fitness.hip_joints {missing} are not actuated joints "
                                         f"(actuated: {', '.join(names)})")
         self.hip_index = tuple(names.index(h) for h in hips)
+        self.feet = cfg.fitness.foot_links or default_feet(self.robot)
+        bad = [f for f in self.feet if f not in self.robot.subtree or not self.robot.boxes(f)]
+        if not self.feet or bad:
+            raise backends.BackendError(f"{self.urdf}: the walker rule needs foot links with collision boxes "
+                                        f"(fitness.foot_links, default: links named '*foot*', else those touching the floor standing); "
+                                        f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}")
+        self._foot_corners = foot_corners(self.robot, self.feet)
 
     @property
     def n_joints(self) -> int:
@@ -61,14 +77,20 @@ class Evaluator:
 
     def evaluate_networks(self, nets: Networks, record_links: bool = False) -> Evaluation:
         """Episodes end at the fall (the fitness reads nothing after it, so the scores are those
-        of the full episodes: tested), unless ``self.early_termination`` is off or link poses
-        are recorded (drawings show the whole episode)."""
+        of the full episodes: tested), unless ``self.early_termination`` is off or
+        ``record_links`` asks for the whole episode (drawings). Link frames are always
+        recorded: the walker rule reads the feet."""
         T = self.cfg.physics_steps
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, T)
         fit = self.cfg.fitness
         stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not record_links else None
-        traj = self.sim.rollout(commands, record_links=record_links, termination=stop)
-        return Evaluation(score(traj, fit, self.hip_index), traj, outputs)
+        traj = self.sim.rollout(commands, record_links=True, termination=stop)
+        return Evaluation(score(traj, fit, self.hip_index, self.ground_points(traj)), traj, outputs)
+
+    def ground_points(self, traj) -> np.ndarray:
+        """(B, T+1, F, 3): each foot's lowest collision corner over the episode."""
+        idx = [list(traj.link_names).index(f) for f in self.feet]
+        return ground_points(traj.link_pos[:, :, idx], traj.link_quat[:, :, idx], self._foot_corners)
 
     def networks(self, genes: np.ndarray, strategy: str, coef: float) -> Networks:
         """Decode (B, G) genes for this robot's motors."""

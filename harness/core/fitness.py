@@ -13,20 +13,10 @@ from backends.base import Termination, Trajectory
 from backends.common import is_down, upright_cosine
 
 from .config import FitnessConfig
+from .walker import TERMS, WalkerRule, foot_stats, failures, sign_changes
 
 ABSURD_POSITION = 1e3  # m: any read-out beyond this is a blow-up
 ABSURD_SPEED = 50.0  # m/s of the base between two samples
-
-
-@dataclass(frozen=True)
-class WalkerRule:
-    """The only definition of walking that counts (issue 2)."""
-
-    min_distance: float = 1.0  # m in the whole episode
-    min_half_distance: float = 0.3  # m in each half
-    max_height_error: float = 0.1  # m, |final base height - standing base height|
-    min_hip_sign_changes: int = 4  # of (left hip - right hip)
-    hip_deadband: float = 0.05  # rad of hysteresis when counting sign changes
 
 
 WORST_FITNESS = -1.0  # a diverged individual: below anything a finite episode can score (>= 0)
@@ -35,17 +25,6 @@ WORST_FITNESS = -1.0  # a diverged individual: below anything a finite episode c
 def tilt(quat: np.ndarray) -> np.ndarray:
     """Angle (rad) between the base's z axis and the world's z axis; quat (..., 4) w,x,y,z."""
     return np.arccos(np.clip(upright_cosine(quat), -1.0, 1.0))
-
-
-def sign_changes(signal: np.ndarray, deadband: float) -> np.ndarray:
-    """Sign changes along the last axis of (..., T), ignoring excursions within +-deadband."""
-    s = np.where(signal > deadband, 1, np.where(signal < -deadband, -1, 0))
-    # Carry the last nonzero sign forward over the dead band, then count flips.
-    idx = np.where(s != 0, np.arange(s.shape[-1]), 0)
-    np.maximum.accumulate(idx, axis=-1, out=idx)
-    held = np.take_along_axis(s, idx, axis=-1)
-    flips = (held[..., 1:] != held[..., :-1]) & (held[..., :-1] != 0)
-    return flips.sum(axis=-1)
 
 
 @dataclass
@@ -63,6 +42,11 @@ class Scores:
     hip_sign_changes: np.ndarray
     half_distances: np.ndarray  # (B, 2)
     height_error: np.ndarray  # m
+    failed: np.ndarray  # (B, len(walker.TERMS)) bool: the walker rule's terms each one fails
+    stance_slip: np.ndarray  # (B, F) m/s, median per foot (NaN: never two stance samples in a row)
+    steps: np.ndarray  # (B, F) complete steps per foot
+    hip_range: np.ndarray  # (B, 2) rad
+    rule_version: int = 0
 
     def row(self, i: int) -> dict:
         return {
@@ -72,13 +56,20 @@ class Scores:
             "walker": bool(self.walker[i]), "hip_sign_changes": int(self.hip_sign_changes[i]),
             "half_distances": [float(v) for v in self.half_distances[i]],
             "height_error": float(self.height_error[i]),
+            "walker_failures": [t for t, f in zip(TERMS, self.failed[i]) if f],
+            "walker_rule": self.rule_version,
+            "stance_slip": [None if not np.isfinite(v) else float(v) for v in self.stance_slip[i]],
+            "steps": [int(v) for v in self.steps[i]], "hip_range": [float(v) for v in self.hip_range[i]],
         }
 
 
-def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, rule: WalkerRule = WalkerRule()) -> Scores:
-    """Every term is read from the samples up to the fall (fitness version 2): what a robot
-    does after it has fallen, including blowing up, does not count, so an episode that the
-    engine ended at the fall (``Trajectory.ended``) scores exactly as the full one."""
+def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarray,
+          rule: WalkerRule = WalkerRule()) -> Scores:
+    """feet (B, T+1, F, 3): each foot's ground point (walker.ground_points).
+
+    Every term is read from the samples up to the fall: what a robot does after it has
+    fallen, including blowing up, does not count, so an episode that the engine ended at the
+    fall (``Trajectory.ended``) scores exactly as the full one."""
     B, T = traj.batch, traj.steps
     duration = T * traj.dt
     k = np.arange(T + 1)
@@ -117,6 +108,10 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, rule: WalkerRu
     hips = traj.joint_pos[:, :, hip_index[0]] - traj.joint_pos[:, :, hip_index[1]]
     hips = np.where(scored, np.nan_to_num(hips), np.nan_to_num(hips[rows, last])[:, None])  # held after
     changes = sign_changes(hips, rule.hip_deadband)
+    hip_angles = np.where(scored[:, :, None], np.nan_to_num(traj.joint_pos[:, :, list(hip_index)]),
+                          np.nan_to_num(traj.joint_pos[rows, last][:, None, list(hip_index)]))
+    hip_range = hip_angles.max(axis=1) - hip_angles.min(axis=1)
+    fs = foot_stats(np.where(ok[..., None], np.nan_to_num(feet), 0.0), scored, traj.dt, rule)
     # The walker rule's terms (a walker never falls; after a fall they hold the fall's sample).
     pos = np.where(k[None, :, None] <= end[:, None, None], pos, pos[rows, end][:, None, :])
     mid = T // 2
@@ -132,11 +127,27 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, rule: WalkerRu
         posture = (per_sample * scored).sum(axis=1) / np.maximum(scored.sum(axis=1), 1)
     else:
         posture = 1.0
-    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture + cfg.alive_bonus * alive
+    legs = _legs(cfg, fs, hip_range)
+    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
     fitness = np.where(diverged, WORST_FITNESS, fitness)
-    walker = (~diverged & ~fell & (height_error <= rule.max_height_error)
-              & (pos[:, T, 0] - pos[:, 0, 0] >= rule.min_distance)
-              & np.all(halves >= rule.min_half_distance, axis=1)
-              & (changes >= rule.min_hip_sign_changes))
+    failed = failures(rule, diverged=diverged, fell=fell, height_error=height_error,
+                      distance=pos[:, T, 0] - pos[:, 0, 0], halves=halves, hip_changes=changes, feet=fs,
+                      hip_range=hip_range)
     return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
-                  reasons, walker, changes, halves, height_error)
+                  reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
+                  hip_range, rule.version)
+
+
+def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray) -> np.ndarray:
+    """The factors against what the walker rule rejects (fitness version 3), each 1 where the
+    rule is met: planted feet clip(2 - slip / slip_limit, 0, 1) on the worse foot; both legs
+    stepping min(1, (1 + steps) / (1 + step_target)) on the foot with fewer steps; no prop
+    leg min(1, range / hip_range_target) on the hip that moves less. 0 disables a factor."""
+    out = np.ones(len(hip_range))
+    if cfg.slip_limit > 0:
+        out *= np.clip(2.0 - np.nan_to_num(fs.slip, nan=0.0).max(axis=1) / cfg.slip_limit, 0.0, 1.0)
+    if cfg.step_target > 0:
+        out *= np.minimum(1.0, (1.0 + fs.steps.min(axis=1)) / (1.0 + cfg.step_target))
+    if cfg.hip_range_target > 0:
+        out *= np.minimum(1.0, hip_range.min(axis=1) / cfg.hip_range_target)
+    return out

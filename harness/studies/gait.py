@@ -1,19 +1,18 @@
 """Fig. 3: the gait of a champion from its recorded link poses and network outputs.
 
-Stance: the lowest corner of the foot's collision boxes (from the URDF, placed with the
-recorded link frames) within ``contact_height`` of the floor. Slip: the median horizontal
-speed of that corner while in stance (a planted foot has ~0; a gliding one does not). Duty factor: the fraction
-of the episode in stance, per foot. Step period: rhythm.hip_period of the hip angles.
+Stance and slip are the walker rule's (harness.core.walker): the lowest corner of the
+foot's collision boxes within contact_height of the floor; slip, the median horizontal
+speed of that corner between stance samples (a planted foot has ~0; a gliding one does
+not). Duty factor: the fraction of the episode in stance, per foot. Step period: rhythm.hip_period of the hip angles.
 Stride length: speed x period. Poses are sampled every ``every`` steps for drawing.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from backends.common import quat_to_matrix
-
 from ..core.config import ConfigError
 from ..core.evaluate import Evaluator
+from ..core.walker import WalkerRule
 from .rhythm import hip_period
 
 
@@ -27,36 +26,23 @@ def phases(stance: np.ndarray, dt: float) -> list[dict]:
     return out
 
 
-def lowest_corner(pos: np.ndarray, quat: np.ndarray, boxes) -> np.ndarray:
-    """pos (T, 3), quat (T, 4) of a link; its collision boxes (robots.model.Box) -> (T, 3)
-    the lowest box corner over time."""
-    R = quat_to_matrix(quat)  # (T, 3, 3)
-    signs = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
-    corners = np.concatenate([(b.origin[:3, :3] @ (signs * b.size).T).T + b.origin[:3, 3] for b in boxes])
-    world = pos[:, None, :] + np.einsum("tij,cj->tci", R, corners)  # (T, C, 3)
-    return world[np.arange(len(pos)), np.argmin(world[:, :, 2], axis=1)]
-
-
-def analyse(evaluation, evaluator, *, contact_height=0.005, every=5) -> dict:
+def analyse(evaluation, evaluator, *, every=5) -> dict:
     """evaluation: an Evaluation recorded with link frames; evaluator: the Evaluator that made it."""
     joint_names, hip_index, robot = evaluator.robot.actuated, evaluator.hip_index, evaluator.robot
     tr, sc = evaluation.trajectory, evaluation.scores
     if tr.link_pos is None or tr.link_quat is None:
         raise ValueError("gait analysis needs a rollout with record_links=True")
     names = list(tr.link_names)
-    feet = [i for i, n in enumerate(names) if "foot" in n.lower()][:2]
-    if len(feet) < 2:
-        raise ValueError(f"gait analysis needs two links named '*foot*'; links: {', '.join(names)}")
-    dt = tr.dt
+    dt, rule = tr.dt, WalkerRule()
     links = tr.link_pos[0]  # (T+1, L, 3)
+    ground = evaluator.ground_points(tr)[0]  # (T+1, F, 3)
     result = {"feet": {}}
-    for f in feet:
-        corner = lowest_corner(links[:, f], tr.link_quat[0, :, f], robot.boxes(names[f]))
-        stance = corner[:, 2] < contact_height
-        slip = np.abs(np.gradient(corner[:, 0], dt))[stance]
-        result["feet"][names[f]] = {"duty_factor": float(stance.mean()), "phases": phases(stance, dt),
-                                    "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])),
-                                    "stance_slip": float(np.median(slip)) if slip.size else None}
+    for f, name in enumerate(evaluator.feet):
+        stance = ground[:, f, 2] < rule.contact_height
+        slip = sc.stance_slip[0, f]
+        result["feet"][name] = {"duty_factor": float(stance.mean()), "phases": phases(stance, dt),
+                                "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])), "steps": int(sc.steps[0, f]),
+                                "stance_slip": float(slip) if np.isfinite(slip) else None}
     i, j = hip_index
     period = hip_period(tr.joint_pos[0, :, i] - tr.joint_pos[0, :, j], dt)
     duration = float(sc.fall_time[0])
@@ -67,6 +53,7 @@ def analyse(evaluation, evaluator, *, contact_height=0.005, every=5) -> dict:
     result.update({
         "period": period, "speed": speed, "stride_length": None if period is None else speed * period,
         "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
+        "walker_failures": sc.row(0)["walker_failures"], "hip_range": sc.row(0)["hip_range"],
         "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,
         "link_names": names, "link_parents": list(robot.parents),
         "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])

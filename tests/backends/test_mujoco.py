@@ -104,7 +104,7 @@ def test_divergence_is_reported_not_scored(tmp_path):
         nan = np.isnan(traj.base_pos[0, :, 0])
         first = int(np.argmax(nan))
         assert nan[first:].all() and not nan[:first].any()
-        sc = score(traj, FitnessConfig(), (0, 3))
+        sc = score(traj, FitnessConfig(), (0, 3), np.zeros(traj.base_pos.shape[:2] + (2, 3)))
         fall = round(sc.fall_time[0] / 0.04) if sc.fell[0] else traj.steps + 1
         assert bool(sc.diverged[0]) is (first <= fall)
         assert bool(sc.fitness[0] == WORST_FITNESS) is bool(sc.diverged[0])

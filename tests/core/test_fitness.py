@@ -8,7 +8,9 @@ import pytest
 
 from backends.base import Trajectory
 from harness.core.config import FitnessConfig
-from harness.core.fitness import WORST_FITNESS, score, sign_changes, tilt
+from harness.core.fitness import WORST_FITNESS, sign_changes, tilt
+from harness.core.fitness import score as score_feet
+from harness.core.walker import TERMS, WalkerRule
 
 T, DT = 800, 0.01
 BONUS = FitnessConfig().alive_bonus  # added for the fraction of the episode spent up
@@ -31,6 +33,21 @@ def traj(x, z=None, com_z=None, hips=None, pitch=None):
 ALTERNATE = 0.3 * np.sin(2 * np.pi * 1.0 * t)  # 1 Hz: zero crossings at 0.5, 1.0, ..., 7.5 s
 
 
+def feet(steps=8, slip=0.0, lift=0.03, duration=8.0):
+    """(1, T+1, 2, 3) ground points of two feet stepping in anti-phase: ``steps`` swings each
+    (a swing lifts the point to ``lift``), every stance sliding forward at ``slip`` m/s."""
+    phase = np.clip(t / duration, 0, 1) * steps
+    swing = np.stack([(phase % 1 > 0.5) & (phase < steps), ((phase + 0.5) % 1 > 0.5) & (phase > 0.5)], axis=1)
+    z = np.where(swing, lift, 0.0)
+    x = np.where(swing, 0.0, slip * t[:, None])
+    return np.stack([x, np.zeros_like(x), z], axis=2)[None]
+
+
+def score(tr, cfg, hips, ground=None, rule=WalkerRule()):
+    """The fitness with two feet that step and stay planted unless told otherwise."""
+    return score_feet(tr, cfg, hips, feet() if ground is None else ground, rule)
+
+
 def test_steady_walk_is_a_walker():
     s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3))
     assert s.walker[0] and not s.fell[0]
@@ -47,9 +64,14 @@ def test_late_lunge_is_not():
 
 
 def test_scoot_without_alternation_is_not_and_scores_a_fifth():
-    s = score(traj(0.2 * t, hips=np.zeros(T + 1)), FitnessConfig(), (0, 3))
+    """Hips swinging together (no alternation) keep a fifth; hips held still keep nothing."""
+    tr = traj(0.2 * t)
+    tr.joint_pos[0, :, 0] = tr.joint_pos[0, :, 3] = ALTERNATE
+    s = score(tr, FitnessConfig(), (0, 3))
     assert not s.walker[0] and s.hip_sign_changes[0] == 0
     assert s.fitness[0] == pytest.approx(1.6 / 5 + BONUS)
+    still = score(traj(0.2 * t, hips=np.zeros(T + 1)), FitnessConfig(), (0, 3))
+    assert still.fitness[0] == pytest.approx(BONUS)
 
 
 def _realistic_fall(t_fall: float, speed: float = 0.5, by: str = "height"):
@@ -138,7 +160,7 @@ def test_walker_rule_boundaries(field, value, walks):
     if field == "height":
         z[-1] = 0.9 - value
     n = value if field == "changes" else 8  # sign changes of left - right hip, 0.1 rad beyond the dead band
-    hips = np.where(np.arange(T + 1) // (T // (n + 1) + 1) % 2 == 0, 0.1, -0.1)
+    hips = np.where(np.arange(T + 1) // (T // (n + 1) + 1) % 2 == 0, 0.15, -0.15)
     s = score(traj(x, z=z, hips=hips), FitnessConfig(), (0, 3))
     assert s.hip_sign_changes[0] == n
     assert bool(s.walker[0]) is walks
@@ -186,3 +208,64 @@ def test_tilt_of_a_pitch_rotation():
     a = np.array([0.0, 0.5, 1.0, np.pi])
     q = np.stack([np.cos(a / 2), 0 * a, np.sin(a / 2), 0 * a], axis=1)
     np.testing.assert_allclose(tilt(q), a, atol=1e-7)
+
+
+def test_feet_helper_steps_and_stays_planted():
+    s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3))
+    assert s.steps[0].tolist() == [8, 7] and np.allclose(s.stance_slip[0], 0.0)  # the right foot starts later
+    assert s.walker[0] and s.row(0)["walker_failures"] == [] and s.row(0)["walker_rule"] == 2
+
+
+@pytest.mark.parametrize("slip,walks", [(0.099, True), (0.101, False)])
+def test_planted_feet_boundary(slip, walks):
+    s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3), feet(slip=slip))
+    assert s.stance_slip[0] == pytest.approx([slip, slip])
+    assert bool(s.walker[0]) is walks
+    assert s.row(0)["walker_failures"] == ([] if walks else ["slip"])
+
+
+def test_slip_costs_fitness_linearly_beyond_the_limit():
+    """Factor clip(2 - slip / 0.1, 0, 1): full at 0.1 m/s, half at 0.15, none from 0.2."""
+    base = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3)).fitness[0] - BONUS
+    for slip, factor in ((0.1, 1.0), (0.15, 0.5), (0.25, 0.0)):
+        s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3), feet(slip=slip))
+        assert s.fitness[0] - BONUS == pytest.approx(base * factor)
+
+
+@pytest.mark.parametrize("steps,walks", [(4, True), (3, False)])
+def test_each_foot_must_step_three_times(steps, walks):
+    """feet(steps=n): n swings of the left foot, n - 1 of the right (it starts half a step later)."""
+    s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3), feet(steps=steps))
+    assert s.steps[0].tolist() == [steps, steps - 1]
+    assert bool(s.walker[0]) is walks
+
+
+def test_a_buzzing_foot_takes_no_steps():
+    """Lifting to 8 mm (below the 1 cm clearance) a hundred times is not stepping."""
+    s = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3), feet(steps=100, lift=0.008))
+    assert s.steps[0].tolist() == [0, 0] and s.row(0)["walker_failures"] == ["steps"]
+
+
+@pytest.mark.parametrize("amplitude,walks", [(0.126, True), (0.124, False)])
+def test_prop_leg_boundary(amplitude, walks):
+    """One hip swings +-amplitude (range 2 amplitude against 0.25 rad), the other +-0.3."""
+    tr = traj(0.2 * t, hips=ALTERNATE)
+    tr.joint_pos[0, :, 3] = amplitude * np.sin(2 * np.pi * t + 0.1)
+    s = score(tr, FitnessConfig(), (0, 3))
+    assert s.hip_range[0, 1] == pytest.approx(2 * amplitude, abs=2e-4)
+    assert bool(s.walker[0]) is walks
+    assert s.row(0)["walker_failures"] == ([] if walks else ["hip_range"])
+
+
+def test_failures_name_every_term_a_fall_breaks():
+    pitch = np.where(t < 1.0, 0.0, 1.2)
+    s = score(traj(0.2 * t, hips=ALTERNATE, pitch=pitch), FitnessConfig(), (0, 3))
+    failed = s.row(0)["walker_failures"]
+    assert failed[0] == "fell" and set(failed) <= set(TERMS) and "distance" in failed and "steps" in failed
+
+
+def test_foot_factors_can_be_disabled():
+    cfg = FitnessConfig(slip_limit=0, step_target=0, hip_range_target=0)
+    a = score(traj(0.2 * t, hips=ALTERNATE), cfg, (0, 3), feet(slip=0.5, steps=1))
+    b = score(traj(0.2 * t, hips=ALTERNATE), cfg, (0, 3))
+    assert a.fitness[0] == b.fitness[0] and not a.walker[0] and b.walker[0]

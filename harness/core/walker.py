@@ -1,0 +1,126 @@
+"""The walker rule (version 2) and the foot measures it and the fitness read.
+
+A walker, in the sense a biomechanist would accept: it stays up all episode and ends at
+standing height, goes forward >= 1 m in total and >= 0.3 m in each half, its hips
+alternate (the sign of left hip - right hip changes >= 4 times), its stance feet are
+planted (each foot's median stance slip <= 0.1 m/s) and both legs step (each foot lifts
+off and lands >= 3 times, each hip moves through >= 0.25 rad: no prop leg).
+
+Feet are read from the link frames: a foot's ground point is the lowest corner of its
+collision boxes. Stance: that point within ``contact_height`` of the floor (z = 0 on every
+engine, slopes included). Slip: the horizontal speed of the ground point between two
+consecutive stance samples, median over the episode. A step: the ground point rises above
+``step_clearance`` and comes back to stance (hysteresis between the two heights, so a
+buzzing foot in contact counts nothing).
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from backends.common import quat_to_matrix
+
+WALKER_RULE_VERSION = 2
+# The rule's terms, in the order they are checked and reported (``walker_failures``).
+TERMS = ("diverged", "fell", "height", "distance", "halves", "alternation", "slip", "steps", "hip_range")
+
+
+@dataclass(frozen=True)
+class WalkerRule:
+    """The only definition of walking that counts; its version is stored with every result."""
+
+    min_distance: float = 1.0  # m in the whole episode
+    min_half_distance: float = 0.3  # m in each half
+    max_height_error: float = 0.1  # m, |final base height - standing base height|
+    min_hip_sign_changes: int = 4  # of (left hip - right hip)
+    hip_deadband: float = 0.05  # rad of hysteresis when counting sign changes
+    max_stance_slip: float = 0.1  # m/s, each foot's median
+    min_steps: int = 3  # lift-offs followed by touch-downs, each foot
+    min_hip_range: float = 0.25  # rad, max - min of each hip angle over the episode
+    contact_height: float = 0.005  # m: a foot's ground point below this is in stance
+    step_clearance: float = 0.01  # m: a lift-off counts once the ground point rises above this
+    version: int = WALKER_RULE_VERSION
+
+
+def sign_changes(signal: np.ndarray, deadband: float) -> np.ndarray:
+    """Sign changes along the last axis of (..., T), ignoring excursions within +-deadband."""
+    s = np.where(signal > deadband, 1, np.where(signal < -deadband, -1, 0))
+    # Carry the last nonzero sign forward over the dead band, then count flips.
+    idx = np.where(s != 0, np.arange(s.shape[-1]), 0)
+    np.maximum.accumulate(idx, axis=-1, out=idx)
+    held = np.take_along_axis(s, idx, axis=-1)
+    flips = (held[..., 1:] != held[..., :-1]) & (held[..., :-1] != 0)
+    return flips.sum(axis=-1)
+
+
+def foot_corners(robot, feet) -> list:
+    """The collision box corners (C, 3) of each foot link, in the link frame."""
+    signs = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
+    out = []
+    for name in feet:
+        boxes = robot.boxes(name)
+        out.append(np.concatenate([(b.origin[:3, :3] @ (signs * b.size).T).T + b.origin[:3, 3] for b in boxes]))
+    return out
+
+
+def ground_points(link_pos: np.ndarray, link_quat: np.ndarray, corners: list) -> np.ndarray:
+    """link_pos (..., F, 3) and link_quat (..., F, 4) of the foot links -> (..., F, 3): each
+    foot's lowest collision corner (NaN where the frames are: a diverged episode)."""
+    q = link_quat.reshape(-1, 4)
+    good = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(np.nan_to_num(q), axis=1) > 0)
+    q = np.where(good[:, None], q, [1.0, 0.0, 0.0, 0.0])
+    R = quat_to_matrix(q).reshape(link_quat.shape[:-1] + (3, 3))
+    out = np.empty(link_pos.shape)
+    for f, c in enumerate(corners):
+        world = link_pos[..., f, None, :] + np.einsum("...ij,cj->...ci", R[..., f, :, :], c)
+        low = np.argmin(world[..., 2], axis=-1)
+        out[..., f, :] = np.take_along_axis(world, low[..., None, None], axis=-2)[..., 0, :]
+    return out
+
+
+@dataclass
+class FootStats:
+    """Per individual and foot, (B, F): median stance slip (m/s, NaN without two consecutive
+    stance samples), complete steps, and the fraction of the scored samples in stance."""
+
+    slip: np.ndarray
+    steps: np.ndarray
+    duty: np.ndarray
+
+
+def foot_stats(points: np.ndarray, scored: np.ndarray, dt: float, rule: WalkerRule) -> FootStats:
+    """points (B, S, F, 3) ground points; scored (B, S) the samples that count (before a fall)."""
+    z = points[..., 2]
+    stance = (z < rule.contact_height) & scored[:, :, None]
+    both = stance[:, 1:] & stance[:, :-1]
+    speed = np.linalg.norm(np.diff(points[..., :2], axis=1), axis=-1) / dt
+    with warnings.catch_warnings():  # a foot never in stance has no slip: NaN, not a warning
+        warnings.simplefilter("ignore", RuntimeWarning)
+        slip = np.nanmedian(np.where(both, speed, np.nan), axis=1)
+    # Steps: hysteresis between contact_height and step_clearance, held after the last scored sample.
+    mid = 0.5 * (rule.contact_height + rule.step_clearance)
+    last = np.maximum(scored.sum(axis=1) - 1, 0)
+    held = np.where(scored[:, :, None], z, z[np.arange(len(z)), last][:, None, :])
+    flips = sign_changes(np.moveaxis(held - mid, 1, -1), 0.5 * (rule.step_clearance - rule.contact_height))
+    duty = stance.sum(axis=1) / np.maximum(scored.sum(axis=1), 1)[:, None]
+    return FootStats(slip, flips // 2, duty)
+
+
+def failures(rule: WalkerRule, *, diverged, fell, height_error, distance, halves, hip_changes, feet: FootStats,
+             hip_range) -> np.ndarray:
+    """(B, len(TERMS)) bool: which terms of the rule each individual fails."""
+    slip = np.nan_to_num(feet.slip, nan=0.0)  # no stance at all fails 'steps', not 'slip'
+    cols = {
+        "diverged": diverged,
+        "fell": fell,
+        "height": ~(height_error <= rule.max_height_error),
+        "distance": ~(distance >= rule.min_distance),
+        "halves": ~np.all(halves >= rule.min_half_distance, axis=1),
+        "alternation": hip_changes < rule.min_hip_sign_changes,
+        "slip": np.any(slip > rule.max_stance_slip, axis=1),
+        "steps": np.any(feet.steps < rule.min_steps, axis=1),
+        "hip_range": np.any(hip_range < rule.min_hip_range, axis=1),
+    }
+    return np.stack([np.asarray(cols[t], bool) for t in TERMS], axis=1)
