@@ -61,6 +61,7 @@ typedef struct {
     dJointGroupID contacts;
     dGeomID floor;
     double mu;
+    dThreadingImplementationID threading; /* the world's own: ODE's default one is shared by every world */
 } gb_ctx;
 
 static int gb_initialised = 0;
@@ -119,6 +120,9 @@ typedef struct {
 } gb_episode;
 
 gb_episode *gb_begin(const gb_model *m) {
+    /* ODE needs per-thread data in every thread that steps a world (the harness may roll
+       out two ODE batches at once from two threads); a no-op once allocated. */
+    dAllocateODEDataForThread(dAllocateMaskAll);
     if (!gb_initialised && gb_init() < 0) return NULL;
     if (m->nmotor > 64 || m->nbody > 256 || m->njoint > 256) return NULL;
     gb_episode *e = (gb_episode *)calloc(1, sizeof(gb_episode));
@@ -129,6 +133,11 @@ gb_episode *gb_begin(const gb_model *m) {
     for (int i = 0; i < m->nbody; i++) e->total_w += m->body_com_weight[i];
     gb_ctx *ctx = &e->ctx;
     ctx->world = dWorldCreate();
+    /* A self-threaded (single-thread) implementation per world, so that two threads can step
+       two worlds at once: the process-wide default keeps one job list for all of them. */
+    ctx->threading = dThreadingAllocateSelfThreadedImplementation();
+    dWorldSetStepThreadingImplementation(ctx->world, dThreadingImplementationGetFunctions(ctx->threading),
+                                         ctx->threading);
     ctx->space = dHashSpaceCreate(0);
     ctx->contacts = dJointGroupCreate(0);
     ctx->mu = m->friction;
@@ -257,6 +266,7 @@ void gb_end(gb_episode *e) {
     dJointGroupDestroy(e->ctx.contacts);
     dSpaceDestroy(e->ctx.space);
     dWorldDestroy(e->ctx.world);
+    dThreadingFreeImplementation(e->ctx.threading);
     free(e);
 }
 

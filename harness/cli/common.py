@@ -56,6 +56,18 @@ def check_backend(name: str, allow_all: bool = False) -> list:
     return [name]
 
 
+def check_engine_list(text: str) -> list:
+    """--backend of evolve: one engine, several joined by ',' (each once), or all."""
+    if text == "all":
+        return list(backends.known())
+    names = [n.strip() for n in text.split(",")]
+    for n in names:
+        check_backend(n)
+    if len(set(names)) != len(names):
+        raise BackendError(f"--backend {text!r} names an engine twice")
+    return names
+
+
 def db_option(help_text: str | None = "The result is stored here (for reports).", **kw):
     return click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB,
                         show_default=True, help=help_text, **kw)

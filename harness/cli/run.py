@@ -9,17 +9,26 @@ import backends
 from robots.model import read as read_robot
 
 from ..core.config import EvalConfig, GAConfig, RunConfig
+from ..core.ensemble import COMBINES, parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.genome import STRATEGIES
 from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
-from .common import check_backend, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
+from .common import check_backend, check_engine_list, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
 
 
 @main.command()
-@click.option("--backend", default="mujoco", show_default=True, help="Physics engine.")
+@click.option("--backend", default=RunConfig.backend, show_default=True,
+              help="Physics engine, several joined by ',' (each individual scored on each), or all.")
+@click.option("--combine", type=click.Choice(COMBINES), default=RunConfig.combine, show_default=True,
+              help="One fitness from several engines and conditions: the least, the mean, or their mean.")
+@click.option("--randomize", default=RunConfig.randomize,
+              help="Domain randomisation, e.g. friction=0.6:1.2,mass=0.9:1.1,slope=-3:3 "
+                   "(per generation, the same for the whole population).")
+@click.option("--conditions", type=click.IntRange(1, 100), default=RunConfig.conditions, show_default=True,
+              help="Randomised conditions drawn per generation.")
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
 @click.option("--generations", type=int, default=GAConfig.generations, show_default=True)
@@ -34,15 +43,18 @@ from .common import check_backend, db_option, emit, eval_config, eval_options, f
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Afterwards: record the champion's gait and write OUT/report.html from the store.")
-def evolve(backend, strategy, robot, world, actuator, slope, generations, population, seed, coef,
-           mutation_probability, db, out, threads, as_json, quiet, report):
-    """Run the paper's GA on one engine; store every generation; write the champion."""
-    check_backend(backend)
+def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, generations, population,
+           seed, coef, mutation_probability, db, out, threads, as_json, quiet, report):
+    """Run the paper's GA on one engine or several; store every generation; write the champion."""
+    engines = check_engine_list(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
                   mutation_probability=mutation_probability)
-    cfg = RunConfig(backend=backend, seed=seed, ga=ga, eval=eval_config(EvalConfig(), robot, world, actuator, slope))
-    read_robot(cfg.eval.robot_path())  # the robot and the engine are checked before the store is created
-    backends.get(backend).version()
+    cfg = RunConfig(backend=",".join(engines), seed=seed, ga=ga, combine=combine,
+                    randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
+                    eval=eval_config(EvalConfig(), robot, world, actuator, slope))
+    read_robot(cfg.eval.robot_path())  # the robot and the engines are checked before the store is created
+    for name in engines:
+        backends.get(name).version()
     with Store(db) as store:
         try:
             summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads)
@@ -55,22 +67,30 @@ def evolve(backend, strategy, robot, world, actuator, slope, generations, popula
             from ..run.records import load_study
 
             champion, _ = load_genome(Path(summary.champion))
-            gait.run(champion, summary.champion, [cfg.backend], cfg.eval, "flat", store)
+            gait.run(champion, summary.champion, list(cfg.engines), cfg.eval, "flat", store)
             summary.report = str(write(load_study(store.path), Path(out) / "report.html"))
     text = summary_text(summary) + (f"\nreport: {Path(summary.report).resolve()}" if report else "")
     emit(summary.to_json(), as_json, text)
 
 
+def champion_line(c: dict, name: str = "champion") -> str:
+    verdict = "WALKER" if c["walker"] else "not a walker: " + ", ".join(c["walker_failures"])
+    slip = "/".join("-" if v is None else f"{v:.2f}" for v in c["stance_slip"])
+    return (f"{name}: fitness {c['fitness']:.3f}, {c['distance']:.2f} m, fell={c['fell']}, hip sign changes "
+            f"{c['hip_sign_changes']}, steps {'/'.join(map(str, c['steps']))}, stance slip {slip} m/s, "
+            f"height error {c['height_error']:.3f} m -> {verdict}")
+
+
 def summary_text(s) -> str:
     c = s.champion_scores
-    verdict = "WALKER" if c["walker"] else "not a walker"
-    return (f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): "
-            f"best fitness {s.best_fitness:.3f} in {len(s.history)} generations, {s.seconds:.1f} s, "
-            f"{s.evaluations_per_second:.0f} evaluations/s\n"
-            f"champion: {c['distance']:.2f} m, fell={c['fell']}, hip sign changes {c['hip_sign_changes']}, "
-            f"halves {c['half_distances'][0]:.2f}/{c['half_distances'][1]:.2f} m, "
-            f"height error {c['height_error']:.3f} m -> {verdict}\n"
-            f"results: {Path(s.db).resolve()}\nchampion: {Path(s.champion).resolve()}")
+    parts = [champion_line(e, f"  on {e['backend']}" + (f" (condition {e['condition']})" if e["condition"] else ""))
+             for e in c["engines"]] if "engines" in c else [champion_line(c)]
+    head = (f"champion: combined ({c['combine']}) fitness {c['fitness']:.3f}, walker on all: {c['walker']}"
+            if "engines" in c else None)
+    return "\n".join([f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): "
+                      f"best fitness {s.best_fitness:.3f} in {len(s.history)} generations, {s.seconds:.1f} s, "
+                      f"{s.evaluations_per_second:.0f} evaluations/s", *([head] if head else []), *parts,
+                      f"results: {Path(s.db).resolve()}", f"champion: {Path(s.champion).resolve()}"])
 
 
 @main.command()
@@ -103,12 +123,12 @@ def runs(db, as_json):
 
 @main.command("eval")
 @click.argument("genome_file", type=click.Path(path_type=Path))
-@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, several joined by ',', or all.")
 @eval_options
 @click.option("--json", "as_json", is_flag=True, help="One object; a list of them with --backend all.")
 def eval_cmd(genome_file, backend, robot, world, actuator, slope, as_json):
     """Walk a saved genome with the evaluation settings stored in it (options override them)."""
-    engines = check_backend(backend, allow_all=True)
+    engines = check_engine_list(backend)
     g, base = load_genome(genome_file)
     if world is None and not g.evaluation:
         world = g.world
@@ -121,5 +141,6 @@ def eval_cmd(genome_file, backend, robot, world, actuator, slope, as_json):
                             "world": cfg.world.world, **row})
     text = "\n".join(f"{r['backend']:<7} {r['engine_version']:<12} fitness {r['fitness']:7.3f}  distance "
                      f"{r['distance']:6.3f} m  fell={r['fell']!s:<5} diverged={r['diverged']!s:<5} "
-                     f"walker={r['walker']}" for r in results)
-    emit(results if backend == "all" else results[0], as_json, text)
+                     f"walker={r['walker']}" + ("" if r["walker"] else f" ({', '.join(r['walker_failures'])})")
+                     for r in results)
+    emit(results if len(engines) > 1 or backend == "all" else results[0], as_json, text)

@@ -193,14 +193,26 @@ class GAConfig:
 
 @dataclass(frozen=True)
 class RunConfig:
+    """One evolution. backend: one engine, or several joined by ',' (every individual is
+    scored on each; ``combine`` makes one fitness of them). randomize: domain randomisation
+    ('friction=0.6:1.2,mass=0.9:1.1', harness.core.ensemble), ``conditions`` draws per
+    generation."""
+
     backend: str = "mujoco"
     seed: int = 4  # the first of seeds 1-10 whose default run ends with a walker (README, Walkers)
     ga: GAConfig = field(default_factory=GAConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    combine: str = "min"
+    randomize: str = ""
+    conditions: int = 1
 
     def __post_init__(self):
         if not (isinstance(self.seed, int) and 0 <= self.seed < 2**63):
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
+
+    @property
+    def engines(self) -> tuple:
+        return tuple(self.backend.split(","))
 
 
 def to_dict(cfg) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.config import EvalConfig, GAConfig, RunConfig, from_dict, to_dict
-from ..core.evaluate import Evaluator
+from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import genome_from_genes
 from .store import Store
@@ -83,7 +83,8 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
     ``on_generation(generation, scores)`` is called after each stored generation.
     """
     started = time.perf_counter()
-    evaluator = Evaluator(cfg.backend, cfg.eval, threads=threads)
+    evaluator = Ensemble(cfg.engines, cfg.eval, how=cfg.combine, randomize=parse_randomize(cfg.randomize),
+                         conditions=cfg.conditions, seed=cfg.seed, threads=threads)
     try:
         n = cfg.ga.neurons or evaluator.n_joints
         ga = GA(cfg.ga, n, ga_rng(cfg.seed))
@@ -102,8 +103,8 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
             while not ga.stop():
                 t0 = time.perf_counter()
                 genes = ga.ask()
-                scores = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef).scores
                 generation = ga.generation
+                scores = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef, generation)
                 ga.tell(genes, scores.fitness)
                 secs = time.perf_counter() - t0
                 store.commit_generation(run_id, generation, genes, scores, ga.state(), secs)
@@ -125,21 +126,25 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                       elapsed, (evals / eval_secs) if eval_secs else 0.0)
 
 
-def _write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Evaluator, version: str, out_dir: Path):
+def _write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, version: str, out_dir: Path):
     best = store.best_individual(run_id)
     if best is None:
         raise RuntimeError(f"run {run_id} has no evaluated individuals")
-    # Re-walk the champion: it must score exactly what the store holds (determinism check).
-    scores = evaluator.evaluate_genes(best["genes"][None], cfg.ga.strategy, cfg.ga.coef).scores.row(0)
-    if scores["fitness"] != best["fitness"]:
-        raise RuntimeError(f"run {run_id}: champion re-evaluated to {scores['fitness']!r}, stored "
+    # Re-walk the champion under its generation's conditions: it must score exactly what the
+    # store holds (determinism check). Its recorded scores are those of the nominal conditions.
+    genes = best["genes"][None]
+    again = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef, best["generation"]).row(0)
+    if again["fitness"] != best["fitness"]:
+        raise RuntimeError(f"run {run_id}: champion re-evaluated to {again['fitness']!r}, stored "
                            f"{best['fitness']!r}: the engine is not deterministic here")
+    scores = again if not cfg.randomize else evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef).row(0)
     genome = genome_from_genes(
         best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
         robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
         provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
                     "generation": best["generation"], "fitness": best["fitness"], "scores": scores,
-                    "git_commit": git_commit()},
+                    "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,
+                    "evolved_scores": again, "git_commit": git_commit()},
     )
     path = genome.save(Path(out_dir) / f"run-{run_id}" / "champion.json")
     store.finish_run(run_id, str(path))
@@ -153,13 +158,14 @@ def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, t
 
 
 def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, population: int, ev: EvalConfig,
-                store: Store, out_dir, progress: bool = True) -> list:
+                store: Store, out_dir, progress: bool = True, **run_options) -> list:
     """Seeds 1..n_runs of one strategy; RunSummary per run. A run already in the store with
     the same configuration is reused (finished) or resumed (interrupted), so re-running a
-    multi-run experiment continues where it stopped."""
+    multi-run experiment continues where it stopped. ``run_options``: RunConfig's combine,
+    randomize, conditions."""
     summaries = []
     for seed in range(1, n_runs + 1):
-        cfg = RunConfig(backend=backend, seed=seed, eval=ev,
+        cfg = RunConfig(backend=backend, seed=seed, eval=ev, **run_options,
                         ga=GAConfig(strategy=strategy, generations=generations, population=population))
         previous = store.find_run(to_dict(cfg))  # re-running the command continues where it stopped
         summaries.append(evolve(cfg, store, out_dir, progress=progress, run_id=previous and previous["id"]))

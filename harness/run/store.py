@@ -2,8 +2,9 @@
 
 Tables: ``runs`` (full resolved config, engine and version, seed, git commit, the
 GA state after the last finished generation), ``generations`` (best, mean, std,
-walkers, diverged, seconds per generation) and ``individuals`` (genes as float64
-bytes, fitness and its terms). Each generation is one transaction: a killed run
+walkers, diverged, seconds per generation), ``individuals`` (genes as float64
+bytes, fitness and its terms) and, for runs over several engines or conditions,
+``engine_scores`` (each individual's score on each engine and condition). Each generation is one transaction: a killed run
 loses at most the generation in progress, and resumes from the stored GA state.
 """
 from __future__ import annotations
@@ -60,6 +61,15 @@ CREATE TABLE IF NOT EXISTS individuals (
     status TEXT NOT NULL,
     PRIMARY KEY (run_id, generation, idx)
 );
+CREATE TABLE IF NOT EXISTS engine_scores (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    generation INTEGER NOT NULL,
+    idx INTEGER NOT NULL,
+    backend TEXT NOT NULL,
+    condition INTEGER NOT NULL,
+    fitness REAL NOT NULL, distance REAL NOT NULL, fell INTEGER NOT NULL, walker INTEGER NOT NULL,
+    PRIMARY KEY (run_id, generation, idx, backend, condition)
+);
 """
 
 
@@ -74,8 +84,9 @@ class Store:
         try:
             self.conn = sqlite3.connect(self.path, timeout=60.0)
             self.conn.execute("PRAGMA journal_mode=WAL")  # readers never block the writer
-            if self.conn.execute("SELECT name FROM sqlite_master WHERE name = 'experiments'").fetchone() is None:
-                self.conn.executescript(SCHEMA)
+            fresh = self.conn.execute("SELECT name FROM sqlite_master WHERE name = 'experiments'").fetchone() is None
+            self.conn.executescript(SCHEMA)  # idempotent: adds tables a store made by an older version lacks
+            if fresh:
                 with self.conn:
                     self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
                                       (str(SCHEMA_VERSION),))
@@ -118,6 +129,11 @@ class Store:
                  int(scores.diverged.sum()), float(seconds)),
             )
             self.conn.executemany("INSERT INTO individuals VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
+            for backend, condition, part in getattr(scores, "parts", ()):
+                self.conn.executemany(
+                    "INSERT INTO engine_scores VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    [(run_id, generation, i, backend, condition, float(part.fitness[i]), float(part.distance[i]),
+                      int(part.fell[i]), int(part.walker[i])) for i in range(len(f))])
             self.conn.execute("UPDATE runs SET ga_state = ? WHERE id = ?", (json.dumps(ga_state), run_id))
 
     def finish_run(self, run_id: int, champion: str) -> None:
@@ -173,6 +189,14 @@ class Store:
         rows = self.conn.execute("SELECT genes FROM individuals WHERE run_id = ? AND generation = ? ORDER BY idx",
                                  (run_id, generation)).fetchall()
         return np.array([np.frombuffer(r[0], dtype="<f8") for r in rows])
+
+    def engine_scores(self, run_id: int, generation: int) -> list[dict]:
+        """Each individual's score on each engine and condition of one generation."""
+        cur = self.conn.execute(
+            "SELECT idx, backend, condition, fitness, distance, fell, walker FROM engine_scores "
+            "WHERE run_id = ? AND generation = ? ORDER BY idx, backend, condition", (run_id, generation))
+        keys = ("idx", "backend", "condition", "fitness", "distance", "fell", "walker")
+        return [dict(zip(keys, row)) for row in cur.fetchall()]
 
     def best_individual(self, run_id: int) -> dict | None:
         """The highest-fitness individual of the run (earliest on ties)."""

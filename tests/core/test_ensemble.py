@@ -1,0 +1,106 @@
+"""Evolution across engines and conditions: the combination, the draws, the store, resume."""
+import json
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from harness.core.config import ConfigError, EvalConfig, GAConfig, RunConfig
+from harness.core.ensemble import Ensemble, combine, draw_conditions, parse_randomize
+from harness.core.evaluate import Evaluator
+from harness.run.evolve import evolve, resume
+from harness.run.store import Store
+from robots.model import read
+from robots.variants import with_masses
+
+GENES = np.random.default_rng(3).uniform(-1, 1, (6, 42))
+
+
+def test_parse_randomize_sorts_and_checks():
+    assert parse_randomize("mass=0.9:1.1,friction=0.6:1.2") == (("friction", 0.6, 1.2), ("mass", 0.9, 1.1))
+    for bad, word in (("foo=1:2", "unknown"), ("friction=1.2:0.6", "LOW <= HIGH"), ("friction=a:b", "LOW:HIGH"),
+                      ("friction=0.01:1", "0.05"), ("mass=1:1,mass=1:1", "twice")):
+        with pytest.raises(ConfigError, match=word):
+            parse_randomize(bad)
+
+
+def test_draws_depend_on_seed_and_generation_only():
+    r = parse_randomize("friction=0.6:1.2,mass=0.9:1.1")
+    a = draw_conditions(r, 3, seed=5, generation=7, links=("a", "b"))
+    assert a == draw_conditions(r, 3, seed=5, generation=7, links=("a", "b"))
+    assert a != draw_conditions(r, 3, seed=5, generation=8, links=("a", "b"))
+    assert a != draw_conditions(r, 3, seed=6, generation=7, links=("a", "b"))
+    assert all(0.6 <= c["friction"] <= 1.2 and all(0.9 <= v <= 1.1 for v in c["mass"].values()) for c in a)
+    assert len({c["mass"]["a"] for c in a} | {c["mass"]["b"] for c in a}) == 6  # each link drawn on its own
+
+
+def test_combine():
+    v = np.array([[1.0, 0.2], [0.4, 0.6]])
+    np.testing.assert_allclose(combine(v, "min"), [0.4, 0.2])
+    np.testing.assert_allclose(combine(v, "mean"), [0.7, 0.4])
+    np.testing.assert_allclose(combine(v, "blend"), [0.55, 0.3])
+
+
+def test_scaled_masses_keep_the_com_and_scale_the_inertia(tmp_path):
+    cfg = EvalConfig()
+    robot = read(cfg.robot_path())
+    out = read(with_masses(cfg.robot_path(), {"pelvis": 1.25}, tmp_path))
+    a, b = robot.links["pelvis"], out.links["pelvis"]
+    assert b.mass == pytest.approx(1.25 * a.mass)
+    np.testing.assert_allclose(b.inertia, 1.25 * a.inertia)
+    np.testing.assert_allclose(b.com, a.com)
+    assert out.links["left_shank"].mass == robot.links["left_shank"].mass
+    assert ET.parse(with_masses(cfg.robot_path(), {"pelvis": 1.25}, tmp_path)).getroot().get("name")
+
+
+def test_single_engine_is_the_evaluator_unchanged():
+    cfg = EvalConfig()
+    with Ensemble(["mujoco"], cfg) as ens, Evaluator("mujoco", cfg) as ev:
+        a = ens.evaluate_genes(GENES, "adaptive", 0.005, generation=3)
+        b = ev.evaluate_genes(GENES, "adaptive", 0.005).scores
+    np.testing.assert_array_equal(a.fitness, b.fitness)
+
+
+def test_two_engines_at_once_score_what_each_scores_alone():
+    """MuJoCo and ODE rolled out in two threads at once give each engine's own scores, and
+    the combined fitness is their minimum."""
+    cfg = EvalConfig()
+    with Ensemble(["mujoco", "ode"], cfg) as ens:
+        s = ens.evaluate_genes(GENES, "adaptive", 0.005)
+    for name, _, part in s.parts:
+        with Evaluator(name, cfg) as ev:
+            np.testing.assert_array_equal(part.fitness, ev.evaluate_genes(GENES, "adaptive", 0.005).scores.fitness)
+    np.testing.assert_array_equal(s.fitness, np.minimum(s.parts[0][2].fitness, s.parts[1][2].fitness))
+    assert s.row(0)["engines"][1]["backend"] == "ode"
+
+
+def _cfg(**kw):
+    return RunConfig(backend="mujoco,ode", seed=3, ga=GAConfig(population=12, generations=4), **kw)
+
+
+def test_randomised_run_across_engines_resumes_bit_identical(tmp_path):
+    cfg = _cfg(randomize="friction=0.6:1.2,mass=0.9:1.1", conditions=2, combine="mean")
+    with Store(tmp_path / "full.sqlite") as store:
+        full = evolve(cfg, store, tmp_path / "full", progress=False)
+        scores = store.engine_scores(full.run_id, 1)
+    assert {(r["backend"], r["condition"]) for r in scores} == {(e, k) for e in ("mujoco", "ode") for k in (0, 1)}
+    assert len(scores) == 4 * 12
+
+    def interrupt(generation, _):
+        if generation == 1:
+            raise KeyboardInterrupt
+
+    with Store(tmp_path / "cut.sqlite") as store:
+        with pytest.raises(KeyboardInterrupt):
+            evolve(cfg, store, tmp_path / "cut", progress=False, on_generation=interrupt)
+        resumed = resume(store, 1, tmp_path / "cut", progress=False)
+    assert resumed.history == full.history
+    champion = json.loads((tmp_path / "cut" / "run-1" / "champion.json").read_text())
+    assert [e["backend"] for e in champion["provenance"]["scores"]["engines"]] == ["mujoco", "ode"]
+    assert champion["provenance"]["randomize"] == "friction=0.6:1.2,mass=0.9:1.1"
+
+
+def test_min_combination_changes_the_search():
+    with Ensemble(["mujoco", "ode"], EvalConfig(), how="min") as a:
+        s = a.evaluate_genes(GENES, "adaptive", 0.005)
+    assert np.all(s.fitness <= s.parts[0][2].fitness) and np.all(s.fitness <= s.parts[1][2].fitness)
