@@ -118,21 +118,39 @@ def output_traces(gait: dict) -> str:
     return _svg(fig)
 
 
-def heatmap(matrix: dict, engines: list, title: str, fmt: str = "{:.2f}") -> str:
-    m = np.array([[matrix[s][t] for t in engines] for s in engines])
-    fig, ax = plt.subplots(figsize=(4.2, 3.4))
-    im = ax.imshow(m, cmap="viridis")
+def heatmap(matrix: dict, engines: list, title: str, fmt: str = "{:.2f}", columns: list | None = None,
+            xlabel: str = "walked on", vmin=None, vmax=None) -> str:
+    """matrix[row][column]; rows ``engines`` (evolved on), columns ``columns`` (default the same)."""
+    columns = engines if columns is None else columns
+    m = np.array([[matrix[s][t] for t in columns] for s in engines], dtype=float)
+    fig, ax = plt.subplots(figsize=(max(4.2, 1.0 + 0.9 * len(columns)), max(3.4, 1.2 + 0.45 * len(engines))))
+    im = ax.imshow(m, cmap="viridis", vmin=vmin, vmax=vmax, aspect="auto")
+    mid = ((m.max() if vmax is None else vmax) + (m.min() if vmin is None else vmin)) / 2
     for a in range(len(engines)):
-        for b in range(len(engines)):
-            ax.text(b, a, fmt.format(m[a, b]), ha="center", va="center",
-                    color="w" if m[a, b] < (m.max() + m.min()) / 2 else "k", fontsize=8)
-    ax.set_xticks(range(len(engines)), engines)
-    ax.set_yticks(range(len(engines)), engines)
-    ax.set_xlabel("walked on")
+        for b in range(len(columns)):
+            ax.text(b, a, fmt.format(m[a, b]), ha="center", va="center", color="w" if m[a, b] < mid else "k",
+                    fontsize=8)
+    ax.set_xticks(range(len(columns)), columns, fontsize=7)
+    ax.set_yticks(range(len(engines)), engines, fontsize=7)
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("evolved on")
     ax.set_title(title)
     fig.colorbar(im, ax=ax, shrink=0.8)
+    fig.tight_layout()
     return _svg(fig)
+
+
+def walker_table(rows: list, judges: list) -> str:
+    """The walker census as a heatmap: (evolved on, strategy) x (own engines, each judge, all four)."""
+    cols = ["own"] + list(judges) + ["all four"]
+    matrix, labels = {}, []
+    for r in rows:
+        label = f"{r['cell']} / {r['strategy']}"
+        labels.append(label)
+        matrix[label] = {"own": r["own"] / r["runs"], "all four": r["all"] / r["runs"],
+                         **{j: r["on"][j] / r["runs"] for j in judges}}
+    return heatmap(matrix, labels, "fraction of runs whose champion is a walker", "{:.0%}", cols,
+                   "walker on", 0.0, 1.0)
 
 
 def rhythm(sweeps: list) -> str:

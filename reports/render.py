@@ -64,12 +64,15 @@ def build_context(study: dict) -> dict:
     transfer = None
     if ex.get("transfer"):
         t = ex["transfer"][-1]["result"]
-        transfer = {"result": t, "fitness": figures.heatmap(t["fitness"], t["engines"], "mean fitness"),
-                    "kept": figures.heatmap(t["kept"], t["engines"], "fraction of source fitness kept",
-                                            "{:.0%}")}
+        rows = t.get("sources", t["engines"])
+        transfer = {"result": t, "fitness": figures.heatmap(t["fitness"], rows, "mean fitness", columns=t["engines"]),
+                    "kept": figures.heatmap(t["kept"], rows, "fraction of source fitness kept", "{:.0%}",
+                                            columns=t["engines"])}
     else:
         missing.append("transfer matrix (gaitbench experiment transfer)")
-    walkers = [e["result"] for e in _latest(ex.get("walkers", []), lambda e: e["config"]["backend"])]
+    walkers = [{**e["result"], "svg": figures.walker_table(e["result"]["rows"], e["result"]["judges"])}
+               for e in _latest(ex.get("walkers", []), lambda e: json.dumps(e["config"], sort_keys=True))
+               if "judges" in e["result"]]
     if not walkers:
         missing.append("walker census (gaitbench experiment walkers)")
     conformance = ex["conformance"][-1]["result"]["checks"] if ex.get("conformance") else None

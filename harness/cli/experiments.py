@@ -7,6 +7,7 @@ import click
 import backends
 
 from ..core.config import EvalConfig, GAConfig
+from ..core.ensemble import COMBINES
 from ..core.genome import STRATEGIES
 from ..run.store import Store
 from ..studies import strategies as strategies_study
@@ -21,32 +22,47 @@ def experiment():
 
 
 @experiment.command("walkers")
-@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--cell", "cells", multiple=True,
+              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE], repeatable; default: "
+                   + "; ".join(walkers.DEFAULT_CELLS) + ".")
 @click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True,
-              help="Repeatable; default: all four.")
+              help="Repeatable; default: cc-seeded and adaptive.")
+@click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True,
+              help="One fitness from several engines and conditions.")
 @eval_options
-@click.option("--runs", "n_runs", type=int, default=10, show_default=True, help="Seeds 1..N per strategy.")
-@click.option("--generations", type=int, default=GAConfig.generations, show_default=True)
-@click.option("--population", type=int, default=GAConfig.population, show_default=True)
+@click.option("--runs", "n_runs", type=click.IntRange(1, 10000), default=10, show_default=True,
+              help="Seeds 1..N per cell and strategy.")
+@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(backend, strategies, robot, world, actuator, slope, n_runs, generations, population, db, out,
+def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, n_runs, generations, population, db, out,
                 as_json):
-    """Fraction of seeded runs whose champion is a walker, per strategy (stored for the report)."""
-    check_backend(backend)
+    """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
+    is a walker on its own engines, on each of the four and on all four (stored for the report)."""
     ev = eval_config(EvalConfig(), robot, world, actuator, slope)
+    cells = cells or walkers.DEFAULT_CELLS
+    for c in cells:
+        walkers.parse_cell(c)  # every cell checked before the first run starts
     with Store(db) as store:
-        table = walkers.run(backend, strategies or STRATEGIES, n_runs, generations, population, ev, store, out,
-                            progress=not as_json)
-    lines = [f"{r['strategy']:<16} walkers {r['walkers']}/{r['runs']} ({100 * r['fraction']:.0f} %, "
-             f"95% CI {100 * r['ci'][0]:.0f}-{100 * r['ci'][1]:.0f} %), median best fitness {r['median_best']:.3f}"
-             for r in table]
+        table = walkers.run(cells, strategies or ("cc-seeded", "adaptive"), n_runs, generations, population, ev,
+                            store, out, combine, progress=not as_json)
+    pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
+    judges = list(table[0]["on"]) if table else []
+    head = f"{'evolved on':<44}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges) + f"{'all four':>16}"
+    lines = [head] + [f"{r['cell']:<44}{r['strategy']:<16}{pct(r['own'], r['runs'], r['own_ci']):>16}"
+                      + "".join(f"{pct(r['on'][j], r['runs'], r['on_ci'][j]):>16}" for j in judges)
+                      + f"{pct(r['all'], r['runs'], r['all_ci']):>16}" for r in table]
     emit(table, as_json, "\n".join(lines))
 
 
 @experiment.command("transfer")
-@click.option("--backends", "names", default="all", show_default=True, help="Comma-separated engines, or all.")
+@click.option("--backends", "names", default="all", show_default=True,
+              help="Comma-separated engines to walk on, or all.")
+@click.option("--source", "sources", multiple=True,
+              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE], repeatable (default: each engine of --backends).")
+@click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True)
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
 @click.option("--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True,
@@ -56,7 +72,8 @@ def walkers_cmd(backend, strategies, robot, world, actuator, slope, n_runs, gene
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def transfer_cmd(names, strategy, robot, world, actuator, slope, n_runs, generations, population, db, out, as_json):
+def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, n_runs, generations, population, db,
+                 out, as_json):
     """Evolve on each engine, walk each champion on every engine: the transfer matrix
     (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
     engines = list(backends.known()) if names == "all" else [n.strip() for n in names.split(",")]
@@ -64,10 +81,12 @@ def transfer_cmd(names, strategy, robot, world, actuator, slope, n_runs, generat
         check_backend(name)
     ev = eval_config(EvalConfig(), robot, world, actuator, slope)
     with Store(db) as store:
-        r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json)
-    head = "evolved on / walked on".ljust(22) + "".join(f"{t:>20}" for t in engines)
-    rows = [f"{s:<22}" + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) {r['walkers'][s][t]}w"
-                                 for t in engines) for s in engines]
+        r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json,
+                         sources=list(sources) or None, combine=combine)
+    width = max(22, *(len(s) + 2 for s in r["sources"]))
+    head = "evolved on / walked on".ljust(width) + "".join(f"{t:>20}" for t in engines)
+    rows = [f"{s:<{width}}" + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) "
+                                      f"{r['walkers'][s][t]}w" for t in engines) for s in r["sources"]]
     emit(r, as_json, "\n".join([f"mean fitness (fraction of the source engine's kept) walkers, {n_runs} "
                                 f"champion(s) per cell", head, *rows]))
 

@@ -1,4 +1,5 @@
-"""Transfer: evolve on each engine, walk every champion on every engine."""
+"""Transfer: evolve on each source (an engine, or several with one combined fitness, with
+optional randomisation: the walker census's cells), walk every champion on every engine."""
 from __future__ import annotations
 
 import numpy as np
@@ -8,37 +9,50 @@ from ..core.config import EvalConfig, to_dict
 from ..core.evaluate import Evaluator
 from ..run.evolve import seeded_runs
 from ..run.store import Store
+from .walkers import cell_name, parse_cell
 
 
 def matrix(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
-             out_dir, progress: bool = True) -> dict:
-    """Evolve on each engine (seeds 1..n_runs), walk every champion on every engine.
+           out_dir, progress: bool = True, sources=None, combine: str = "min") -> dict:
+    """Evolve on each source (seeds 1..n_runs; default: each engine alone), walk every
+    champion on every engine.
 
-    fitness[s][t]: mean fitness on engine t of the champions evolved on s; kept[s][t]:
-    the mean over champions of fitness on t / fitness on s; walkers[s][t]: how many walk on t.
+    fitness[s][t]: mean fitness on engine t of the champions evolved on s; kept[s][t]: the
+    mean over champions of fitness on t / their mean fitness on the engines of s (nominal
+    conditions); walkers[s][t]: how many walk on t (walker rule, current version).
     """
-    champions = {src: [genome_mod.load(r.champion) for r in
-                       seeded_runs(src, strategy, n_runs, generations, population, ev, store, out_dir, progress)]
-                 for src in engines}
+    sources = [cell_name(*parse_cell(c)) for c in (sources or engines)]
+    champions = {}
+    for src in sources:
+        names, randomize = parse_cell(src)
+        champions[src] = [genome_mod.load(r.champion) for r in
+                          seeded_runs(names, strategy, n_runs, generations, population, ev, store, out_dir, progress,
+                                      combine=combine, randomize=randomize)]
+    judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in parse_cell(s)[0].split(",")]))
     scores = {}
-    for tgt in engines:
+    for tgt in judges:
         with Evaluator(tgt, ev) as evaluator:
-            for src in engines:
+            for src in sources:
                 scores[src, tgt] = [evaluator.evaluate_genome(g).scores.row(0) for g in champions[src]]
-    fit = {s: {t: float(np.mean([r["fitness"] for r in scores[s, t]])) for t in engines} for s in engines}
-    kept = {s: {t: float(np.mean([b["fitness"] / a["fitness"] if a["fitness"] > 0 else 0.0
-                                  for a, b in zip(scores[s, s], scores[s, t])])) for t in engines} for s in engines}
-    walk = {s: {t: int(sum(r["walker"] for r in scores[s, t])) for t in engines} for s in engines}
-    return {"engines": list(engines), "runs": n_runs, "generations": generations, "population": population,
-            "strategy": strategy, "fitness": fit, "kept": kept, "walkers": walk,
-            "champions": {s: [str(g.provenance.get("run_id")) for g in champions[s]] for s in engines},
-            "cells": {f"{s}->{t}": scores[s, t] for s in engines for t in engines}}
+
+    def own(src, k):
+        return float(np.mean([scores[src, e][k]["fitness"] for e in parse_cell(src)[0].split(",")]))
+
+    fit = {s: {t: float(np.mean([r["fitness"] for r in scores[s, t]])) for t in engines} for s in sources}
+    kept = {s: {t: float(np.mean([b["fitness"] / own(s, k) if own(s, k) > 0 else 0.0
+                                  for k, b in enumerate(scores[s, t])])) for t in engines} for s in sources}
+    walk = {s: {t: int(sum(r["walker"] for r in scores[s, t])) for t in engines} for s in sources}
+    return {"engines": list(engines), "sources": sources, "runs": n_runs, "generations": generations,
+            "population": population, "strategy": strategy, "combine": combine, "fitness": fit, "kept": kept,
+            "walkers": walk, "champions": {s: [str(g.provenance.get("run_id")) for g in champions[s]] for s in sources},
+            "cells": {f"{s}->{t}": scores[s, t] for s in sources for t in engines}}
 
 
 def run(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
-        out_dir, progress: bool = True) -> dict:
+        out_dir, progress: bool = True, sources=None, combine: str = "min") -> dict:
     """The transfer matrix, stored with its configuration."""
-    r = matrix(engines, n_runs, generations, population, strategy, ev, store, out_dir, progress)
-    store.save_experiment("transfer", {"engines": list(engines), "runs": n_runs, "generations": generations,
-                                       "population": population, "strategy": strategy, "eval": to_dict(ev)}, r)
+    r = matrix(engines, n_runs, generations, population, strategy, ev, store, out_dir, progress, sources, combine)
+    store.save_experiment("transfer", {"engines": list(engines), "sources": r["sources"], "runs": n_runs,
+                                       "generations": generations, "population": population, "strategy": strategy,
+                                       "combine": combine, "eval": to_dict(ev)}, r)
     return r

@@ -1,42 +1,100 @@
-"""The walker census: the fraction of seeded runs whose champion is a walker, per strategy.
+"""The walker census: (evolved on) x (strategy), each cell seeded runs whose champions are
+walked on every engine and classified by the walker rule (current version).
 
-Reil and Husbands (the paper's reference [9]) report ~10 % of runs giving stable walkers.
-The table is stored (kind "walkers") so that the report can show it.
+A cell's "evolved on" is one engine or several joined by ',' (the fitness combined over
+them), optionally with domain randomisation after '@': 'mujoco,ode@friction=0.6:1.2'.
+For each cell: the fraction of runs whose champion walks on its own engine(s), on each of
+the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
+reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..core.config import EvalConfig, to_dict
+import backends
+
+from ..core import genome as genome_mod
+from ..core.config import ConfigError, EvalConfig, to_dict
+from ..core.ensemble import parse_randomize, randomize_text
+from ..core.evaluate import Evaluator
+from ..core.walker import TERMS
 from ..run.evolve import seeded_runs
 from ..run.store import Store
 from .stats import wilson_interval
 
+DEFAULT_CELLS = ("mujoco", "ode", "mujoco,ode", "ode,bullet", "mujoco,ode@friction=0.6:1.2,mass=0.9:1.1")
 
-def census(backend: str, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig,
-                  store: Store, out_dir, progress: bool = True) -> list[dict]:
-    """For each strategy, seeds 1..n_runs: is the champion a walker (WalkerRule)? Also counts
-    the runs in which any individual of any generation was one."""
+
+def parse_cell(text: str) -> tuple[str, str]:
+    """'mujoco,ode@friction=0.6:1.2' -> ('mujoco,ode', 'friction=0.6:1.2') (canonical forms)."""
+    engines, _, randomize = text.partition("@")
+    names = [n.strip() for n in engines.split(",")]
+    unknown = [n for n in names if n not in backends.known()]
+    if unknown or len(set(names)) != len(names):
+        raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE] with engines among "
+                          f"{', '.join(backends.known())}, each once")
+    return ",".join(names), randomize_text(parse_randomize(randomize))
+
+
+def cell_name(engines: str, randomize: str) -> str:
+    return engines + (f"@{randomize}" if randomize else "")
+
+
+def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
+           combine: str = "min", progress: bool = True) -> list[dict]:
+    """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all."""
+    judges = list(backends.known())
+    evaluators = {}
     table = []
-    for strategy in strategies:
-        runs = seeded_runs(backend, strategy, n_runs, generations, population, ev, store, out_dir, progress)
-        walkers = sum(int(s.champion_scores["walker"]) for s in runs)
-        any_walker = sum(int(any(h["walkers"] > 0 for h in store.history(s.run_id))) for s in runs)
-        table.append({"strategy": strategy, "runs": n_runs, "walkers": walkers, "fraction": walkers / n_runs,
-                      "ci": wilson_interval(walkers, n_runs), "runs_with_any_walker": any_walker,
-                      "median_best": float(np.median([s.best_fitness for s in runs])),
-                      "run_ids": [s.run_id for s in runs],
-                      "walker_seeds": [s.seed for s in runs if s.champion_scores["walker"]]})
+    try:
+        for text in cells:
+            engines, randomize = parse_cell(text)
+            own = engines.split(",")
+            for strategy in strategies:
+                runs = seeded_runs(engines, strategy, n_runs, generations, population, ev, store, out_dir, progress,
+                                   combine=combine, randomize=randomize)
+                walked = []
+                for s in runs:
+                    g = genome_mod.load(s.champion)
+                    rows = {}
+                    for j in judges:
+                        if j not in evaluators:
+                            evaluators[j] = Evaluator(j, ev)
+                        rows[j] = evaluators[j].evaluate_genome(g).scores.row(0)
+                    walked.append(rows)
+                table.append(_row(cell_name(engines, randomize), own, strategy, runs, walked, judges))
+    finally:
+        for e in evaluators.values():
+            e.close()
     return table
 
 
-def run(backend: str, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store,
-        out_dir, progress: bool = True) -> list[dict]:
+def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) -> dict:
+    n = len(runs)
+    on = {j: sum(int(w[j]["walker"]) for w in walked) for j in judges}
+    own_n = sum(int(all(w[j]["walker"] for j in own)) for w in walked)
+    all_n = sum(int(all(w[j]["walker"] for j in judges)) for w in walked)
+    failures = {j: {t: sum(int(t in w[j]["walker_failures"]) for w in walked) for t in TERMS} for j in judges}
+    return {"cell": cell, "strategy": strategy, "runs": n,
+            "own": own_n, "own_ci": wilson_interval(own_n, n),
+            "all": all_n, "all_ci": wilson_interval(all_n, n),
+            "on": on, "on_ci": {j: wilson_interval(on[j], n) for j in judges},
+            "failures": failures,
+            "median_best": float(np.median([s.best_fitness for s in runs])),
+            "run_ids": [s.run_id for s in runs],
+            "champions": [{"seed": s.seed, "run_id": s.run_id, "champion": s.champion,
+                           "scores": {j: {k: w[j][k] for k in ("fitness", "distance", "walker", "walker_failures",
+                                                               "stance_slip", "steps", "hip_sign_changes")}
+                                      for j in judges}} for s, w in zip(runs, walked)]}
+
+
+def run(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
+        combine: str = "min", progress: bool = True) -> list[dict]:
     """The census, stored with its configuration."""
-    table = census(backend, strategies, n_runs, generations, population, ev, store, out_dir, progress)
-    store.save_experiment("walkers", {"backend": backend, "strategies": list(strategies), "runs": n_runs,
-                                      "generations": generations, "population": population, "eval": to_dict(ev)},
-                          {"backend": backend, "rows": table})
+    cells = [cell_name(*parse_cell(c)) for c in cells]
+    table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress)
+    store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
+                                      "generations": generations, "population": population, "combine": combine,
+                                      "eval": to_dict(ev)},
+                          {"cells": cells, "judges": list(backends.known()), "rows": table})
     return table
-
-

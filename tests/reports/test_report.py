@@ -20,7 +20,7 @@ from reports.render import render
 ARTIFACTS = Path(__file__).resolve().parents[2] / "results" / "test-artifacts"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm",
-           "accuracy"]
+           "accuracy", "walker-table-1"]
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,8 @@ def store_path(tmp_path_factory):
         bench.run(["mujoco"], 4, 1, store)
         store.save_experiment("accuracy", {}, accuracy.run_curve(["mujoco", "ode"], dts=(0.002, 0.001)))
         strategies.run("mujoco", ("random", "adaptive"), 2, 2, 6, ev, store, tmp, progress=False)
-        walkers.run("mujoco", ("adaptive",), 2, 2, 6, ev, store, tmp, progress=False)
+        walkers.run(["mujoco", "mujoco,ode@friction=0.8:1.2"], ("adaptive",), 1, 2, 6, ev, store, tmp,
+                    progress=False)
     return db
 
 
@@ -53,7 +54,7 @@ def test_report_has_every_section_and_stays_small(store_path):
         assert f'data-figure="{f}"' in html, f
     assert "Not in this store yet" not in html
     assert "Mann-Whitney U" in html and "best @ 1" in html  # the Fig. 2 summary table
-    assert 'id="walkers"' in html and "adaptive</td><td>" in html  # the stored walker census
+    assert 'id="walkers"' in html and "mujoco,ode@friction=0.8:1.2</td><td class=\"l\">adaptive" in html
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)  # nothing fetched from a network
     assert len(html) < 5e6
 
