@@ -154,3 +154,27 @@ def test_a_bad_robot_leaves_no_store(tmp_path):
     _one_error_line(r, str(fifo), "not a regular file")
     assert not db.exists()
     assert gaitbench("check-urdf", str(fifo)).returncode == 1  # refused at once: a FIFO is never opened
+
+
+def test_eval_on_all_engines_reports_the_failed_terms(evolved):
+    _, s = evolved
+    r = gaitbench("eval", s["champion"], "--backend", "all", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    assert [x["backend"] for x in rows] == ["mujoco", "bullet", "dart", "ode"]
+    for x in rows:
+        assert x["walker_rule"] == 2
+        assert x["walker"] is (x["walker_failures"] == [])
+        assert len(x["stance_slip"]) == 2 and len(x["steps"]) == 2 and len(x["hip_range"]) == 2
+
+
+@pytest.mark.parametrize("args,word", [
+    (["--backend", "mujoco,nope"], "unknown backend 'nope'"),
+    (["--backend", "ode,ode"], "twice"),
+    (["--randomize", "friction=2:1"], "--randomize"),
+])
+def test_evolve_refuses_bad_engine_lists_and_ranges(tmp_path, args, word):
+    db = tmp_path / "db.sqlite"
+    r = gaitbench("evolve", *args, "--generations", "1", "--population", "4", "--db", str(db), "--quiet")
+    assert r.returncode == 2 and word in r.stderr and r.stderr.count("\n") == 1
+    assert not db.exists()
