@@ -39,6 +39,19 @@ def _latest(items, key):
     return list(out.values())
 
 
+def _side_by_side(study: dict, gaits: list) -> dict | None:
+    """The genome walked on flat ground on the most engines (the newest on ties), one panel
+    per engine: what ``gaitbench evolve`` records for its champion."""
+    groups = defaultdict(list)
+    for g in gaits:
+        if g["gait"]["terrain"] == "flat":
+            groups[g["genome"]].append(g)
+    if not groups:
+        return None
+    genome = max(reversed(list(groups)), key=lambda k: len(groups[k]))
+    return {"genome": genome, "panels": groups[genome]}
+
+
 def build_context(study: dict) -> dict:
     ex = study["experiments"]
     missing = []
@@ -61,6 +74,7 @@ def build_context(study: dict) -> dict:
                                           "step": g["dt"] * g["every"]}, separators=(",", ":"))})
     if not gaits:
         missing.append("Fig. 3 gaits (gaitbench gait)")
+    side_by_side = _side_by_side(study, gaits)
     transfer = None
     if ex.get("transfer"):
         t = ex["transfer"][-1]["result"]
@@ -92,7 +106,7 @@ def build_context(study: dict) -> dict:
         missing.append("rhythm control (gaitbench coef-sweep)")
     return {"p": study["provenance"], "runs": study["runs"], "fig2": fig2, "census": census,
             "census_svg": figures.census_bars(census, REFERENCES) if census else None, "references": REFERENCES,
-            "phase": phase, "gaits": gaits, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench, "accuracy": accuracy,
+            "phase": phase, "gaits": gaits, "side_by_side": side_by_side, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench, "accuracy": accuracy,
             "rhythm": rhythm, "sweeps": sweeps, "missing": missing}
 
 

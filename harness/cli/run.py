@@ -42,7 +42,7 @@ from .common import check_backend, check_engine_list, db_option, emit, eval_conf
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,
-              help="Afterwards: record the champion's gait and write OUT/report.html from the store.")
+              help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
 def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, generations, population,
            seed, coef, mutation_probability, db, out, threads, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
@@ -67,7 +67,7 @@ def evolve(backend, combine, randomize, conditions, strategy, robot, world, actu
             from ..run.records import load_study
 
             champion, _ = load_genome(Path(summary.champion))
-            gait.run(champion, summary.champion, list(cfg.engines), cfg.eval, "flat", store)
+            gait.run(champion, summary.champion, list(backends.known()), cfg.eval, "flat", store)  # four panels
             summary.report = str(write(load_study(store.path), Path(out) / "report.html"))
     text = summary_text(summary) + (f"\nreport: {Path(summary.report).resolve()}" if report else "")
     emit(summary.to_json(), as_json, text)

@@ -35,7 +35,7 @@ def store_path(tmp_path_factory):
         census.run(c, store)
         phase.run(store, k=6, steps=600, seed=1)
         g = load(runs[0].champion)
-        gait.run(g, runs[0].champion, ["mujoco"], ev, "flat", store)
+        gait.run(g, runs[0].champion, ["mujoco", "ode"], ev, "flat", store)
         rhythm.run(g, runs[0].champion, ["mujoco"], ev, [0.0, 0.005, 0.01], store)
         transfer.run(["mujoco", "ode"], 1, 2, 4, "adaptive", ev, store, tmp, progress=False)
         store.save_experiment("conformance", {}, {"checks": conformance.checks(["mujoco", "ode"],
@@ -102,7 +102,8 @@ def test_report_in_headless_chromium(store_path, tmp_path):
                 box = page.locator(f'[data-figure="{f}"] svg')
                 assert box.count() == 1, f
                 assert box.bounding_box()["width"] > 100 and page.locator(f'[data-figure="{f}"] svg path').count() > 5
-            anim = page.locator(".anim").first
+            anim = page.locator("#anim-champion")  # the champion side by side on the engines it walked on
+            assert anim.locator("canvas").count() == 2
             assert anim.get_attribute("data-frame") == "0"
             anim.locator(".play").click()
             page.wait_for_timeout(600)
