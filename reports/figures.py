@@ -153,6 +153,35 @@ def walker_table(rows: list, judges: list) -> str:
                    "walker on", 0.0, 1.0)
 
 
+def robustness(result: dict) -> str:
+    """One panel per perturbation: walking (solid, with a Wilson band) and standing (dotted)
+    fractions against the level, one colour per engine."""
+    names = list(dict.fromkeys(r["perturbation"] for r in result["rows"] if r["perturbation"] != "none"))
+    engines = list(dict.fromkeys(r["backend"] for r in result["rows"]))
+    cols = min(3, max(1, len(names)))
+    nrows = -(-len(names) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.4 * nrows), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        for k, e in enumerate(engines):
+            rows = sorted((r for r in result["rows"] if r["backend"] == e and r["perturbation"] == name),
+                          key=lambda r: r["level"])
+            x = [r["level"] for r in rows]
+            colour = f"C{k}"
+            ax.plot(x, [r["walking"] for r in rows], "o-", color=colour, label=e, ms=3)
+            ax.fill_between(x, [r["walking_ci"][0] for r in rows], [r["walking_ci"][1] for r in rows],
+                            color=colour, alpha=0.15, lw=0)
+            ax.plot(x, [r["standing"] for r in rows], ":", color=colour, lw=1)
+        ax.set_title(name, fontsize=8)
+        ax.set_ylim(-0.05, 1.05)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(names):]:
+        ax.axis("off")
+    axes.flat[0].set_ylabel("fraction of trials")
+    axes.flat[0].legend(fontsize=6, frameon=False)
+    fig.tight_layout()
+    return _svg(fig)
+
+
 def rhythm(sweeps: list) -> str:
     fig, (a, b) = plt.subplots(1, 2, figsize=(6.4, 2.6))
     for sw in sweeps:

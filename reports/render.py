@@ -99,6 +99,10 @@ def build_context(study: dict) -> dict:
     accuracy = {"result": acc, "svg": figures.accuracy(acc)} if acc else None
     if accuracy is None:
         missing.append("speed-accuracy curve (gaitbench accuracy)")
+    robust = [{"result": e["result"], "svg": figures.robustness(e["result"])}
+              for e in _latest(ex.get("robustness", []), lambda e: e["config"]["genome"])]
+    if not robust:
+        missing.append("robustness (gaitbench robustness GENOME)")
     sweeps = [e["result"] for e in _latest(ex.get("coef-sweep", []), lambda e: (e["config"]["genome"],
                                                                                 e["config"]["backend"]))]
     rhythm = figures.rhythm(sweeps) if sweeps else None
@@ -106,7 +110,7 @@ def build_context(study: dict) -> dict:
         missing.append("rhythm control (gaitbench coef-sweep)")
     return {"p": study["provenance"], "runs": study["runs"], "fig2": fig2, "census": census,
             "census_svg": figures.census_bars(census, REFERENCES) if census else None, "references": REFERENCES,
-            "phase": phase, "gaits": gaits, "side_by_side": side_by_side, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench, "accuracy": accuracy,
+            "phase": phase, "gaits": gaits, "side_by_side": side_by_side, "robust": robust, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench, "accuracy": accuracy,
             "rhythm": rhythm, "sweeps": sweeps, "missing": missing}
 
 

@@ -1,4 +1,5 @@
-"""A URDF with its link masses scaled: the robot of a randomised or perturbed condition.
+"""A URDF with its link masses (and its joints' torque caps) scaled: the robot of a
+randomised or perturbed condition.
 
 Each scaled link keeps its centre of mass; its mass and its inertia tensor are multiplied by
 the link's factor (a uniformly denser link). Relative mesh paths are made absolute, so the
@@ -14,11 +15,15 @@ from pathlib import Path
 INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
-def with_masses(path: Path | str, scales: dict, out_dir: Path | str) -> Path:
-    """``path`` with each named link's mass and inertia times ``scales[link]``, written into
-    ``out_dir``; the links not named are unchanged."""
+def with_masses(path: Path | str, scales: dict, out_dir: Path | str, effort_scale: float = 1.0) -> Path:
+    """``path`` with each named link's mass and inertia times ``scales[link]`` (the links not
+    named unchanged) and every joint's effort limit times ``effort_scale``, written into
+    ``out_dir``."""
     path = Path(path).resolve()
     tree = ET.parse(path)
+    for limit in tree.getroot().iter("limit"):
+        if effort_scale != 1.0 and limit.get("effort") is not None:
+            limit.set("effort", repr(float(limit.get("effort")) * effort_scale))
     for link in tree.getroot().iter("link"):
         factor = scales.get(link.get("name"))
         inertial = link.find("inertial")

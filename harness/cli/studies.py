@@ -8,9 +8,9 @@ import click
 from ..core import genome as genome_mod
 from ..core.genome import GenomeError
 from ..run.store import Store
-from ..studies import census, gait, phase, rhythm
+from ..studies import census, gait, phase, rhythm, robustness
 from .group import main
-from .common import check_backend, db_option, emit, eval_config, load_genome
+from .common import check_backend, check_engine_list, db_option, emit, eval_config, load_genome
 
 
 @main.command("census")
@@ -127,3 +127,30 @@ def report_cmd(db, out, run_ids):
 
     path = write(load_study(db, set(run_ids) or None), out)
     click.echo(f"report: {path} ({path.stat().st_size / 1e6:.2f} MB)")
+
+
+@main.command("robustness")
+@click.argument("genome_file", type=click.Path(path_type=Path))
+@click.option("--backend", default="all", show_default=True, help="An engine, several joined by ',', or all.")
+@click.option("--perturb", "names", multiple=True, type=click.Choice(list(robustness.PERTURBATIONS)),
+              help="Repeatable; default: all of them.")
+@click.option("--trials", type=click.IntRange(1, 10000), default=20, show_default=True,
+              help="Seeded trials per level (perturbations with a random part).")
+@click.option("--seed", type=int, default=1, show_default=True)
+@db_option()
+@click.option("--json", "as_json", is_flag=True)
+def robustness_cmd(genome_file, backend, names, trials, seed, db, as_json):
+    """Sweep a genome through perturbations on each engine: the fraction of trials still
+    walking and standing per level, and the tolerance (where walking falls below 50 %).
+    Stored; a repeated command reuses the stored sweeps."""
+    engines = check_engine_list(backend)
+    g, cfg = load_genome(genome_file)
+    with Store(db) as store:
+        r = robustness.run(g, str(genome_file), engines, names, cfg, trials, seed, store)
+    lines = [f"{'engine':<8}{'perturbation':<14}{'low':>12}{'high':>12}  unit"]
+    for t in r["tolerance"]:
+        side = lambda k: f"{'>' if t[k + '_censored'] else ''}{t[k]:.3g}"  # noqa: E731
+        lines.append(f"{t['backend']:<8}{t['perturbation']:<14}{side('low'):>12}{side('high'):>12}  {t['unit']}")
+    none = [x for x in r["rows"] if x["perturbation"] == "none"]
+    lines += [f"{x['backend']}: nominal walker={bool(x['walking'])}, fitness {x['fitness'][0]:.3f}" for x in none]
+    emit(r, as_json, "\n".join(lines))

@@ -80,12 +80,16 @@ class Evaluator:
         of the full episodes: tested), unless ``self.early_termination`` is off or
         ``record_links`` asks for the whole episode (drawings). Link frames are always
         recorded: the walker rule reads the feet."""
-        T = self.cfg.physics_steps
-        commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, T)
+        commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
+        scores, traj = self.evaluate_commands(commands, full=record_links)
+        return Evaluation(scores, traj, outputs)
+
+    def evaluate_commands(self, commands: np.ndarray, full: bool = False):
+        """(B, T, J) joint commands -> (Scores, Trajectory); ``full``: no early termination."""
         fit = self.cfg.fitness
-        stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not record_links else None
+        stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not full else None
         traj = self.sim.rollout(commands, record_links=True, termination=stop)
-        return Evaluation(score(traj, fit, self.hip_index, self.ground_points(traj)), traj, outputs)
+        return score(traj, fit, self.hip_index, self.ground_points(traj)), traj
 
     def ground_points(self, traj) -> np.ndarray:
         """(B, T+1, F, 3): each foot's lowest collision corner over the episode."""

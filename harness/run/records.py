@@ -9,7 +9,7 @@ from pathlib import Path
 from .store import Store
 
 EXPERIMENT_KINDS = ("strategies", "walkers", "census", "phase", "gait", "transfer", "conformance", "bench",
-                    "accuracy", "coef-sweep")
+                    "accuracy", "coef-sweep", "robustness")
 
 
 def load_study(db: Path | str, run_ids=None) -> dict:

@@ -12,7 +12,8 @@ from harness.core.config import EvalConfig, GAConfig, RunConfig
 from harness.core.genome import load
 from harness.run.evolve import evolve
 from harness.run.records import load_study
-from harness.studies import accuracy, bench, census, conformance, gait, phase, rhythm, strategies, transfer, walkers
+from harness.studies import (accuracy, bench, census, conformance, gait, phase, rhythm, robustness, strategies,
+                             transfer, walkers)
 from harness.studies.census import CensusConfig
 from harness.run.store import Store
 from reports.render import render
@@ -20,7 +21,7 @@ from reports.render import render
 ARTIFACTS = Path(__file__).resolve().parents[2] / "results" / "test-artifacts"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm",
-           "accuracy", "walker-table-1"]
+           "accuracy", "walker-table-1", "robustness-1"]
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +38,7 @@ def store_path(tmp_path_factory):
         g = load(runs[0].champion)
         gait.run(g, runs[0].champion, ["mujoco", "ode"], ev, "flat", store)
         rhythm.run(g, runs[0].champion, ["mujoco"], ev, [0.0, 0.005, 0.01], store)
+        robustness.run(g, runs[0].champion, ["mujoco", "ode"], ["friction", "motor_noise"], ev, 2, 1, store)
         transfer.run(["mujoco", "ode"], 1, 2, 4, "adaptive", ev, store, tmp, progress=False)
         store.save_experiment("conformance", {}, {"checks": conformance.checks(["mujoco", "ode"],
                                                                                names=("parity", "standing"))})

@@ -1,0 +1,194 @@
+"""Robustness: one genome swept through perturbations on each engine.
+
+For each engine and perturbation, a sweep of levels; at each level K seeded trials, each a
+full episode scored by the fitness and the walker rule (current version). A perturbation
+whose level leaves nothing to chance (friction, slope, torque cap, physics step) gives
+every trial the same episode: it runs once and reports trials = 1. Level "none" (every
+perturbation at its nominal value) is exactly ``gaitbench eval``.
+
+Tolerance, per side of the nominal value: the level at which the walking fraction falls
+below 50 %, interpolated linearly between the last level at or above it and the first
+below; the range's end when it never falls below ("censored"); the nominal value when the
+genome does not walk there. Intervals: a bootstrap over each level's trials.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from robots.variants import with_masses
+
+from ..core.config import ConfigError, EvalConfig, to_dict
+from ..core.controller import Networks, command_sequences
+from ..core.evaluate import Evaluator
+from .stats import wilson_interval
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    name: str
+    unit: str
+    levels: tuple
+    nominal: float
+    stochastic: bool
+    doc: str
+
+
+PERTURBATIONS = {p.name: p for p in (
+    Perturbation("friction", "Coulomb coefficient", (0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.2, 1.5), 1.0, False,
+                 "robot-floor friction coefficient"),
+    Perturbation("mass", "x nominal", (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3), 1.0, True,
+                 "every link's mass and inertia times level x U(0.95, 1.05), drawn for each link"),
+    Perturbation("slope", "degrees", (-8.0, -6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0, 8.0), 0.0, False,
+                 "ground slope, uphill along +x (as --terrain slope:DEG)"),
+    Perturbation("motor_noise", "fraction of the joint's command range", (0.0, 0.02, 0.05, 0.1, 0.2, 0.3), 0.0,
+                 True, "Gaussian noise added to every command at every control step"),
+    Perturbation("torque", "x URDF effort", (0.5, 0.6, 0.7, 0.85, 1.0, 1.2), 1.0, False,
+                 "every joint's torque cap times level"),
+    Perturbation("physics_step", "ms", (0.5, 1.0, 2.0, 2.5, 5.0), 1.0, False,
+                 "the engine's physics step (the control step stays 10 ms)"),
+)}
+
+
+def check_names(names) -> list:
+    bad = [n for n in names if n not in PERTURBATIONS]
+    if bad:
+        raise ConfigError(f"--perturb: unknown {', '.join(bad)}; known: {', '.join(PERTURBATIONS)}")
+    return list(names) or list(PERTURBATIONS)
+
+
+def _trial_rng(seed: int, name: str, level_index: int) -> np.random.Generator:
+    key = int.from_bytes(hashlib.sha256(name.encode()).digest()[:4], "little")
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2, key, level_index)))
+
+
+def _level_config(p: Perturbation, level: float, cfg: EvalConfig, tmp: str, masses=None) -> EvalConfig:
+    w = cfg.world
+    if p.name == "friction":
+        return dataclasses.replace(cfg, world=dataclasses.replace(w, friction=level))
+    if p.name == "slope":
+        return dataclasses.replace(cfg, world=dataclasses.replace(w, slope_deg=level))
+    if p.name == "physics_step":
+        substeps = w.dt / (level * 1e-3)
+        if abs(substeps - round(substeps)) > 1e-9:
+            raise ConfigError(f"physics_step {level} ms does not divide the {w.dt * 1e3:g} ms control step")
+        return dataclasses.replace(cfg, world=dataclasses.replace(w, substeps=int(round(substeps))))
+    if p.name == "torque":
+        return dataclasses.replace(cfg, robot=str(with_masses(cfg.robot_path(), {}, tmp, effort_scale=level)))
+    if p.name == "mass":
+        return dataclasses.replace(cfg, robot=str(with_masses(cfg.robot_path(), masses, tmp)))
+    return cfg
+
+
+def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConfig, trials: int, seed: int,
+                 tmp: str) -> list[dict]:
+    """The trials of one level on one engine: a list of Scores rows."""
+    level = p.levels[index]
+    rng = _trial_rng(seed, p.name, index)
+    if p.name == "mass":
+        rows = []
+        with Evaluator(engine, cfg, threads=1) as probe:
+            links = probe.robot.subtree
+        for _ in range(trials):
+            masses = {link: level * float(rng.uniform(0.95, 1.05)) for link in links}
+            with Evaluator(engine, _level_config(p, level, cfg, tmp, masses), threads=1) as ev:
+                rows.append(ev.evaluate_genome(genome).scores.row(0))
+        return rows
+    with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
+        if p.name != "motor_noise":
+            return [ev.evaluate_genome(genome).scores.row(0)]
+        nets = Networks.of_genome(genome)
+        commands = command_sequences(nets, cfg.controller, ev.motor, cfg.physics_steps)[0]
+        commands = np.repeat(commands, trials, axis=0)
+        commands = commands + rng.normal(0.0, 1.0, commands.shape) * level * np.abs(ev.motor.scale)
+        scores, _ = ev.evaluate_commands(commands)
+        return [scores.row(i) for i in range(trials)]
+
+
+def crossing(levels, walking, nominal: float, side: str):
+    """The level where the walking fraction falls below 0.5 going from nominal toward ``side``
+    ('low' or 'high'): (value, censored)."""
+    lv, wk = np.asarray(levels, float), np.asarray(walking, float)
+    order = np.argsort(lv)
+    lv, wk = lv[order], wk[order]
+    at = int(np.argmin(np.abs(lv - nominal)))
+    if wk[at] < 0.5:
+        return float(lv[at]), False
+    path = range(at - 1, -1, -1) if side == "low" else range(at + 1, len(lv))
+    prev = at
+    for k in path:
+        if wk[k] < 0.5:
+            f = (wk[prev] - 0.5) / (wk[prev] - wk[k])
+            return float(lv[prev] + f * (lv[k] - lv[prev])), False
+        prev = k
+    return float(lv[prev]), True
+
+
+def tolerance(p: Perturbation, rows: list, rng: np.random.Generator, n_boot: int = 1000) -> dict:
+    """Both sides' tolerance with bootstrap intervals from one engine's rows of ``p``."""
+    levels = [r["level"] for r in rows]
+    outcomes = [np.array(r["walkers"], float) for r in rows]
+    out = {}
+    for side in ("low", "high"):
+        value, censored = crossing(levels, [o.mean() for o in outcomes], p.nominal, side)
+        boot = [crossing(levels, [rng.choice(o, len(o)).mean() for o in outcomes], p.nominal, side)[0]
+                for _ in range(n_boot)]
+        out[side] = value
+        out[f"{side}_ci"] = [float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))]
+        out[f"{side}_censored"] = censored
+    return out
+
+
+def sweep(genome, genome_key: str, engines, names, cfg: EvalConfig, trials: int, seed: int, store) -> dict:
+    """Every engine x perturbation; each (engine, perturbation) stored on its own and reused."""
+    if not 1 <= trials <= 10000:
+        raise ConfigError(f"--trials must be in [1, 10000], got {trials}")
+    names = check_names(names)
+    rows, tol = [], []
+    tmp = tempfile.mkdtemp(prefix="gaitbench-robustness-")
+    try:
+        for engine in engines:
+            with Evaluator(engine, cfg) as ev:
+                none = ev.evaluate_genome(genome).scores.row(0)
+            rows.append(_row(engine, "none", None, [none]))
+            for name in names:
+                p = PERTURBATIONS[name]
+                key = {"genome": genome_key, "backend": engine, "perturbation": name, "levels": list(p.levels),
+                       "trials": trials, "seed": seed, "eval": to_dict(cfg)}
+                part = store.experiment("robustness-part", key)
+                if part is None:
+                    part = {"rows": [_row(engine, name, level, level_trials(genome, engine, p, k, cfg, trials,
+                                                                             seed, tmp))
+                                     for k, level in enumerate(p.levels)]}
+                    store.save_experiment("robustness-part", key, part)
+                rows += part["rows"]
+                t = tolerance(p, part["rows"], _trial_rng(seed, "bootstrap:" + name, 0))
+                tol.append({"backend": engine, "perturbation": name, "unit": p.unit, "nominal": p.nominal, **t})
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return {"rows": rows, "tolerance": tol}
+
+
+def _row(engine, name, level, trial_rows) -> dict:
+    n = len(trial_rows)
+    walking = sum(int(r["walker"]) for r in trial_rows)
+    return {"backend": engine, "perturbation": name, "level": level, "trials": n,
+            "walking": walking / n, "walking_ci": wilson_interval(walking, n),
+            "standing": sum(int(not r["fell"] and not r["diverged"]) for r in trial_rows) / n,
+            "fitness": [r["fitness"] for r in trial_rows], "walkers": [bool(r["walker"]) for r in trial_rows],
+            "failures": sorted({t for r in trial_rows for t in r["walker_failures"]})}
+
+
+def run(genome, genome_file: str, engines, names, cfg: EvalConfig, trials: int, seed: int, store) -> dict:
+    """The sweep of ``genome`` (keyed by the file's content), stored as kind 'robustness'."""
+    key = hashlib.sha256(json.dumps(genome.to_json()["network"], sort_keys=True).encode()).hexdigest()[:16]
+    result = {"genome": genome_file, **sweep(genome, key, engines, names, cfg, trials, seed, store)}
+    store.save_experiment("robustness", {"genome": key, "backends": list(engines), "perturb": check_names(names),
+                                         "trials": trials, "seed": seed, "eval": to_dict(cfg)}, result)
+    return result

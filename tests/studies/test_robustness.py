@@ -1,0 +1,66 @@
+"""Robustness sweeps: the tolerance's definition, level "none" is eval, reuse from the store."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from harness.core.config import ConfigError, EvalConfig, GAConfig, RunConfig
+from harness.core.genome import load
+from harness.run.evolve import evolve
+from harness.run.store import Store
+from harness.studies import robustness
+from harness.studies.robustness import PERTURBATIONS, crossing
+
+
+def test_crossing_interpolates_and_censors():
+    levels, walking = [0.2, 0.6, 1.0, 1.5], [0.0, 0.4, 1.0, 1.0]
+    assert crossing(levels, walking, 1.0, "low") == (pytest.approx(1.0 - (0.5 / 0.6) * 0.4), False)
+    assert crossing(levels, walking, 1.0, "high") == (1.5, True)  # never below 50 % within the range
+    assert crossing(levels, [1, 1, 0.2, 1], 1.0, "low") == (1.0, False)  # not walking at nominal
+
+
+def test_tolerance_interval_brackets_the_estimate():
+    p = PERTURBATIONS["mass"]
+    rows = [{"level": lv, "walkers": [True] * k + [False] * (10 - k)}
+            for lv, k in zip(p.levels, (0, 2, 6, 10, 9, 4, 1))]
+    t = robustness.tolerance(p, rows, np.random.default_rng(0), n_boot=300)
+    assert t["low_ci"][0] <= t["low"] <= t["low_ci"][1] and 0.8 < t["low"] < 0.9
+    assert t["high_ci"][0] <= t["high"] <= t["high_ci"][1] and 1.1 < t["high"] < 1.2
+
+
+def test_unknown_perturbation_is_refused():
+    with pytest.raises(ConfigError, match="--perturb"):
+        robustness.check_names(["gusts"])
+
+
+@pytest.fixture(scope="module")
+def champion(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("robust")
+    with Store(tmp / "db.sqlite") as store:
+        s = evolve(RunConfig(seed=2, ga=GAConfig(population=10, generations=2)), store, tmp, progress=False)
+    return tmp, s.champion
+
+
+def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch):
+    tmp, path = champion
+    g, ev = load(path), EvalConfig()
+    with Store(tmp / "db.sqlite") as store:
+        r = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction"], ev, 3, 1, store)
+        out = subprocess.run([sys.executable, "-m", "harness.cli", "eval", path, "--backend", "all", "--json"],
+                             capture_output=True, text=True, timeout=300)
+        evals = {x["backend"]: x for x in json.loads(out.stdout)}
+        for row in r["rows"]:
+            if row["perturbation"] == "none":
+                assert row["fitness"] == [evals[row["backend"]]["fitness"]]
+            if row["perturbation"] == "motor_noise" and row["level"] == 0.0:  # no noise: nominal, every trial
+                none = next(x for x in r["rows"] if x["perturbation"] == "none" and x["backend"] == row["backend"])
+                assert row["trials"] == 3 and row["fitness"] == none["fitness"] * 3
+            if row["perturbation"] == "friction":
+                assert row["trials"] == 1  # deterministic: one episode per level
+        noisy = [x for x in r["rows"] if x["perturbation"] == "motor_noise" and x["level"] == 0.2]
+        assert any(len(set(x["fitness"])) > 1 for x in noisy)  # trials differ (a robot standing still scores 0.2 in each)
+        monkeypatch.setattr(robustness, "level_trials", lambda *a, **k: pytest.fail("recomputed"))
+        again = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction"], ev, 3, 1, store)
+    assert json.loads(json.dumps(again)) == json.loads(json.dumps(r))
