@@ -62,8 +62,9 @@ class FitnessConfig:
     Fall: the centre of mass drops below fall_height * its standing height, or the
     base tilts more than fall_tilt rad from upright. The episode is scored up to the
     fall. Fitness = max(0, forward distance of the base up to the fall; with
-    progress 'halves' and no fall, twice the smaller of the two half-episode distances,
-    which gives nothing for a lunge at the start or the end)
+    progress 'halves', twice the smaller of the distances covered in the two halves of the
+    time up to the fall (or the end): nothing for a lunge at the start, at the end or into
+    a fall)
     * (1 if it stayed up, else fall_factor * the fraction of the episode it was up)
     * max(0, 1 - low_penalty * fraction of the episode with the centre of mass below
     low_height * standing height) (the paper's penalty for a sagging centre of gravity)

@@ -111,8 +111,7 @@ class EnsembleScores:
 
 class Ensemble:
     """Evaluators for each engine and each condition of the current generation; the engines
-    run at once in threads (each engine's batch is native code or worker processes), the
-    cores shared between them."""
+    run at once in threads (each engine's batch is native code or worker processes)."""
 
     def __init__(self, engines, cfg: EvalConfig, *, how: str = "min", randomize: tuple = (), conditions: int = 1,
                  seed: int = 0, threads: int | None = None):
@@ -130,7 +129,11 @@ class Ensemble:
         self._current, self._key = {}, None
 
     def _share(self) -> int:
-        return max(1, self.threads // (len(self.engines) * (self.n_conditions if self.randomize else 1)))
+        """Every evaluator gets all the cores: their batches run in native code or worker
+        processes, so the OS shares the cores while several run and the slowest engine has
+        them all once the others are done (on 2 cores, MuJoCo + ODE: 1.6x faster than one
+        core each, where ODE's share is the bottleneck)."""
+        return self.threads
 
     @property
     def single(self) -> bool:

@@ -120,7 +120,11 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     survival = np.where(fell, cfg.fall_factor * alive, 1.0)
     upright = np.maximum(0.0, 1.0 - cfg.low_penalty * low_fraction)
     stepping = np.minimum(1.0, (1.0 + changes) / (1.0 + cfg.alternation_target))
-    credited = distance if cfg.progress == "total" else np.where(fell, distance, 2.0 * halves.min(axis=1))
+    # 'halves': the halves of the time up to the end (the fall, or 8 s), so that neither a lunge
+    # at the start nor one into a fall at the end earns more than steady progress.
+    mid_up = end // 2
+    up_halves = np.stack([pos[rows, mid_up, 0] - pos[:, 0, 0], pos[rows, end, 0] - pos[rows, mid_up, 0]], axis=1)
+    credited = distance if cfg.progress == "total" else 2.0 * up_halves.min(axis=1)
     tol = cfg.end_height_tolerance
     if tol > 0:  # the mean over the scored samples of clip(2 - |z - z0| / tol, 0, 1)
         per_sample = np.clip(2.0 - np.abs(pos[:, :, 2] - pos[:, :1, 2]) / tol, 0.0, 1.0)

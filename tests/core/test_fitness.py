@@ -106,7 +106,9 @@ def test_walking_before_a_realistic_fall_earns_credit(by):
     posture = np.clip(2 - np.abs(z[:end] - 0.9) / 0.1, 0, 1).mean()
     changes = int(s.hip_sign_changes[0])
     assert changes == 12  # 1 Hz hips: sign changes at 0.5, 1.0, ..., 6.0 s before the fall at ~6.3-6.6 s
-    expected = 3.1 * (0.5 * alive) * (1 - low) * 1.0 * posture + BONUS * alive
+    x = 0.5 * np.minimum(t, 6.2)
+    progress = 2 * min(x[end // 2] - x[0], x[end] - x[end // 2])  # the halves of the time up to the fall
+    expected = progress * (0.5 * alive) * (1 - low) * 1.0 * posture + BONUS * alive
     assert s.fitness[0] == pytest.approx(expected, rel=1e-12)
     assert s.fitness[0] > 1.0 > score(traj(np.zeros(T + 1)), cfg, (0, 3)).fitness[0] == pytest.approx(BONUS)
 
@@ -269,3 +271,16 @@ def test_foot_factors_can_be_disabled():
     a = score(traj(0.2 * t, hips=ALTERNATE), cfg, (0, 3), feet(slip=0.5, steps=1))
     b = score(traj(0.2 * t, hips=ALTERNATE), cfg, (0, 3))
     assert a.fitness[0] == b.fitness[0] and not a.walker[0] and b.walker[0]
+
+
+def test_a_lunge_into_a_fall_earns_nothing_more_than_the_steady_part():
+    """0.1 m/s for 7.8 s, then ~0.9 m lunged into a fall: credited as twice the first half's
+    0.4 m (the smaller half of the time up to the fall), not the 1.7 m total (version 2's
+    exploit): a lunge is worth no more than keeping the first half's pace."""
+    x = np.where(t < 7.8, 0.1 * t, 0.78 + 6.0 * (t - 7.8))
+    pitch = np.where(t < 7.95, 0.0, 1.2)
+    s = score(traj(x, hips=ALTERNATE, pitch=pitch), FitnessConfig(), (0, 3))
+    end = int(np.argmax(pitch > 1.0))
+    assert s.fell[0] and s.distance[0] > 1.5
+    first_half = 0.1 * (end // 2) * DT
+    assert s.fitness[0] == pytest.approx(2 * first_half * 0.5 * end / T + BONUS * end / T, rel=1e-9)
