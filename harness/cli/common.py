@@ -20,6 +20,19 @@ from ..run.store import DEFAULT_DB, StoreError
 USER_ERRORS = (BackendError, ConfigError, GenomeError, StoreError, UrdfError)
 
 
+class _FiniteUnit(click.FloatRange):
+    """A number in [0, 1] (click's FloatRange lets NaN through: every comparison with it is false)."""
+
+    def convert(self, value, param, ctx):
+        v = super().convert(value, param, ctx)
+        if v != v:
+            self.fail(f"{value!r} is not a number in [0, 1]", param, ctx)
+        return v
+
+
+FINITE_UNIT = _FiniteUnit(0.0, 1.0)
+
+
 def fail(message: str) -> None:
     click.echo(f"gaitbench: error: {message}", err=True)
     sys.exit(2)

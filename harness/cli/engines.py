@@ -64,9 +64,10 @@ def conformance_cmd(backend, robot, db, as_json):
 
 @main.command("bench")
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
-@click.option("--population", type=int, default=100, show_default=True)
-@click.option("--repeats", type=int, default=5, show_default=True)
-@click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@click.option("--population", type=click.IntRange(1, 100000), default=100, show_default=True)
+@click.option("--repeats", type=click.IntRange(1, 1000), default=5, show_default=True)
+@click.option("--threads", type=click.IntRange(1, 1024), default=None,
+              help="Engine worker threads (default: all cores).")
 @db_option()
 @click.option("--json", "as_json", is_flag=True)
 def bench_cmd(backend, population, repeats, threads, db, as_json):

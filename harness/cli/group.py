@@ -14,6 +14,9 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except USER_ERRORS as exc:
             fail(str(exc))
+        except click.UsageError as exc:  # click's own (bad option values): one line too, not its usage block
+            where = f"gaitbench {exc.ctx.command.name} --help" if exc.ctx is not None else "gaitbench --help"
+            fail(f"{exc.format_message()} (see {where})")
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})

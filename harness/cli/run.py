@@ -16,7 +16,7 @@ from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
-from .common import check_backend, check_engine_list, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
+from .common import FINITE_UNIT, check_engine_list, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
 
 
 @main.command()
@@ -31,14 +31,16 @@ from .common import check_backend, check_engine_list, db_option, emit, eval_conf
               help="Randomised conditions drawn per generation.")
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
-@click.option("--generations", type=int, default=GAConfig.generations, show_default=True)
-@click.option("--population", type=int, default=GAConfig.population, show_default=True)
-@click.option("--seed", type=int, default=RunConfig.seed, show_default=True)
-@click.option("--coef", type=float, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
-@click.option("--mutation-probability", type=float, default=GAConfig.mutation_probability, show_default=True)
+@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=RunConfig.seed, show_default=True)
+@click.option("--coef", type=FINITE_UNIT, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
+@click.option("--mutation-probability", type=FINITE_UNIT, default=GAConfig.mutation_probability,
+              show_default=True)
 @db_option(None)
 @out_option("Folder for champion genome files.")
-@click.option("--threads", type=int, default=None, help="Engine worker threads (default: all cores).")
+@click.option("--threads", type=click.IntRange(1, 1024), default=None,
+              help="Engine worker threads (default: all cores).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,

@@ -10,14 +10,14 @@ from ..core.genome import GenomeError
 from ..run.store import Store
 from ..studies import census, gait, phase, rhythm, robustness
 from .group import main
-from .common import check_backend, check_engine_list, db_option, emit, eval_config, load_genome
+from .common import FINITE_UNIT, check_backend, check_engine_list, db_option, emit, eval_config, fail, load_genome
 
 
 @main.command("census")
 @click.option("--mode", type=click.Choice(census.MODES), default="center-crossing", show_default=True)
 @click.option("--n", "n", type=click.IntRange(1, 10**7), default=10000, show_default=True, help="Circuits.")
 @click.option("--neurons", type=click.IntRange(1, 64), default=5, show_default=True)
-@click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True, help="Eq. 3 (adaptive).")
+@click.option("--coef", type=FINITE_UNIT, default=0.005, show_default=True, help="Eq. 3 (adaptive).")
 @click.option("--seed", type=int, default=1, show_default=True)
 @db_option(None)
 @click.option("--json", "as_json", is_flag=True)
@@ -45,7 +45,7 @@ def census_cmd(mode, n, neurons, coef, seed, db, as_json):
 @click.option("--k", type=click.IntRange(2, 1000), default=20, show_default=True, help="Initial states.")
 @click.option("--neurons", nargs=2, type=int, default=(0, 1), show_default=True, help="The two plotted neurons.")
 @click.option("--steps", type=click.IntRange(100, 10**6), default=3000, show_default=True)
-@click.option("--coef", type=click.FloatRange(0, 1), default=0.005, show_default=True)
+@click.option("--coef", type=FINITE_UNIT, default=0.005, show_default=True)
 @click.option("--seed", type=int, default=1, show_default=True)
 @db_option()
 @click.option("--json", "as_json", is_flag=True, help="Include the trajectories.")
@@ -90,7 +90,7 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
 @main.command("coef-sweep")
 @click.argument("genome_file", type=click.Path(path_type=Path))
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
-@click.option("--coef", "coefs", type=click.FloatRange(0, 1), multiple=True,
+@click.option("--coef", "coefs", type=FINITE_UNIT, multiple=True,
               help="Repeatable; default 0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05.")
 @db_option()
 @click.option("--json", "as_json", is_flag=True)
@@ -125,7 +125,13 @@ def report_cmd(db, out, run_ids):
 
     from ..run.records import load_study
 
-    path = write(load_study(db, set(run_ids) or None), out)
+    if not Path(db).is_file():
+        fail(f"--db {db}: no such store")
+    study = load_study(db, set(run_ids) or None)
+    unknown = sorted(set(run_ids) - {r["id"] for r in study["runs"]})
+    if unknown:
+        fail(f"--run {', '.join(map(str, unknown))}: no such run in {db}")
+    path = write(study, out)
     click.echo(f"report: {path} ({path.stat().st_size / 1e6:.2f} MB)")
 
 

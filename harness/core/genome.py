@@ -148,10 +148,16 @@ def _array(doc: dict, key: str, where: str, shape: tuple) -> np.ndarray:
 def load(path: Path | str) -> Genome:
     """Read and validate a genome file; errors name the file and the offending field."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise GenomeError(f"{path}: not a genome file (a directory or a special file)")
     try:
         doc = json.loads(path.read_text())
     except FileNotFoundError:
         raise GenomeError(f"{path}: no such genome file") from None
+    except RecursionError:
+        raise GenomeError(f"{path}: JSON nested too deeply") from None
+    except OSError as exc:
+        raise GenomeError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise GenomeError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(doc, dict):

@@ -69,7 +69,7 @@ def test_unknown_backend_lists_known(tmp_path):
 def test_out_of_range_parameter_writes_nothing(tmp_path):
     db = tmp_path / "db.sqlite"
     r = gaitbench("evolve", "--population", "1", "--db", str(db))
-    _one_error_line(r, "ga.population", "got 1")
+    _one_error_line(r, "--population", "1 is not in the range")
     assert not db.exists() or sqlite3.connect(db).execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 0
 
 
@@ -178,3 +178,36 @@ def test_evolve_refuses_bad_engine_lists_and_ranges(tmp_path, args, word):
     r = gaitbench("evolve", *args, "--generations", "1", "--population", "4", "--db", str(db), "--quiet")
     assert r.returncode == 2 and word in r.stderr and r.stderr.count("\n") == 1
     assert not db.exists()
+
+
+@pytest.mark.parametrize("args,word", [
+    (["evolve", "--generations", "0"], "--generations"),
+    (["evolve", "--threads", "-3"], "--threads"),
+    (["evolve", "--coef", "nan"], "--coef"),
+    (["bench", "--population", "0"], "--population"),
+    (["bench", "--population", "-1"], "--population"),
+    (["bench", "--repeats", "0"], "--repeats"),
+    (["coef-sweep", "x.json", "--coef", "nan"], "--coef"),
+    (["experiment", "walkers", "--runs", "0"], "--runs"),
+])
+def test_out_of_range_options_exit_2_naming_the_option(tmp_path, args, word):
+    db = tmp_path / "db.sqlite"
+    r = gaitbench(*args, "--db", str(db))
+    _one_error_line(r, word)
+    assert not db.exists()
+
+
+def test_report_of_a_missing_store_or_run_is_an_error(tmp_path, evolved):
+    r = gaitbench("report", "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path / "r.html"))
+    assert r.returncode == 2 and "no such store" in r.stderr and not (tmp_path / "none.sqlite").exists()
+    tmp, _ = evolved
+    r = gaitbench("report", "--db", str(tmp / "db.sqlite"), "--run", "999", "--out", str(tmp_path / "r.html"))
+    assert r.returncode == 2 and "--run 999" in r.stderr and not (tmp_path / "r.html").exists()
+
+
+def test_genome_path_a_directory_or_nested_too_deeply(tmp_path):
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100000)
+    for path, word in ((tmp_path, "not a genome file"), (deep, "nested too deeply")):
+        r = gaitbench("eval", str(path))
+        assert r.returncode == 2 and word in r.stderr and r.stderr.count("\n") == 1
