@@ -15,7 +15,7 @@ class _Group(click.Group):
         except USER_ERRORS as exc:
             fail(str(exc))
         except click.UsageError as exc:  # click's own (bad option values): one line too, not its usage block
-            where = f"gaitbench {exc.ctx.command.name} --help" if exc.ctx is not None else "gaitbench --help"
+            where = f"{exc.ctx.command_path} --help" if exc.ctx is not None else "--help"
             fail(f"{exc.format_message()} (see {where})")
 
 
