@@ -17,7 +17,7 @@ from ..core.config import EvalConfig, GAConfig, RunConfig, from_dict, to_dict
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import genome_from_genes
-from .store import Store
+from .store import Store, StoreError
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -94,9 +94,12 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                                       strategy=cfg.ga.strategy, world=cfg.eval.world.world,
                                       git_commit=git_commit(), config=to_dict(cfg))
         else:
-            state = store.run(run_id)["ga_state"]
-            if state is not None:
-                ga.restore(state)
+            rec = store.run(run_id)
+            if rec["engine_version"] != version:  # a resumed run must not mix two engines' physics
+                raise StoreError(f"{store.path}: run {run_id} was made with {rec['engine_version']}; this machine "
+                                 f"has {version}: its results would not be comparable, so it is not resumed")
+            if rec["ga_state"] is not None:
+                ga.restore(rec["ga_state"])
         bar = _Progress(cfg.ga.generations, ga.generation, progress)
         evals, eval_secs = 0, 0.0
         try:

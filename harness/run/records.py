@@ -27,13 +27,14 @@ def load_study(db: Path | str, run_ids=None) -> dict:
                 continue
             rec = store.run(r["id"])
             champion = None
-            if rec["champion"] and Path(rec["champion"]).exists():
-                champion = json.loads(Path(rec["champion"]).read_text()).get("provenance", {}).get("scores")
+            path = store.champion_path(rec["champion"])
+            if path is not None and path.exists():
+                champion = json.loads(path.read_text()).get("provenance", {}).get("scores")
             study["runs"].append({
                 "id": rec["id"], "created": rec["created"], "status": rec["status"], "backend": rec["backend"],
                 "engine_version": rec["engine_version"], "seed": rec["seed"], "strategy": rec["strategy"],
                 "world": rec["world"], "git_commit": rec["git_commit"], "config": rec["config"],
-                "history": store.history(rec["id"]), "champion": rec["champion"], "champion_scores": champion,
+                "history": store.history(rec["id"]), "champion": str(path) if path else None, "champion_scores": champion,
             })
         for kind, config, result, created in store.conn.execute(
                 "SELECT kind, config, result, created FROM experiments ORDER BY id").fetchall():

@@ -10,6 +10,7 @@ loses at most the generation in progress, and resumes from the stored GA state.
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import time
 from contextlib import closing
@@ -122,6 +123,13 @@ class Store:
              scores.reasons[i] or "ok")
             for i in range(len(f))
         ]
+        try:
+            self._commit_generation(run_id, generation, genes, scores, ga_state, seconds, rows, f)
+        except sqlite3.IntegrityError:
+            raise StoreError(f"{self.path}: run {run_id} already has generation {generation}: is it being "
+                             "resumed elsewhere at the same time?") from None
+
+    def _commit_generation(self, run_id, generation, genes, scores, ga_state, seconds, rows, f) -> None:
         with self.conn:
             self.conn.execute(
                 "INSERT INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
@@ -137,8 +145,15 @@ class Store:
             self.conn.execute("UPDATE runs SET ga_state = ? WHERE id = ?", (json.dumps(ga_state), run_id))
 
     def finish_run(self, run_id: int, champion: str) -> None:
+        """The champion's path is stored relative to the store's folder (``champion_path``
+        resolves it), so a store and its results can move together."""
+        rel = os.path.relpath(Path(champion).resolve(), self.path.resolve().parent)
         with self.conn:
-            self.conn.execute("UPDATE runs SET status = 'finished', champion = ? WHERE id = ?", (champion, run_id))
+            self.conn.execute("UPDATE runs SET status = 'finished', champion = ? WHERE id = ?", (rel, run_id))
+
+    def champion_path(self, stored: str | None) -> Path | None:
+        """A stored champion path, resolved against the store's folder (absolute paths as they are)."""
+        return None if not stored else (self.path.resolve().parent / stored)
 
     def run(self, run_id: int) -> dict:
         with closing(self.conn.execute("SELECT * FROM runs WHERE id = ?", (run_id,))) as cur:

@@ -7,7 +7,7 @@ import pytest
 
 from harness.core.config import GAConfig, RunConfig
 from harness.run.evolve import evolve, resume
-from harness.run.store import Store
+from harness.run.store import Store, StoreError
 
 
 def _cfg(generations=6, seed=7, strategy="adaptive"):
@@ -67,3 +67,38 @@ def test_store_holds_config_and_individuals(tmp_path):
     assert best["genes"].shape == (48,)
     assert best["fitness"] == pytest.approx(max(h["best"] for h in s.history))
     assert np.all(np.abs(best["genes"]) <= 1.0)
+
+
+def test_resume_refuses_another_engine_version_and_a_second_writer(tmp_path):
+    db = tmp_path / "db.sqlite"
+    with Store(db) as store:
+        s = evolve(_cfg(generations=2), store, tmp_path, progress=False)
+        store.conn.execute("UPDATE runs SET engine_version = '0.0.1', status = 'running' WHERE id = ?", (s.run_id,))
+        store.conn.commit()
+        with pytest.raises(StoreError, match="0.0.1"):
+            resume(store, s.run_id, tmp_path, progress=False)
+        genes = store.genes(s.run_id, 1)
+        with pytest.raises(StoreError, match="resumed elsewhere"):  # generation 1 is already there
+            store.commit_generation(s.run_id, 1, genes, _Scores(len(genes)), {}, 0.0)
+
+
+class _Scores:
+    """The fields the store reads, for a write that must be refused before it counts."""
+
+    def __init__(self, n):
+        self.fitness = self.distance = np.zeros(n)
+        self.fell = self.diverged = self.walker = np.zeros(n, bool)
+        self.reasons = [""] * n
+
+
+def test_champion_paths_are_stored_relative_to_the_store(tmp_path):
+    import shutil
+
+    from harness.run.records import load_study
+
+    with Store(tmp_path / "a" / "db.sqlite") as store:
+        evolve(_cfg(generations=1), store, tmp_path / "a" / "out", progress=False)
+        assert store.run(1)["champion"] == "out/run-1/champion.json"
+    shutil.move(tmp_path / "a", tmp_path / "b")  # store and results moved together
+    study = load_study(tmp_path / "b" / "db.sqlite")
+    assert study["runs"][0]["champion_scores"]["fitness"] == study["runs"][0]["history"][0]["best"]
