@@ -200,7 +200,7 @@ class RunConfig:
     generation."""
 
     backend: str = "mujoco"
-    seed: int = 4  # the first of seeds 1-10 whose default run ends with a walker (README, Walkers)
+    seed: int = 4  # the main job's seed (README, Walkers: what fraction of seeds gives a walker)
     ga: GAConfig = field(default_factory=GAConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     combine: str = "min"
