@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base import (ActuatorSpec, BackendUnavailable, JointInfo, ModelInfo, Observation, Termination, Trajectory,
+from ..base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Termination, Trajectory,
                     WorldSpec)
 from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix, velocity_gains
 from ..parallel import ParallelRollout
@@ -51,6 +51,9 @@ class _Model(ctypes.Structure):
 
 
 _LIB = None
+CHECKS = {1: "more than 64 motors", 2: "more than 256 bodies or joints", 3: "base body out of range",
+          4: "a geom on a body out of range", 5: "a joint's parent or child body out of range",
+          6: "a joint's motor index out of range", 7: "motors not numbered 0..n-1 once each"}
 
 
 def _lib():
@@ -75,6 +78,12 @@ def _lib():
         lib.gb_step.argtypes = [ctypes.c_void_p, D]
         lib.gb_end.restype = None
         lib.gb_end.argtypes = [ctypes.c_void_p]
+        lib.gb_check.restype = ctypes.c_int
+        lib.gb_check.argtypes = [ctypes.POINTER(_Model)]
+        lib.gb_model_size.restype = ctypes.c_size_t
+        if lib.gb_model_size() != ctypes.sizeof(_Model):  # the ctypes mirror must match the C struct
+            raise BackendUnavailable(f"{INSTALL}: the built shim's model struct has {lib.gb_model_size()} bytes, "
+                                     f"this adapter's {ctypes.sizeof(_Model)}: rebuild it")
         if lib.gb_init() != 1:
             raise BackendUnavailable("libode is not built with double precision (need dDOUBLE)")
         _LIB = lib
@@ -125,6 +134,9 @@ class OdeSimulation:
         m.model = 0 if actuator.model == "velocity" else 1
         m.fudge = FUDGE
         m.weld_base = 1 if world.world == "fixed" else 0
+        code = self._lib.gb_check(ctypes.byref(m))
+        if code:
+            raise BackendError(f"{urdf}: the ODE shim refuses the model: {CHECKS.get(code, code)}")
         self._model = m
 
     def model_info(self) -> ModelInfo:

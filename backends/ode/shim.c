@@ -119,12 +119,36 @@ typedef struct {
     double total_w;
 } gb_episode;
 
+/* The size of the model struct, so that the Python side can check its ctypes mirror. */
+size_t gb_model_size(void) { return sizeof(gb_model); }
+
+/* 0 when every index of the model is in range and the motors are numbered 0..nmotor-1 with
+ * no gap and no repeat; else a code naming the first problem (the adapter's message). */
+int gb_check(const gb_model *m) {
+    if (m->nmotor < 0 || m->nmotor > 64) return 1;
+    if (m->nbody < 1 || m->nbody > 256 || m->njoint < 0 || m->njoint > 256 || m->ngeom < 0) return 2;
+    if (m->base_body < 0 || m->base_body >= m->nbody) return 3;
+    for (int g = 0; g < m->ngeom; g++)
+        if (m->geom_body[g] < 0 || m->geom_body[g] >= m->nbody) return 4;
+    int seen[64] = {0};
+    for (int j = 0; j < m->njoint; j++) {
+        if (m->joint_parent[j] < -1 || m->joint_parent[j] >= m->nbody) return 5;
+        if (m->joint_child[j] < 0 || m->joint_child[j] >= m->nbody) return 5;
+        int k = m->joint_motor[j];
+        if (k < -1 || k >= m->nmotor) return 6;
+        if (k >= 0 && seen[k]++) return 7;
+    }
+    for (int k = 0; k < m->nmotor; k++)
+        if (!seen[k]) return 7;
+    return 0;
+}
+
 gb_episode *gb_begin(const gb_model *m) {
     /* ODE needs per-thread data in every thread that steps a world (the harness may roll
        out two ODE batches at once from two threads); a no-op once allocated. */
     dAllocateODEDataForThread(dAllocateMaskAll);
     if (!gb_initialised && gb_init() < 0) return NULL;
-    if (m->nmotor > 64 || m->nbody > 256 || m->njoint > 256) return NULL;
+    if (gb_check(m) != 0) return NULL;
     gb_episode *e = (gb_episode *)calloc(1, sizeof(gb_episode));
     if (!e) return NULL;
     e->m = m;

@@ -8,6 +8,7 @@ import pytest
 
 import backends
 from backends.base import ActuatorSpec, Simulation, WorldSpec
+from harness.core.config import EvalConfig
 from harness.studies import conformance as C
 from robots.biped import urdf_path
 
@@ -178,3 +179,26 @@ def test_contacts_hold(engine, check):
 
     rows = contacts.checks([engine], (check,))
     assert rows and all(r["passed"] for r in rows), rows
+
+
+def test_ode_shim_checks_its_model():
+    """Indices out of range or a gap in the motor numbering are refused, not stepped."""
+    import ctypes
+
+    from backends.ode import CHECKS, OdeSimulation
+
+    sim = OdeSimulation(EvalConfig().robot_path(), WorldSpec(), ActuatorSpec())
+    m = sim._model
+    assert sim._lib.gb_check(ctypes.byref(m)) == 0
+    motors = np.ctypeslib.as_array(m.joint_motor, shape=(m.njoint,))
+    saved = motors.copy()
+    try:
+        motors[motors == 1] = 64
+        assert CHECKS[sim._lib.gb_check(ctypes.byref(m))] == "a joint's motor index out of range"
+        motors[:] = saved
+        motors[motors == 1] = 0
+        assert CHECKS[sim._lib.gb_check(ctypes.byref(m))] == "motors not numbered 0..n-1 once each"
+    finally:
+        motors[:] = saved
+    assert sim._lib.gb_check(ctypes.byref(m)) == 0
+    sim.close()
