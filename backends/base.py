@@ -177,6 +177,32 @@ class Trajectory:
 
 
 @dataclass
+class Sample:
+    """One sample of some episodes of a batch, what a closed-loop policy reads at a control
+    step: base_pos (n, 3), base_quat (n, 4), com (n, 3), joint_pos (n, J), and the link
+    frames of ``robot.subtree``: link_pos (n, L, 3), link_quat (n, L, 4)."""
+
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    com: np.ndarray
+    joint_pos: np.ndarray
+    link_pos: np.ndarray
+    link_quat: np.ndarray
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """Commands from read-outs, once per control step (closed loop). The engine calls it with
+    the batch indices of the episodes it is stepping (all of them at once, or one at a time),
+    the control step t and their Sample; it returns their (n, J) commands. ``subset(indices)``
+    gives the policy of those episodes alone (a worker process's share of the batch)."""
+
+    def __call__(self, indices: np.ndarray, t: int, sample: Sample) -> np.ndarray: ...
+
+    def subset(self, indices: np.ndarray) -> "Policy": ...
+
+
+@dataclass
 class Observation:
     """One sample of the stepping path (for controllers with sensors)."""
 
@@ -202,6 +228,13 @@ class Simulation(Protocol):
         """Run B episodes from the standing pose: commands (B, T, J) -> Trajectory
         (with link poses when ``record_links``; each episode ended early where
         ``termination`` says, the rest of its samples repeating the last)."""
+        ...
+
+    def closed_loop(self, policy: Policy, batch: int, steps: int,
+                    termination: Termination | None = None) -> Trajectory:
+        """``batch`` episodes of ``steps`` control steps from the standing pose, the command of
+        each control step asked of ``policy`` from that step's Sample; link frames recorded.
+        A policy that replays fixed commands gives exactly ``rollout`` of them (tested)."""
         ...
 
     def bare_rollout(self, commands: np.ndarray) -> None:

@@ -32,6 +32,8 @@ from .base import (
     JointInfo,
     ModelInfo,
     Observation,
+    Policy,
+    Sample,
     Termination,
     Trajectory,
     WorldSpec,
@@ -214,6 +216,48 @@ class MujocoSimulation:
                 active = active[~hit]
             if not len(active):
                 break
+        return self._finish(sensors, state, ended, record_links)
+
+    def closed_loop(self, policy: Policy, batch: int, steps: int,
+                    termination: Termination | None = None) -> Trajectory:
+        """The batch in lockstep: per control step, the policy reads every running episode's
+        sample and ``mujoco.rollout`` advances them all one control step in native code
+        (substeps + 1 physics steps, the last one only to read the sensors after the
+        substeps, as ``rollout`` reads them: its state is discarded)."""
+        B, T, k, J = batch, steps, self.substeps, len(self.joint_names)
+        S = T + 1
+        sensors = np.empty((B, S, self.model.nsensordata))
+        state = np.empty((B, S, self._initial_state.size))
+        sensors[:, 0] = self._sensors0
+        current = np.repeat(self._initial_state[None, :], B, axis=0)
+        active, ended = np.arange(B), np.full(B, T)
+        for t in range(T):
+            cmd = np.asarray(policy(active, t, self._sample(sensors[active, t])), dtype=np.float64)
+            if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
+                raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
+            control = np.repeat(cmd[:, None, :], k + 1, axis=1)
+            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=k + 1)
+            current[active] = state[active, t] = s[:, k - 1]
+            sensors[active, t + 1] = y[:, k]
+            if termination is not None:
+                y1 = sensors[active, t + 1]
+                down = is_down(y1[:, 9], sensors[active, 0, 9], y1[:, 3:7], termination)
+                ended[active[down]] = t + 1
+                active = active[~down]
+            if not len(active):
+                break
+        state[:, T] = state[:, T - 1] if T else self._initial_state
+        return self._finish(sensors, state, ended, True)
+
+    def _sample(self, rows: np.ndarray) -> Sample:
+        J, L = len(self.joint_names), len(self.robot.subtree)
+        frames = rows[:, 10 + 2 * J:].reshape(len(rows), L, 7)
+        return Sample(rows[:, 0:3], rows[:, 3:7], rows[:, 7:10], rows[:, 10:10 + J], frames[..., :3], frames[..., 3:])
+
+    def _finish(self, sensors: np.ndarray, state: np.ndarray, ended: np.ndarray, record_links: bool) -> Trajectory:
+        """Hold after the ends, detect MuJoCo's resets and non-finite samples, split the sensors."""
+        B, S, _ = sensors.shape
+        J = len(self.joint_names)
         hold_after([state, sensors], ended)
         # MuJoCo resets unstable data (to time 0) within a step: sample t's time is then not
         # t dt; its sensors may already be the reset model's. A reset in the very first step

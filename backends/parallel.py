@@ -30,12 +30,25 @@ def _rollout(args):
     return _SIM.rollout(commands, record_links=record_links, termination=termination)
 
 
+def _closed(args):
+    policy, batch, steps, termination = args
+    return _SIM.closed_loop(policy, batch, steps, termination)
+
+
 def _bare(commands):
     _SIM.bare_rollout(commands)
 
 
 def worker_count(threads: int | None) -> int:
     return max(1, threads if threads else (os.cpu_count() or 1))
+
+
+def _concat(parts, record_links: bool) -> Trajectory:
+    cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+    return Trajectory(parts[0].dt, cat("base_pos"), cat("base_quat"), cat("com"), cat("joint_pos"),
+                      cat("diverged"), [r for p in parts for r in p.reasons], parts[0].link_names,
+                      cat("link_pos") if record_links else None, cat("link_quat") if record_links else None,
+                      cat("ended"))
 
 
 class ParallelRollout:
@@ -62,12 +75,16 @@ class ParallelRollout:
         commands = np.asarray(commands, dtype=np.float64)
         if commands.ndim != 3 or commands.shape[0] < 2:
             return self._inner.rollout(commands, record_links=record_links, termination=termination)
-        parts = self._pool_map(_rollout, [(c, record_links, termination) for c in self._chunks(commands)])
-        cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
-        return Trajectory(parts[0].dt, cat("base_pos"), cat("base_quat"), cat("com"), cat("joint_pos"),
-                          cat("diverged"), [r for p in parts for r in p.reasons], parts[0].link_names,
-                          cat("link_pos") if record_links else None, cat("link_quat") if record_links else None,
-                          cat("ended"))
+        return _concat(self._pool_map(_rollout, [(c, record_links, termination) for c in self._chunks(commands)]),
+                       record_links)
+
+    def closed_loop(self, policy, batch: int, steps: int, termination=None) -> Trajectory:
+        """Each worker steps its share of the batch with its share of the policy."""
+        if batch < 2:
+            return self._inner.closed_loop(policy, batch, steps, termination)
+        shares = self._chunks(np.arange(batch))
+        return _concat(self._pool_map(_closed, [(policy.subset(i), len(i), steps, termination) for i in shares]),
+                       True)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         if commands.shape[0] < 2:

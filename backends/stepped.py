@@ -13,8 +13,53 @@ import numpy as np
 
 from pathlib import Path
 
-from .base import ActuatorSpec, Observation, Termination, Trajectory, WorldSpec
+from .base import ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec
 from .common import ABSURD, check_commands, hold_after, is_down, joint_torque, load_robot, velocity_gains
+
+
+def policy_command(policy, n_joints: int):
+    """command(b, t, sample) for ``episodes`` from a Policy, one episode at a time."""
+    def command(b, t, sample):
+        c = np.asarray(policy(np.array([b]), t, sample()), dtype=np.float64)
+        if c.shape != (1, n_joints) or not np.all(np.isfinite(c)):
+            raise ValueError(f"policy gave commands of shape {c.shape} (finite values of shape (1, {n_joints}) needed)")
+        return c[0]
+    return command
+
+
+def episodes(sim, B: int, T: int, record_links: bool, termination, command) -> Trajectory:
+    """The episode loop of engines that step one world at a time: for each episode, ``sim._start()``,
+    then per control step read the sample (``sim._read_all()``: joint angles, base position and
+    quaternion, centre of mass; ``sim._link_frames()`` when links are recorded), stop at a
+    divergence or where ``termination`` says, ask ``command(b, t, sample)`` (``sample()``
+    builds the Sample) and hold it for one control step (``sim._control_step``)."""
+    J, L = len(sim.joint_names), len(sim.robot.subtree)
+    links = np.full((B, T + 1, L, 3), np.nan) if record_links else None
+    quats = np.full((B, T + 1, L, 4), np.nan) if record_links else None
+    pos, quat, com = np.full((B, T + 1, 3), np.nan), np.full((B, T + 1, 4), np.nan), np.full((B, T + 1, 3), np.nan)
+    q = np.full((B, T + 1, J), np.nan)
+    diverged = np.zeros(B, dtype=bool)
+    ended = np.full(B, T)
+    for b in range(B):
+        sim._start()
+        for t in range(T + 1):
+            q[b, t], pos[b, t], quat[b, t], com[b, t] = sim._read_all()
+            if record_links:
+                links[b, t], quats[b, t] = sim._link_frames()
+            if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
+                diverged[b] = True
+                pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
+                break
+            if termination is not None and is_down(com[b, t, 2], com[b, 0, 2], quat[b, t], termination):
+                ended[b] = t
+                break
+            if t == T:
+                break
+            sim._control_step(command(b, t, lambda: Sample(pos[b, t][None], quat[b, t][None], com[b, t][None],
+                                                            q[b, t][None], links[b, t][None], quats[b, t][None])))
+    hold_after([pos, quat, com, q, links, quats], ended)
+    return Trajectory(sim.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
+                      sim.robot.subtree if record_links else (), links, quats, ended)
 
 
 class SteppedRollout:
@@ -41,36 +86,20 @@ class SteppedRollout:
     def rollout(self, commands: np.ndarray, record_links: bool = False,
                 termination: Termination | None = None) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
-        B, T, J = cmd.shape
-        L = len(self.robot.subtree)
-        links = np.full((B, T + 1, L, 3), np.nan) if record_links else None
-        quats = np.full((B, T + 1, L, 4), np.nan) if record_links else None
-        pos = np.full((B, T + 1, 3), np.nan)
-        quat = np.full((B, T + 1, 4), np.nan)
-        com = np.full((B, T + 1, 3), np.nan)
-        q = np.full((B, T + 1, J), np.nan)
-        diverged = np.zeros(B, dtype=bool)
-        ended = np.full(B, T)
-        for b in range(B):
-            self._start_episode()
-            for t in range(T + 1):
-                q[b, t] = self._joint_state()[0]
-                pos[b, t], quat[b, t], com[b, t] = self._read()
-                if record_links:
-                    links[b, t], quats[b, t] = self._link_frames()
-                if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
-                    diverged[b] = True
-                    pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
-                    break
-                if termination is not None and is_down(com[b, t, 2], com[b, 0, 2], quat[b, t], termination):
-                    ended[b] = t
-                    break
-                if t == T:
-                    break
-                self._control_step(cmd[b, t])
-        hold_after([pos, quat, com, q, links, quats], ended)
-        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.robot.subtree if record_links else (), links, quats, ended)
+        B, T, _ = cmd.shape
+        return episodes(self, B, T, record_links, termination, lambda b, t, sample: cmd[b, t])
+
+    def closed_loop(self, policy: Policy, batch: int, steps: int,
+                    termination: Termination | None = None) -> Trajectory:
+        return episodes(self, batch, steps, True, termination, policy_command(policy, len(self.joint_names)))
+
+    def _read_all(self):
+        q = self._joint_state()[0]
+        pos, quat, com = self._read()
+        return q, pos, quat, com
+
+    def _start(self):
+        self._start_episode()
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: the torque law, step, read joints, nothing else (speed baseline)."""

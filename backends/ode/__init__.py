@@ -20,10 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Termination, Trajectory,
+from ..base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Policy,
+                    Termination, Trajectory,
                     WorldSpec)
 from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix, velocity_gains
 from ..parallel import ParallelRollout
+from ..stepped import episodes, policy_command
 
 HERE = Path(__file__).resolve().parent
 INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
@@ -138,6 +140,7 @@ class OdeSimulation:
         if code:
             raise BackendError(f"{urdf}: the ODE shim refuses the model: {CHECKS.get(code, code)}")
         self._model = m
+        self._subtree_bodies = [r.body_names.index(n) for n in self.robot.subtree]
 
     def model_info(self) -> ModelInfo:
         r = self.rigid
@@ -177,12 +180,42 @@ class OdeSimulation:
         diverged = status != 0
         links = lquat = None
         if record_links:  # link frame = body (COM) frame moved back by the inertial offset
-            idx = [self.rigid.body_names.index(n) for n in self.robot.subtree]
+            idx = self._subtree_bodies
             R = quat_to_matrix(bquat[:, :, idx])
             links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
             lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
                           self.robot.subtree if record_links else (), links, lquat, ended.astype(np.int64))
+
+    def closed_loop(self, policy: Policy, batch: int, steps: int,
+                    termination: Termination | None = None) -> Trajectory:
+        """Episode by episode through the shim's stepping calls: one gb_read and one gb_step
+        (a control step of world.substeps physics steps in C) per control step."""
+        try:
+            return episodes(self, batch, steps, True, termination, policy_command(policy, len(self.joint_names)))
+        finally:
+            self._end_episode()
+
+    # the hooks of backends.stepped.episodes
+    def _start(self) -> None:
+        self.reset()
+
+    def _read_all(self):
+        J, nb = len(self.joint_names), len(self.rigid.body_mass)
+        pos, quat, com, q = np.empty(3), np.empty(4), np.empty(3), np.empty(J)
+        self._bpos, self._bquat = np.empty((nb, 3)), np.empty((nb, 4))
+        self._lib.gb_read(self._episode, _ptr(pos), _ptr(quat), _ptr(com), _ptr(q), None, _ptr(self._bpos),
+                          _ptr(self._bquat))
+        return q, pos, quat, com
+
+    def _link_frames(self):
+        idx = self._subtree_bodies
+        R = quat_to_matrix(self._bquat[idx])
+        links = self._bpos[idx] + np.einsum("lij,lj->li", R, self.rigid.link_offset[idx])
+        return links, quat_from_matrices(np.einsum("lij,ljk->lik", R, self.rigid.link_rotation[idx]))
+
+    def _control_step(self, command) -> None:
+        self.step(command)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The shim stepping the same episodes, reading joint angles only (speed baseline)."""

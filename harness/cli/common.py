@@ -102,9 +102,19 @@ def eval_options(f):
     return f
 
 
+def sensors_option(f):
+    return click.option("--sensors", type=click.Choice(["none", "proprio", "proprio+contact"]), default="none",
+                        show_default=True,
+                        help="Closed loop: proprioception into the network (none: open loop, the paper's).")(f)
+
+
 def eval_config(base: EvalConfig, robot, world, actuator, slope) -> EvalConfig:
     w = base.world
     w = dataclasses.replace(w, world=world or w.world, slope_deg=w.slope_deg if slope is None else slope)
     a = base.actuator if actuator is None else dataclasses.replace(base.actuator, model=actuator)
     r = base.robot if robot is None else str(robot)
     return dataclasses.replace(base, robot=r, world=w, actuator=a)
+
+
+def with_sensors(cfg: EvalConfig, sensors: str) -> EvalConfig:
+    return dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, sensors=sensors))

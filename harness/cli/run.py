@@ -16,7 +16,7 @@ from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
-from .common import FINITE_UNIT, check_engine_list, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
+from .common import FINITE_UNIT, check_engine_list, sensors_option, with_sensors, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
 
 
 @main.command()
@@ -31,6 +31,7 @@ from .common import FINITE_UNIT, check_engine_list, db_option, emit, eval_config
               help="Randomised conditions drawn per generation.")
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
+@sensors_option
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=RunConfig.seed, show_default=True)
@@ -45,15 +46,15 @@ from .common import FINITE_UNIT, check_engine_list, db_option, emit, eval_config
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
-def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, generations, population,
-           seed, coef, mutation_probability, db, out, threads, as_json, quiet, report):
+def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, sensors, generations,
+           population, seed, coef, mutation_probability, db, out, threads, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
                   mutation_probability=mutation_probability)
     cfg = RunConfig(backend=",".join(engines), seed=seed, ga=ga, combine=combine,
                     randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
-                    eval=eval_config(EvalConfig(), robot, world, actuator, slope))
+                    eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors))
     read_robot(cfg.eval.robot_path())  # the robot and the engines are checked before the store is created
     for name in engines:
         backends.get(name).version()

@@ -33,6 +33,7 @@ class ControllerConfig:
     velocity: command v_max * (2o - 1), v_max = joint range / reach_time.
     spring: target angle lo + o * (hi - lo) in the band [max(lower, -band), min(upper, band)]
       around the standing posture (all joints 0).
+    sensors: closed loop (proprioception into Eq. 1's input; harness.core.sensors).
     """
 
     warmup: int = 100
@@ -40,8 +41,11 @@ class ControllerConfig:
     physics_per_network_step: int = 1
     reach_time: float = 1.0  # s, velocity model
     spring_band: float = 0.5  # rad, spring model
+    sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
 
     def __post_init__(self):
+        if self.sensors not in ("none", "proprio", "proprio+contact"):
+            raise ConfigError(f"controller.sensors must be none, proprio or proprio+contact, got {self.sensors!r}")
         if not 0 <= self.warmup <= 100000:
             raise ConfigError(f"controller.warmup must be in [0, 100000], got {self.warmup}")
         if not 0 < self.network_dt <= 1:

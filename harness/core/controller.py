@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import ControllerConfig
-from .ctrnn import simulate
+from .ctrnn import euler_step, simulate
 
 
 @dataclass(frozen=True)
@@ -74,3 +74,43 @@ def command_sequences(nets: Networks, cfg: ControllerConfig, motor: MotorMap, ph
     outputs = traj.outputs[idx]  # (T, B, N)
     commands = motor(np.transpose(outputs, (1, 0, 2)))
     return np.ascontiguousarray(commands), outputs
+
+
+class ClosedLoopPolicy:
+    """Networks with sensor inputs as a backends.base.Policy: at each control step the
+    sensors of the step's sample (harness.core.sensors) enter Eq. 1 as I_i = sum_s v_si s_s,
+    the networks take one Euler step (every ``physics_per_network_step`` control steps, as
+    the open loop) and their outputs are the commands. The warm-up runs open loop, as in
+    ``network_outputs``, so that with zero sensor weights the commands are the open loop's
+    exactly. ``outputs`` (T, B, N) holds what each network gave (in this process)."""
+
+    def __init__(self, nets: Networks, sensor_weights: np.ndarray, cfg: ControllerConfig, motor: MotorMap,
+                 sensors, dt: float, steps: int):
+        n = nets.weights.shape[-1]
+        warm = simulate(nets.weights, nets.biases, nets.taus, np.zeros(n), cfg.warmup, dt=cfg.network_dt,
+                        bias_mode=nets.bias_mode, coef=nets.coef)
+        self.w, self.rate, self.v = nets.weights, cfg.network_dt / nets.taus, np.asarray(sensor_weights)
+        self.y, self.theta, self.o = warm.states[-1].copy(), warm.biases[-1].copy(), warm.outputs[-1].copy()
+        self.coef = nets.coef if nets.bias_mode == "adaptive" else None
+        self.cfg, self.motor, self.sensors, self.dt = cfg, motor, sensors, dt
+        self.pitch = np.full(nets.batch, np.nan)
+        self.outputs = np.full((steps, nets.batch, n), np.nan)
+
+    def __call__(self, indices, t, sample):
+        i = np.asarray(indices)
+        s, self.pitch[i] = self.sensors.read(sample, self.pitch[i], self.dt)
+        if t % self.cfg.physics_per_network_step == 0:
+            ext = np.einsum("bs,bsn->bn", s, self.v[i])
+            self.y[i], self.theta[i], self.o[i] = euler_step(self.w[i], self.y[i], self.theta[i], self.o[i],
+                                                             self.rate[i], ext, self.coef)
+        self.outputs[t, i] = self.o[i]
+        return self.motor(self.o[i])
+
+    def subset(self, indices) -> "ClosedLoopPolicy":
+        i = np.asarray(indices)
+        sub = object.__new__(ClosedLoopPolicy)
+        sub.__dict__.update(self.__dict__)
+        for name in ("w", "rate", "v", "y", "theta", "o", "pitch"):
+            setattr(sub, name, getattr(self, name)[i].copy())
+        sub.outputs = self.outputs[:, i].copy()
+        return sub

@@ -124,7 +124,7 @@ class Ensemble:
         self.threads = threads or os.cpu_count() or 1
         self._nominal = {e: Evaluator(e, cfg, threads=self._share()) for e in self.engines}
         first = self._nominal[self.engines[0]]
-        self.robot, self.n_joints = first.robot, first.n_joints
+        self.robot, self.n_joints, self.sensor_names = first.robot, first.n_joints, first.sensor_names
         self._tmp = tempfile.mkdtemp(prefix="gaitbench-variants-") if randomize else None
         self._current, self._key = {}, None
 

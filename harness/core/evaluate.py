@@ -16,9 +16,10 @@ from robots.model import read
 from robots.rigid import ground_links
 
 from .config import EvalConfig
-from .controller import MotorMap, Networks, command_sequences
+from .controller import ClosedLoopPolicy, MotorMap, Networks, command_sequences
 from .fitness import Scores, score
-from .genome import Genome, bias_mode_of, decode
+from .genome import Genome, bias_mode_of, decode, split_sensor_genes
+from .sensors import SensorMap
 from .walker import foot_corners, ground_points
 
 
@@ -67,6 +68,11 @@ class Evaluator:
                                         f"(fitness.foot_links, default: links named '*foot*', else those touching the floor standing); "
                                         f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}")
         self._foot_corners = foot_corners(self.robot, self.feet)
+        self.sensor_map = SensorMap.build(cfg.controller.sensors, self.robot, self.feet, self._foot_corners)
+
+    @property
+    def sensor_names(self) -> tuple:
+        return self.sensor_map.names
 
     @property
     def n_joints(self) -> int:
@@ -75,11 +81,21 @@ class Evaluator:
     def version(self) -> str:
         return self.backend.version()
 
-    def evaluate_networks(self, nets: Networks, record_links: bool = False) -> Evaluation:
+    def evaluate_networks(self, nets: Networks, record_links: bool = False,
+                          sensor_weights: np.ndarray | None = None) -> Evaluation:
         """Episodes end at the fall (the fitness reads nothing after it, so the scores are those
         of the full episodes: tested), unless ``self.early_termination`` is off or
         ``record_links`` asks for the whole episode (drawings). Link frames are always
-        recorded: the walker rule reads the feet."""
+        recorded: the walker rule reads the feet. With sensors (the closed loop),
+        ``sensor_weights`` (B, S, N) and the engine's closed-loop path."""
+        if self.sensor_map.count:
+            T = self.cfg.physics_steps
+            policy = ClosedLoopPolicy(nets, sensor_weights, self.cfg.controller, self.motor, self.sensor_map,
+                                      self.cfg.world.dt, T)
+            fit = self.cfg.fitness
+            stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not record_links else None
+            traj = self.sim.closed_loop(policy, nets.batch, T, termination=stop)
+            return Evaluation(score(traj, fit, self.hip_index, self.ground_points(traj)), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
         scores, traj = self.evaluate_commands(commands, full=record_links)
         return Evaluation(scores, traj, outputs)
@@ -107,13 +123,20 @@ class Evaluator:
         return command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)[0]
 
     def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float) -> Evaluation:
-        return self.evaluate_networks(self.networks(genes, strategy, coef))
+        """(B, G) genes: the network's, then (closed loop) the sensor weights'."""
+        net, v = split_sensor_genes(genes, self.n_joints, strategy, self.sensor_map.count)
+        return self.evaluate_networks(self.networks(net, strategy, coef), sensor_weights=v)
 
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         if genome.weights.shape[0] != self.n_joints:
             raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
                                         f"{self.n_joints} actuated joints")
-        return self.evaluate_networks(Networks.of_genome(genome), record_links=record_links)
+        if tuple(genome.sensors) != self.sensor_names:
+            raise backends.BackendError(
+                f"genome senses {list(genome.sensors) or 'nothing (open loop)'} but the evaluation's sensors "
+                f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}")
+        v = None if genome.sensor_weights is None else genome.sensor_weights[None]
+        return self.evaluate_networks(Networks.of_genome(genome), record_links=record_links, sensor_weights=v)
 
     def close(self) -> None:
         self.sim.close()

@@ -16,10 +16,11 @@ from .genome import center_crossing_genes, n_genes
 
 
 class GA:
-    def __init__(self, cfg: GAConfig, n_neurons: int, rng: np.random.Generator):
+    def __init__(self, cfg: GAConfig, n_neurons: int, rng: np.random.Generator, extra_genes: int = 0):
+        """``extra_genes``: genes after the network's (the closed loop's sensor weights)."""
         self.cfg = cfg
         self.n_neurons = n_neurons
-        self.n_genes = n_genes(n_neurons, cfg.strategy)
+        self.n_genes = n_genes(n_neurons, cfg.strategy) + extra_genes
         self.rng = rng
         self.generation = 0
         self.evaluations = 0

@@ -17,6 +17,7 @@ from .ctrnn import center_crossing_biases
 WEIGHT_RANGE = 16.0
 BIAS_RANGE = 16.0
 TAU_RANGE = (0.5, 5.0)
+SENSOR_RANGE = 4.0  # closed loop: sensor weights in +-4 (harness.core.sensors)
 FORMAT = "gaitbench-genome"
 VERSION = 1
 STRATEGIES = ("random", "center-crossing", "cc-seeded", "adaptive")
@@ -92,6 +93,8 @@ class Genome:
     world: str = "planar"
     evaluation: dict = field(default_factory=dict)  # the EvalConfig it was scored with
     provenance: dict = field(default_factory=dict)  # engine, version, seed, generation, fitness, run_id
+    sensors: tuple = ()  # closed loop: the sensor names (harness.core.sensors), () = open loop
+    sensor_weights: np.ndarray | None = None  # (S, N), v[s, i] from sensor s to neuron i
 
     def to_json(self) -> dict:
         return {
@@ -106,6 +109,9 @@ class Genome:
                 "bias_mode": self.bias_mode,
                 "coef": self.coef,
                 "dt": self.dt,
+                **({"sensors": list(self.sensors), "sensor_weights_convention":
+                    "sensor_weights[s][i] is v_si, from sensor s to neuron i",
+                    "sensor_weights": self.sensor_weights.tolist()} if self.sensors else {}),
             },
             "strategy": self.strategy,
             "robot": self.robot,
@@ -193,6 +199,15 @@ def load(path: Path | str) -> Genome:
         raise GenomeError(f"{nw}.coef: must be in [0, 1], got {coef}")
     if not (0.0 < dt <= 1.0):
         raise GenomeError(f"{nw}.dt: must be in (0, 1], got {dt}")
+    sensors, sensor_weights = (), None
+    if "sensors" in net:
+        names = _field(net, "sensors", nw, list)
+        if not names or not all(isinstance(x, str) for x in names):
+            raise GenomeError(f"{nw}.sensors: expected a non-empty list of sensor names")
+        sensor_weights = _array(net, "sensor_weights", nw, (len(names), n))
+        if np.any(np.abs(sensor_weights) > SENSOR_RANGE + 1e-9):
+            raise GenomeError(f"{nw}.sensor_weights: values must lie in +-{SENSOR_RANGE:g}")
+        sensors = tuple(names)
     strategy = _field(doc, "strategy", where, str)
     if strategy not in STRATEGIES:
         raise GenomeError(f"{where}.strategy: must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
@@ -201,10 +216,25 @@ def load(path: Path | str) -> Genome:
         raise GenomeError(f"{where}.world: must be 3d or planar, got {world!r}")
     return Genome(weights, biases, taus, bias_mode, float(coef), float(dt), strategy,
                   str(_field(doc, "robot", where, str)), world,
-                  dict(_field(doc, "evaluation", where, dict)), dict(doc.get("provenance", {})))
+                  dict(_field(doc, "evaluation", where, dict)), dict(doc.get("provenance", {})), sensors,
+                  sensor_weights)
 
 
-def genome_from_genes(genes, n_neurons: int, strategy: str, coef: float, dt: float, **meta) -> Genome:
-    w, b, t = decode(genes, n_neurons, strategy)
+def split_sensor_genes(genes, n_neurons: int, strategy: str, n_sensors: int):
+    """(network genes, (*batch, S, N) sensor weights): the sensor genes come after the
+    network's, each in [-1, 1] mapped to +-SENSOR_RANGE."""
+    g = np.asarray(genes, dtype=np.float64)
+    k = n_genes(n_neurons, strategy)
+    if g.shape[-1] != k + n_sensors * n_neurons:
+        raise ValueError(f"{n_sensors} sensors and {n_neurons} neurons need {k + n_sensors * n_neurons} genes, "
+                         f"got {g.shape[-1]}")
+    v = SENSOR_RANGE * g[..., k:].reshape(g.shape[:-1] + (n_sensors, n_neurons))
+    return g[..., :k], v
+
+
+def genome_from_genes(genes, n_neurons: int, strategy: str, coef: float, dt: float, sensors: tuple = (),
+                      **meta) -> Genome:
+    net, v = split_sensor_genes(genes, n_neurons, strategy, len(sensors))
+    w, b, t = decode(net, n_neurons, strategy)
     return Genome(w, b, t, bias_mode_of(strategy), float(coef) if strategy == "adaptive" else 0.0, dt,
-                  strategy, **meta)
+                  strategy, sensors=tuple(sensors), sensor_weights=v if sensors else None, **meta)

@@ -87,7 +87,7 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                          conditions=cfg.conditions, seed=cfg.seed, threads=threads)
     try:
         n = cfg.ga.neurons or evaluator.n_joints
-        ga = GA(cfg.ga, n, ga_rng(cfg.seed))
+        ga = GA(cfg.ga, n, ga_rng(cfg.seed), extra_genes=len(evaluator.sensor_names) * n)
         version = evaluator.version()
         if run_id is None:
             run_id = store.create_run(backend=cfg.backend, engine_version=version, seed=cfg.seed,
@@ -143,7 +143,7 @@ def _write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
     scores = again if not cfg.randomize else evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef).row(0)
     genome = genome_from_genes(
         best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
-        robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
+        sensors=evaluator.sensor_names, robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
         provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
                     "generation": best["generation"], "fitness": best["fitness"], "scores": scores,
                     "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,

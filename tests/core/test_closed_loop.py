@@ -1,0 +1,74 @@
+"""The closed loop: sensors read the same on every engine; zero sensor weights are the open loop."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from harness.core.config import EvalConfig, GAConfig, RunConfig
+from harness.core.evaluate import Evaluator
+from harness.core.genome import load
+from harness.run.evolve import evolve, resume
+from harness.run.store import Store
+
+from conftest import require
+
+
+def _closed(sensors="proprio+contact"):
+    cfg = EvalConfig()
+    return dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, sensors=sensors))
+
+
+GENES = np.random.default_rng(5).uniform(-1, 1, (4, 42))
+
+
+@pytest.mark.parametrize("name", ["mujoco", "bullet", "dart", "ode"])
+def test_zero_sensor_weights_give_the_open_loop_scores(name):
+    require(name)
+    with Evaluator(name, EvalConfig()) as open_loop, Evaluator(name, _closed()) as closed:
+        a = open_loop.evaluate_genes(GENES, "adaptive", 0.005)
+        n_sensor_genes = closed.sensor_map.count * 6
+        b = closed.evaluate_genes(np.concatenate([GENES, np.zeros((4, n_sensor_genes))], axis=1), "adaptive", 0.005)
+    np.testing.assert_array_equal(a.scores.fitness, b.scores.fitness)
+    np.testing.assert_array_equal(a.trajectory.joint_pos, b.trajectory.joint_pos)
+
+
+def test_standing_sensors_read_as_documented():
+    with Evaluator("mujoco", _closed()) as ev:
+        names = ev.sensor_names
+        tr = ev.sim.rollout(np.zeros((1, 1, 6)), record_links=True)
+        from backends.base import Sample
+
+        sample = Sample(tr.base_pos[:, 0], tr.base_quat[:, 0], tr.com[:, 0], tr.joint_pos[:, 0], tr.link_pos[:, 0],
+                        tr.link_quat[:, 0])
+        s, pitch = ev.sensor_map.read(sample, None, 0.01)
+    values = dict(zip(names, s[0]))
+    lo, hi = -0.523598775598, 2.356194490192  # the hip's URDF range: q = 0 reads 2 (0 - mid) / range
+    assert values["q:left_hip"] == pytest.approx(-(lo + hi) / (hi - lo), abs=1e-6)
+    assert values["pitch"] == pytest.approx(0, abs=1e-6) and values["pitch_rate"] == 0.0
+    assert values["contact:left_foot"] == values["contact:right_foot"] == 1.0  # standing on both feet
+    assert len(names) == 6 + 2 + 2
+
+
+def test_sensing_changes_the_gait_and_a_genome_keeps_its_sensors(tmp_path):
+    with Store(tmp_path / "db.sqlite") as store:
+        cfg = RunConfig(seed=3, eval=_closed("proprio"), ga=GAConfig(population=10, generations=3))
+        full = evolve(cfg, store, tmp_path / "full", progress=False)
+
+        def stop(generation, _):
+            if generation == 1:
+                raise KeyboardInterrupt
+
+        with Store(tmp_path / "cut.sqlite") as cut:
+            with pytest.raises(KeyboardInterrupt):
+                evolve(cfg, cut, tmp_path / "cut", progress=False, on_generation=stop)
+            resumed = resume(cut, 1, tmp_path / "cut", progress=False)
+    assert resumed.history == full.history
+    g = load(full.champion)
+    assert g.sensors[-2:] == ("pitch", "pitch_rate") and g.sensor_weights.shape == (8, 6)
+    doc = json.loads((tmp_path / "full" / "run-1" / "champion.json").read_text())
+    assert doc["evaluation"]["controller"]["sensors"] == "proprio"
+    with Evaluator("ode", _closed("proprio")) as ev:  # another engine walks it through its own closed loop
+        assert np.isfinite(ev.evaluate_genome(g).scores.fitness[0])
+    with Evaluator("mujoco", EvalConfig()) as ev, pytest.raises(Exception, match="senses"):
+        ev.evaluate_genome(g)
