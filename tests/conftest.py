@@ -26,3 +26,19 @@ def require(name: str):
 def engine(request):
     require(request.param)
     return request.param
+
+
+def interrupted_and_resumed(cfg, db, out, at: int = 1):
+    """Evolve ``cfg`` into store ``db``, interrupted after generation ``at``, then resume it:
+    the resumed run's summary (to compare with an uninterrupted one)."""
+    from harness.run.evolve import evolve, resume
+    from harness.run.store import Store
+
+    def interrupt(generation, _):
+        if generation == at:
+            raise KeyboardInterrupt
+
+    with Store(db) as store:
+        with pytest.raises(KeyboardInterrupt):
+            evolve(cfg, store, out, progress=False, on_generation=interrupt)
+        return resume(store, 1, out, progress=False)

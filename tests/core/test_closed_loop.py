@@ -8,10 +8,10 @@ import pytest
 from harness.core.config import EvalConfig, GAConfig, RunConfig
 from harness.core.evaluate import Evaluator
 from harness.core.genome import load
-from harness.run.evolve import evolve, resume
+from harness.run.evolve import evolve
 from harness.run.store import Store
 
-from conftest import require
+from conftest import interrupted_and_resumed, require
 
 
 def _closed(sensors="proprio+contact"):
@@ -54,15 +54,7 @@ def test_sensing_changes_the_gait_and_a_genome_keeps_its_sensors(tmp_path):
     with Store(tmp_path / "db.sqlite") as store:
         cfg = RunConfig(seed=3, eval=_closed("proprio"), ga=GAConfig(population=10, generations=3))
         full = evolve(cfg, store, tmp_path / "full", progress=False)
-
-        def stop(generation, _):
-            if generation == 1:
-                raise KeyboardInterrupt
-
-        with Store(tmp_path / "cut.sqlite") as cut:
-            with pytest.raises(KeyboardInterrupt):
-                evolve(cfg, cut, tmp_path / "cut", progress=False, on_generation=stop)
-            resumed = resume(cut, 1, tmp_path / "cut", progress=False)
+    resumed = interrupted_and_resumed(cfg, tmp_path / "cut.sqlite", tmp_path / "cut")
     assert resumed.history == full.history
     g = load(full.champion)
     assert g.sensors[-2:] == ("pitch", "pitch_rate") and g.sensor_weights.shape == (8, 6)

@@ -8,10 +8,12 @@ import pytest
 from harness.core.config import ConfigError, EvalConfig, GAConfig, RunConfig
 from harness.core.ensemble import Ensemble, combine, draw_conditions, parse_randomize
 from harness.core.evaluate import Evaluator
-from harness.run.evolve import evolve, resume
+from harness.run.evolve import evolve
 from harness.run.store import Store
 from robots.model import read
 from robots.variants import with_masses
+
+from conftest import interrupted_and_resumed
 
 GENES = np.random.default_rng(3).uniform(-1, 1, (6, 42))
 
@@ -86,14 +88,7 @@ def test_randomised_run_across_engines_resumes_bit_identical(tmp_path):
     assert {(r["backend"], r["condition"]) for r in scores} == {(e, k) for e in ("mujoco", "ode") for k in (0, 1)}
     assert len(scores) == 4 * 12
 
-    def interrupt(generation, _):
-        if generation == 1:
-            raise KeyboardInterrupt
-
-    with Store(tmp_path / "cut.sqlite") as store:
-        with pytest.raises(KeyboardInterrupt):
-            evolve(cfg, store, tmp_path / "cut", progress=False, on_generation=interrupt)
-        resumed = resume(store, 1, tmp_path / "cut", progress=False)
+    resumed = interrupted_and_resumed(cfg, tmp_path / "cut.sqlite", tmp_path / "cut")
     assert resumed.history == full.history
     champion = json.loads((tmp_path / "cut" / "run-1" / "champion.json").read_text())
     assert [e["backend"] for e in champion["provenance"]["scores"]["engines"]] == ["mujoco", "ode"]
