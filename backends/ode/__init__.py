@@ -21,11 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from ..base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Policy,
-                    Termination, Trajectory,
+                    Sample, Termination, Trajectory,
                     WorldSpec)
-from ..common import check_commands, load_robot, quat_from_matrices, quat_to_matrix, velocity_gains
+from ..common import (ABSURD, check_commands, hold_after, is_down, load_robot, quat_from_matrices, quat_to_matrix,
+                      velocity_gains)
 from ..parallel import ParallelRollout
-from ..stepped import episodes, policy_command
+
 
 HERE = Path(__file__).resolve().parent
 INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
@@ -189,33 +190,56 @@ class OdeSimulation:
 
     def closed_loop(self, policy: Policy, batch: int, steps: int,
                     termination: Termination | None = None) -> Trajectory:
-        """Episode by episode through the shim's stepping calls: one gb_read and one gb_step
-        (a control step of world.substeps physics steps in C) per control step."""
+        """The batch in lockstep through the shim's stepping calls: per control step one
+        gb_read and one gb_step per running episode (a control step of world.substeps
+        physics steps in C), and one policy call for all of them."""
+        B, T, J, L = batch, steps, len(self.joint_names), len(self.robot.subtree)
+        nb = len(self.rigid.body_mass)
+        pos, quat, com = np.full((B, T + 1, 3), np.nan), np.full((B, T + 1, 4), np.nan), np.full((B, T + 1, 3), np.nan)
+        q = np.full((B, T + 1, J), np.nan)
+        links, lquat = np.full((B, T + 1, L, 3), np.nan), np.full((B, T + 1, L, 4), np.nan)
+        bpos, bquat = np.empty((B, nb, 3)), np.empty((B, nb, 4))
+        diverged, ended = np.zeros(B, dtype=bool), np.full(B, T)
+        eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
         try:
-            return episodes(self, batch, steps, True, termination, policy_command(policy, len(self.joint_names)))
+            if not all(eps):
+                raise RuntimeError("ODE shim could not start an episode")
+            active = np.arange(B)
+            for t in range(T + 1):
+                row = [np.empty((B, n)) for n in (3, 4, 3, J)]
+                for b in active:
+                    self._lib.gb_read(eps[b], _ptr(row[0][b]), _ptr(row[1][b]), _ptr(row[2][b]), _ptr(row[3][b]),
+                                      None, _ptr(bpos[b]), _ptr(bquat[b]))
+                pos[active, t], quat[active, t], com[active, t], q[active, t] = (r[active] for r in row)
+                idx = self._subtree_bodies
+                R = quat_to_matrix(bquat[active][:, idx])
+                links[active, t] = bpos[active][:, idx] + np.einsum("blij,lj->bli", R, self.rigid.link_offset[idx])
+                lquat[active, t] = quat_from_matrices(np.einsum("blij,ljk->blik", R, self.rigid.link_rotation[idx]))
+                bad = ~(np.all(np.isfinite(pos[active, t]), axis=1) & (np.abs(pos[active, t]).max(axis=1) < ABSURD))
+                for b in active[bad]:
+                    diverged[b] = True
+                    pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
+                active = active[~bad]
+                if termination is not None and len(active):
+                    down = is_down(com[active, t, 2], com[active, 0, 2], quat[active, t], termination)
+                    ended[active[down]] = t
+                    active = active[~down]
+                if t == T or not len(active):
+                    break
+                cmd = np.ascontiguousarray(policy(active, t, Sample(pos[active, t], quat[active, t], com[active, t],
+                                                                    q[active, t], links[active, t],
+                                                                    lquat[active, t])), dtype=np.float64)
+                if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
+                    raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
+                for k, b in enumerate(active):
+                    self._lib.gb_step(eps[b], _ptr(cmd[k]))
         finally:
-            self._end_episode()
-
-    # the hooks of backends.stepped.episodes
-    def _start(self) -> None:
-        self.reset()
-
-    def _read_all(self):
-        J, nb = len(self.joint_names), len(self.rigid.body_mass)
-        pos, quat, com, q = np.empty(3), np.empty(4), np.empty(3), np.empty(J)
-        self._bpos, self._bquat = np.empty((nb, 3)), np.empty((nb, 4))
-        self._lib.gb_read(self._episode, _ptr(pos), _ptr(quat), _ptr(com), _ptr(q), None, _ptr(self._bpos),
-                          _ptr(self._bquat))
-        return q, pos, quat, com
-
-    def _link_frames(self):
-        idx = self._subtree_bodies
-        R = quat_to_matrix(self._bquat[idx])
-        links = self._bpos[idx] + np.einsum("lij,lj->li", R, self.rigid.link_offset[idx])
-        return links, quat_from_matrices(np.einsum("lij,ljk->lik", R, self.rigid.link_rotation[idx]))
-
-    def _control_step(self, command) -> None:
-        self.step(command)
+            for e in eps:
+                if e:
+                    self._lib.gb_end(e)
+        hold_after([pos, quat, com, q, links, lquat], ended)
+        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
+                          self.robot.subtree, links, lquat, ended)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The shim stepping the same episodes, reading joint angles only (speed baseline)."""

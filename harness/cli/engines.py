@@ -12,7 +12,7 @@ from robots import model as robot_model
 from ..run.store import Store
 from ..studies import accuracy, bench, conformance
 from .group import main
-from .common import check_backend, db_option, emit, load_genome
+from .common import check_backend, check_engine_list, db_option, emit, load_genome, sensors_option
 
 
 @main.command("backends")
@@ -63,18 +63,19 @@ def conformance_cmd(backend, robot, db, as_json):
 
 
 @main.command("bench")
-@click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
+@click.option("--backend", default="mujoco", show_default=True, help="An engine, several joined by ',', or all.")
 @click.option("--population", type=click.IntRange(1, 100000), default=100, show_default=True)
 @click.option("--repeats", type=click.IntRange(1, 1000), default=5, show_default=True)
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
               help="Engine worker threads (default: all cores).")
+@sensors_option
 @db_option()
 @click.option("--json", "as_json", is_flag=True)
-def bench_cmd(backend, population, repeats, threads, db, as_json):
+def bench_cmd(backend, population, repeats, threads, sensors, db, as_json):
     """Population evaluation speed as a ratio to the bare engine, measured in the same run."""
-    names = check_backend(backend, allow_all=True)
+    names = check_engine_list(backend)
     with Store(db) as store:
-        rows = bench.run(names, population, repeats, store, threads=threads)
+        rows = bench.run(names, population, repeats, store, threads=threads, sensors=sensors)
     head = (f"population {population} x {rows[0]['steps']} control steps of {rows[0]['substeps']} physics steps, "
             f"median of {repeats}; steps/s are physics steps; 'ratio': full episodes against the bare engine; "
             f"'ended at fall': the default, episodes stopped at the fall (generation 0, random genes)\n"
@@ -82,8 +83,11 @@ def bench_cmd(backend, population, repeats, threads, db, as_json):
             f"{'after fall':>12}{'ended at fall':>15}{'pop/s':>8}")
     lines = [f"{r['backend']:<8}{r['engine_version']:<10}{r['bare_physics_steps_per_s']:>14.0f}"
              f"{r['evaluation_physics_steps_per_s']:>14.0f}{r['ratio']:>7.2f}{100 * r['steps_after_fall']:>11.0f}%"
-             f"{r['termination_speedup']:>14.2f}x{r['populations_per_s']:>8.3f}" for r in rows]
-    emit(rows if backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
+             f"{r['termination_speedup']:>14.2f}x{r['populations_per_s']:>8.3f}"
+             + (f"  closed loop ({sensors}): {r['closed_loop_steps_per_s'] * r['substeps']:.0f} steps/s, "
+                f"{r['closed_loop_ratio']:.2f} of open loop" if r["closed_loop_ratio"] is not None else "")
+             for r in rows]
+    emit(rows if len(names) > 1 or backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
 
 
 @main.command("accuracy")

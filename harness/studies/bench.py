@@ -5,6 +5,7 @@ ratio is what the harness keeps of the engine's own batch speed.
 """
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import time
 
@@ -25,14 +26,16 @@ def _median_rate(fn, steps: int, repeats: int) -> float:
 
 
 def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str = "adaptive",
-          threads: int | None = None, cfg: EvalConfig = EvalConfig()) -> dict:
+          threads: int | None = None, cfg: EvalConfig = EvalConfig(), sensors: str = "none") -> dict:
     """Median steps/s of the bare engine and of the full evaluation, same model and controls.
 
     Bare: MuJoCo's rollout with no read-out processing; Bullet and DART their own Python
     loop of command + step + read joints; ODE its C shim reading joint angles only. The
     evaluation is timed with episodes run to the end (``ratio``, the harness's overhead)
     and ended at the fall (the default; ``termination_speedup``), on a random population
-    (generation 0, where most individuals fall).
+    (generation 0, where most individuals fall). With ``sensors``, the same population
+    through the closed loop (random sensor weights), full episodes: ``closed_loop_ratio``
+    is its speed over the open loop's.
     """
     rng = np.random.default_rng(0)
     coef = GAConfig().coef
@@ -52,6 +55,14 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
         early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
         net = _median_rate(lambda: ev.commands(nets), steps, repeats)
         version = ev.version()
+    closed = None
+    if sensors != "none":
+        ccfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, sensors=sensors))
+        with Evaluator(backend, ccfg, threads=threads, early_termination=False) as cl:
+            extra = rng.uniform(-1, 1, (population, cl.sensor_map.count * cl.n_joints))
+            cgenes = np.concatenate([genes, extra], axis=1)
+            cl.evaluate_genes(cgenes, strategy, coef)  # warm-up
+            closed = _median_rate(lambda: cl.evaluate_genes(cgenes, strategy, coef), steps, repeats)
     k = cfg.world.substeps  # rates below are control steps per second; physics steps are k times as many
     return {"backend": backend, "engine_version": version, "population": population, "steps": T,
             "substeps": k, "bare_physics_steps_per_s": bare * k, "evaluation_physics_steps_per_s": full * k,
@@ -59,12 +70,13 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
             "ratio": full / bare, "network_steps_per_s": net,
             "early_termination_steps_per_s": early, "termination_speedup": early / full,
             "steps_after_fall": float(1.0 - (np.asarray(ended) + 1).sum() / (population * (T + 1))),
-            "populations_per_s": early / steps}
+            "populations_per_s": early / steps, "sensors": sensors,
+            "closed_loop_steps_per_s": closed, "closed_loop_ratio": None if closed is None else closed / full}
 
 
-def run(names, population: int, repeats: int, store, threads: int | None = None) -> list[dict]:
+def run(names, population: int, repeats: int, store, threads: int | None = None, sensors: str = "none") -> list[dict]:
     """``bench`` on each engine, stored."""
-    rows = [bench(name, population, repeats, threads=threads) for name in names]
-    store.save_experiment("bench", {"backends": list(names), "population": population, "repeats": repeats},
-                          {"rows": rows})
+    rows = [bench(name, population, repeats, threads=threads, sensors=sensors) for name in names]
+    store.save_experiment("bench", {"backends": list(names), "population": population, "repeats": repeats,
+                                    "sensors": sensors}, {"rows": rows})
     return rows
