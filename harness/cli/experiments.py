@@ -13,7 +13,8 @@ from ..run.store import Store
 from ..studies import strategies as strategies_study
 from ..studies import transfer, walkers
 from .group import main
-from .common import check_backend, db_option, emit, eval_config, eval_options, out_option
+from .common import (check_backend, db_option, emit, eval_config, eval_options, out_option, sensors_option,
+                     with_sensors)
 
 
 @main.group()
@@ -30,6 +31,7 @@ def experiment():
 @click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True,
               help="One fitness from several engines and conditions.")
 @eval_options
+@sensors_option
 @click.option("--runs", "n_runs", type=click.IntRange(1, 10000), default=10, show_default=True,
               help="Seeds 1..N per cell and strategy.")
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
@@ -37,11 +39,11 @@ def experiment():
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, n_runs, generations, population, db, out,
-                as_json):
+def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, sensors, n_runs, generations, population,
+                db, out, as_json):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
-    ev = eval_config(EvalConfig(), robot, world, actuator, slope)
+    ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors)
     cells = cells or walkers.DEFAULT_CELLS
     for c in cells:
         walkers.parse_cell(c)  # every cell checked before the first run starts
@@ -65,6 +67,7 @@ def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, n_run
 @click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True)
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
+@sensors_option
 @click.option("--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True,
               help="Seeds per source engine.")
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
@@ -72,14 +75,14 @@ def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, n_run
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, n_runs, generations, population, db,
-                 out, as_json):
+def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, sensors, n_runs, generations,
+                 population, db, out, as_json):
     """Evolve on each engine, walk each champion on every engine: the transfer matrix
     (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
     engines = list(backends.known()) if names == "all" else [n.strip() for n in names.split(",")]
     for name in engines:
         check_backend(name)
-    ev = eval_config(EvalConfig(), robot, world, actuator, slope)
+    ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors)
     with Store(db) as store:
         r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json,
                          sources=list(sources) or None, combine=combine)

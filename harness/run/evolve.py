@@ -170,6 +170,7 @@ def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, popu
     for seed in range(1, n_runs + 1):
         cfg = RunConfig(backend=backend, seed=seed, eval=ev, **run_options,
                         ga=GAConfig(strategy=strategy, generations=generations, population=population))
-        previous = store.find_run(to_dict(cfg))  # re-running the command continues where it stopped
+        # re-running the command continues where it stopped
+        previous = store.find_run(to_dict(cfg), resolve=lambda d: to_dict(from_dict(RunConfig, d)))
         summaries.append(evolve(cfg, store, out_dir, progress=progress, run_id=previous and previous["id"]))
     return summaries

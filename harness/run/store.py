@@ -166,11 +166,21 @@ class Store:
         rec["ga_state"] = json.loads(rec["ga_state"]) if rec["ga_state"] else None
         return rec
 
-    def find_run(self, config: dict) -> dict | None:
-        """The newest run with exactly this resolved configuration, as {id, status}."""
-        row = self.conn.execute("SELECT id, status FROM runs WHERE config = ? ORDER BY id DESC LIMIT 1",
-                                (json.dumps(config),)).fetchone()
-        return None if row is None else {"id": row[0], "status": row[1]}
+    def find_run(self, config: dict, resolve=None) -> dict | None:
+        """The newest run with this resolved configuration, as {id, status}. ``resolve`` maps a
+        stored configuration to its resolved form (a store written before a field was added
+        holds configurations without it); a stored one that cannot be resolved is skipped."""
+        want = json.dumps(config, sort_keys=True)
+        for rid, status, stored in self.conn.execute("SELECT id, status, config FROM runs ORDER BY id DESC"):
+            cfg = json.loads(stored)
+            if resolve is not None:
+                try:
+                    cfg = resolve(cfg)
+                except Exception:  # a configuration this version cannot read is not this one
+                    continue
+            if json.dumps(cfg, sort_keys=True) == want:
+                return {"id": rid, "status": status}
+        return None
 
     def experiment(self, kind: str, config: dict) -> dict | None:
         """The stored result of an experiment with exactly this configuration, if any."""

@@ -62,7 +62,8 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                             evaluators[j] = Evaluator(j, ev)
                         rows[j] = evaluators[j].evaluate_genome(g).scores.row(0)
                     walked.append(rows)
-                table.append(_row(cell_name(engines, randomize), own, strategy, runs, walked, judges))
+                table.append({**_row(cell_name(engines, randomize), own, strategy, runs, walked, judges),
+                              "sensors": ev.controller.sensors})
     finally:
         for e in evaluators.values():
             e.close()
