@@ -92,20 +92,23 @@ class Evaluator:
             T = self.cfg.physics_steps
             policy = ClosedLoopPolicy(nets, sensor_weights, self.cfg.controller, self.motor, self.sensor_map,
                                       self.cfg.world.dt, T)
-            fit = self.cfg.fitness
-            stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not record_links else None
-            traj = self.sim.closed_loop(policy, nets.batch, T, termination=stop)
-            return Evaluation(score(traj, fit, self.hip_index, self.ground_points(traj)), traj, policy.outputs)
+            traj = self.sim.closed_loop(policy, nets.batch, T, termination=self._termination(record_links))
+            return Evaluation(self._score(traj), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
         scores, traj = self.evaluate_commands(commands, full=record_links)
         return Evaluation(scores, traj, outputs)
 
     def evaluate_commands(self, commands: np.ndarray, full: bool = False):
         """(B, T, J) joint commands -> (Scores, Trajectory); ``full``: no early termination."""
+        traj = self.sim.rollout(commands, record_links=True, termination=self._termination(full))
+        return self._score(traj), traj
+
+    def _termination(self, full: bool) -> Termination | None:
         fit = self.cfg.fitness
-        stop = Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not full else None
-        traj = self.sim.rollout(commands, record_links=True, termination=stop)
-        return score(traj, fit, self.hip_index, self.ground_points(traj)), traj
+        return Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not full else None
+
+    def _score(self, traj) -> Scores:
+        return score(traj, self.cfg.fitness, self.hip_index, self.ground_points(traj))
 
     def ground_points(self, traj) -> np.ndarray:
         """(B, T+1, F, 3): each foot's lowest collision corner over the episode."""
