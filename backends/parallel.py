@@ -5,17 +5,19 @@ splitting a population over the cores is what "as fast as the engine allows" mea
 them. Episodes are independent (each starts from a freshly built world), so the split
 does not change any result: tests compare it bit for bit with one process.
 The pool starts lazily, on the first batch of two or more episodes, and is owned by the
-simulation (``close`` ends it).
+simulation (``close`` ends it). A worker that dies ends its batch with a BackendError.
 """
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 
-from .base import Trajectory
+from .base import BackendError, Trajectory
 
 _SIM = None  # the worker's own simulation
 
@@ -68,7 +70,8 @@ class ParallelRollout:
 
     def _chunks(self, commands: np.ndarray):
         if self._pool is None:
-            self._pool = mp.get_context("spawn").Pool(self._workers, initializer=_init, initargs=self._spec)
+            self._pool = ProcessPoolExecutor(self._workers, mp_context=mp.get_context("spawn"), initializer=_init,
+                                             initargs=self._spec)
         return [c for c in np.array_split(commands, min(self._workers, len(commands))) if len(c)]
 
     def rollout(self, commands: np.ndarray, record_links: bool = False, termination=None) -> Trajectory:
@@ -92,11 +95,18 @@ class ParallelRollout:
         self._pool_map(_bare, self._chunks(commands))
 
     def _pool_map(self, fn, items):
-        return self._pool.map(fn, items, chunksize=1)
+        """Each item to a worker, results in order. A worker that dies (killed, or the engine
+        aborting) ends the batch with one clear error instead of a wait that never ends."""
+        try:
+            return list(self._pool.map(fn, items))
+        except BrokenProcessPool:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+            raise BackendError(f"a {self._spec[0].__name__} worker process died during a batch (killed, or the "
+                               "engine aborted); finished generations are stored: resume the run") from None
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
         self._inner.close()

@@ -202,3 +202,29 @@ def test_ode_shim_checks_its_model():
         motors[:] = saved
     assert sim._lib.gb_check(ctypes.byref(m)) == 0
     sim.close()
+
+
+@pytest.mark.parametrize("name", ["bullet", "ode"])
+def test_a_killed_worker_is_an_error_not_a_hang(name):
+    """Issue 14: a worker killed mid-batch made the parent wait forever."""
+    import os
+    import signal
+    import threading
+
+    require(name)
+    from backends.base import BackendError
+
+    sim = backends.get(name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=2)
+    try:
+        cmd = np.zeros((4, 400, 6))
+        sim.rollout(cmd[:2, :5])  # the pool is up
+        pids = list(sim._pool._processes)
+        threading.Timer(0.3, lambda: os.kill(pids[0], signal.SIGKILL)).start()
+        with pytest.raises(BackendError, match="worker process died"):
+            sim.rollout(cmd)
+        a = sim.rollout(cmd[:2, :50])  # a fresh pool serves the next batch
+        one = backends.get(name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=1)
+        np.testing.assert_array_equal(a.base_pos, one.rollout(cmd[:2, :50]).base_pos)
+        one.close()
+    finally:
+        sim.close()
