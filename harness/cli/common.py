@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -114,6 +115,16 @@ def eval_config(base: EvalConfig, robot, world, actuator, slope) -> EvalConfig:
     a = base.actuator if actuator is None else dataclasses.replace(base.actuator, model=actuator)
     r = base.robot if robot is None else str(robot)
     return dataclasses.replace(base, robot=r, world=w, actuator=a)
+
+
+def check_writable_dir(path: Path, option: str = "--out") -> None:
+    """The folder exists (or can be made) and takes files: checked before any work starts."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(f"{option} {path}: cannot create it ({exc.strerror or exc})") from None
+    if not os.access(path, os.W_OK):
+        raise StoreError(f"{option} {path}: not writable")
 
 
 def with_sensors(cfg: EvalConfig, sensors: str) -> EvalConfig:

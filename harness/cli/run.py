@@ -16,7 +16,7 @@ from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
-from .common import FINITE_UNIT, check_engine_list, sensors_option, with_sensors, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
+from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_option, with_sensors, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
 
 
 @main.command()
@@ -55,9 +55,10 @@ def evolve(backend, combine, randomize, conditions, strategy, robot, world, actu
     cfg = RunConfig(backend=",".join(engines), seed=seed, ga=ga, combine=combine,
                     randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
                     eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors))
-    read_robot(cfg.eval.robot_path())  # the robot and the engines are checked before the store is created
+    read_robot(cfg.eval.robot_path())  # the robot, the engines and --out are checked before the store is created
     for name in engines:
         backends.get(name).version()
+    check_writable_dir(out)
     with Store(db) as store:
         try:
             summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads)

@@ -81,7 +81,15 @@ class StoreError(Exception):
 class Store:
     def __init__(self, path: Path | str = DEFAULT_DB):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"{self.path}: cannot create its folder ({exc.strerror or exc})") from None
+        if self.path.is_dir():
+            raise StoreError(f"{self.path}: is a directory, expected a store file")
+        writable = os.access(self.path, os.W_OK) if self.path.exists() else os.access(self.path.parent, os.W_OK)
+        if not writable:
+            raise StoreError(f"{self.path}: not writable (a store is written as runs go)")
         try:
             self.conn = sqlite3.connect(self.path, timeout=60.0)
             self.conn.execute("PRAGMA journal_mode=WAL")  # readers never block the writer
