@@ -16,8 +16,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import multiprocessing as mp
+import os
 import shutil
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,15 +94,16 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
     """The trials of one level on one engine: a list of Scores rows."""
     level = p.levels[index]
     rng = _trial_rng(seed, p.name, index)
-    if p.name == "mass":
-        rows = []
+    if p.name == "mass":  # a robot per trial: the trials spread over the cores, one engine load each
         with Evaluator(engine, cfg, threads=1) as probe:
             links = probe.robot.subtree
-        for _ in range(trials):
-            masses = {link: level * float(rng.uniform(0.95, 1.05)) for link in links}
-            with Evaluator(engine, _level_config(p, level, cfg, tmp, masses), threads=1) as ev:
-                rows.append(ev.evaluate_genome(genome).scores.row(0))
-        return rows
+        configs = [_level_config(p, level, cfg, tmp, {link: level * float(rng.uniform(0.95, 1.05)) for link in links})
+                   for _ in range(trials)]
+        workers = min(trials, os.cpu_count() or 1)
+        if workers == 1:
+            return [_one_trial(engine, c, genome) for c in configs]
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            return list(pool.map(_one_trial, [engine] * trials, configs, [genome] * trials))
     with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
         if p.name != "motor_noise":
             return [ev.evaluate_genome(genome).scores.row(0)]
@@ -109,6 +113,11 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
         commands = commands + rng.normal(0.0, 1.0, commands.shape) * level * np.abs(ev.motor.scale)
         scores, _ = ev.evaluate_commands(commands)
         return [scores.row(i) for i in range(trials)]
+
+
+def _one_trial(engine: str, cfg: EvalConfig, genome) -> dict:
+    with Evaluator(engine, cfg, threads=1) as ev:
+        return ev.evaluate_genome(genome).scores.row(0)
 
 
 def crossing(levels, walking, nominal: float, side: str):

@@ -64,3 +64,18 @@ def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch)
         monkeypatch.setattr(robustness, "level_trials", lambda *a, **k: pytest.fail("recomputed"))
         again = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction"], ev, 3, 1, store)
     assert json.loads(json.dumps(again)) == json.loads(json.dumps(r))
+
+
+def test_mass_trials_are_the_same_in_parallel_and_alone(champion, monkeypatch):
+    """Each trial's robot is drawn in the parent from the trial's seed: spreading the trials over
+    processes changes nothing."""
+    import tempfile
+
+    tmp, path = champion
+    g, p = load(path), PERTURBATIONS["mass"]
+    with tempfile.TemporaryDirectory() as d:
+        spread = robustness.level_trials(g, "mujoco", p, 1, EvalConfig(), 3, 7, d)
+        monkeypatch.setattr(robustness.os, "cpu_count", lambda: 1)
+        alone = robustness.level_trials(g, "mujoco", p, 1, EvalConfig(), 3, 7, d)
+    assert [r["fitness"] for r in spread] == [r["fitness"] for r in alone]
+    assert len({r["fitness"] for r in spread}) > 1 or len({r["distance"] for r in spread}) > 1  # trials differ
