@@ -4,8 +4,9 @@ The subclass provides ``_start_episode()``, ``_joint_state()`` (angles and rates
 actuated joints), ``_torque(tau)`` (joint torques for the next physics step), ``_advance()``
 (one physics step), ``_read()`` (base position, base quaternion w-x-y-z, centre of mass)
 and ``_link_frames()`` (origins (L, 3) and quaternions (L, 4) of the link frames of
-``robot.subtree``); its constructor calls ``_load()`` first. The episode loop, the torque law
-at every physics step, termination and divergence checks live here, once.
+``robot.subtree``); its constructor calls ``_load()`` first. The episode loop (``episodes``:
+open loop from a command table, closed loop from a Policy), the torque law at every physics
+step, termination and divergence checks live here, once.
 """
 from __future__ import annotations
 
