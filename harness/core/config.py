@@ -72,8 +72,9 @@ class FitnessConfig:
     * (1 if it stayed up, else fall_factor * the fraction of the episode it was up)
     * max(0, 1 - low_penalty * fraction of the episode with the centre of mass below
     low_height * standing height) (the paper's penalty for a sagging centre of gravity)
-    * min(1, (1 + c) / (1 + alternation_target)), c the sign changes of (left hip -
-    right hip) (a stepping factor against shuffles and scoots; 0 disables it)
+    * min(1, (1 + c) / (1 + alternation_target)) ** alternation_power, c the sign changes of
+    (left hip - right hip) (a stepping factor against shuffles and scoots; target 0 disables
+    it; a power above 1 makes it closer to a gate)
     * the mean over the scored samples of clip(2 - e / end_height_tolerance, 0, 1), e =
     |base height - standing base height| (full credit within the tolerance, none beyond
     twice it; 0 disables it)
@@ -90,6 +91,7 @@ class FitnessConfig:
     low_penalty: float = 1.0
     fall_factor: float = 0.5
     alternation_target: int = 4
+    alternation_power: float = 1.0  # the stepping factor raised to this (> 1: closer to a gate)
     progress: str = "halves"
     end_height_tolerance: float = 0.1
     alive_bonus: float = 0.2
@@ -114,6 +116,8 @@ class FitnessConfig:
             raise ConfigError(f"fitness.end_height_tolerance must be >= 0, got {self.end_height_tolerance}")
         if not 0 <= self.fall_factor <= 1:
             raise ConfigError(f"fitness.fall_factor must be in [0, 1], got {self.fall_factor}")
+        if not (math.isfinite(self.alternation_power) and self.alternation_power >= 1):
+            raise ConfigError(f"fitness.alternation_power must be >= 1, got {self.alternation_power}")
         if not self.slip_limit >= 0:
             raise ConfigError(f"fitness.slip_limit must be >= 0 m/s, got {self.slip_limit}")
         if not (isinstance(self.step_target, int) and self.step_target >= 0):

@@ -119,7 +119,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     height_error = np.abs(pos[:, T, 2] - pos[:, 0, 2])
     survival = np.where(fell, cfg.fall_factor * alive, 1.0)
     upright = np.maximum(0.0, 1.0 - cfg.low_penalty * low_fraction)
-    stepping = np.minimum(1.0, (1.0 + changes) / (1.0 + cfg.alternation_target))
+    stepping = np.minimum(1.0, (1.0 + changes) / (1.0 + cfg.alternation_target)) ** cfg.alternation_power
     # 'halves': the halves of the time up to the end (the fall, or 8 s), so that neither a lunge
     # at the start nor one into a fall at the end earns more than steady progress.
     mid_up = end // 2

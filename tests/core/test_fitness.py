@@ -284,3 +284,16 @@ def test_a_lunge_into_a_fall_earns_nothing_more_than_the_steady_part():
     assert s.fell[0] and s.distance[0] > 1.5
     first_half = 0.1 * (end // 2) * DT
     assert s.fitness[0] == pytest.approx(2 * first_half * 0.5 * end / T + BONUS * end / T, rel=1e-9)
+
+
+def test_alternation_power_sharpens_the_stepping_factor():
+    """A scoot with hips in phase keeps (1/5)^p of its credit; a walker keeps all of it."""
+    tr = traj(0.2 * t)
+    tr.joint_pos[0, :, 0] = tr.joint_pos[0, :, 3] = ALTERNATE
+    for p in (1.0, 2.0):
+        s = score(tr, FitnessConfig(alternation_power=p), (0, 3))
+        assert s.fitness[0] == pytest.approx(1.6 * 0.2 ** p + BONUS)
+    walk = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(alternation_power=3.0), (0, 3))
+    assert walk.fitness[0] == pytest.approx(score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3)).fitness[0])
+    with pytest.raises(Exception, match="alternation_power"):
+        FitnessConfig(alternation_power=0.5)
