@@ -99,3 +99,11 @@ def test_min_combination_changes_the_search():
     with Ensemble(["mujoco", "ode"], EvalConfig(), how="min") as a:
         s = a.evaluate_genes(GENES, "adaptive", 0.005)
     assert np.all(s.fitness <= s.parts[0][2].fitness) and np.all(s.fitness <= s.parts[1][2].fitness)
+
+
+def test_another_fitness_or_rule_version_is_refused():
+    """A genome file or stored run of another fitness or walker-rule version is not comparable."""
+    with pytest.raises(ConfigError, match="fitness_version 2"):
+        EvalConfig(fitness_version=2)
+    with pytest.raises(ConfigError, match="walker_rule 1"):
+        EvalConfig(walker_rule=1)
