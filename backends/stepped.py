@@ -29,9 +29,9 @@ def policy_command(policy, n_joints: int):
 
 
 def episodes(sim, B: int, T: int, record_links: bool, termination, command) -> Trajectory:
-    """The episode loop of engines that step one world at a time: for each episode, ``sim._start()``,
-    then per control step read the sample (``sim._read_all()``: joint angles, base position and
-    quaternion, centre of mass; ``sim._link_frames()`` when links are recorded), stop at a
+    """The episode loop of engines that step one world at a time: for each episode,
+    ``sim._start_episode()``, then per control step read the sample (``sim._joint_state()``,
+    ``sim._read()``; ``sim._link_frames()`` when links are recorded), stop at a
     divergence or where ``termination`` says, ask ``command(b, t, sample)`` (``sample()``
     builds the Sample) and hold it for one control step (``sim._control_step``)."""
     J, L = len(sim.joint_names), len(sim.robot.subtree)
@@ -42,9 +42,10 @@ def episodes(sim, B: int, T: int, record_links: bool, termination, command) -> T
     diverged = np.zeros(B, dtype=bool)
     ended = np.full(B, T)
     for b in range(B):
-        sim._start()
+        sim._start_episode()
         for t in range(T + 1):
-            q[b, t], pos[b, t], quat[b, t], com[b, t] = sim._read_all()
+            q[b, t] = sim._joint_state()[0]
+            pos[b, t], quat[b, t], com[b, t] = sim._read()
             if record_links:
                 links[b, t], quats[b, t] = sim._link_frames()
             if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
@@ -93,14 +94,6 @@ class SteppedRollout:
     def closed_loop(self, policy: Policy, batch: int, steps: int,
                     termination: Termination | None = None) -> Trajectory:
         return episodes(self, batch, steps, True, termination, policy_command(policy, len(self.joint_names)))
-
-    def _read_all(self):
-        q = self._joint_state()[0]
-        pos, quat, com = self._read()
-        return q, pos, quat, com
-
-    def _start(self):
-        self._start_episode()
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: the torque law, step, read joints, nothing else (speed baseline)."""

@@ -111,7 +111,10 @@ class EnsembleScores:
 
 class Ensemble:
     """Evaluators for each engine and each condition of the current generation; the engines
-    run at once in threads (each engine's batch is native code or worker processes)."""
+    run at once in threads (each engine's batch is native code or worker processes). Every
+    evaluator gets all the cores: the OS shares them while several run, and the slowest
+    engine has them all once the others are done (MuJoCo + ODE on 2 cores: 1.6x faster
+    than one core each)."""
 
     def __init__(self, engines, cfg: EvalConfig, *, how: str = "min", randomize: tuple = (), conditions: int = 1,
                  seed: int = 0, threads: int | None = None):
@@ -122,18 +125,11 @@ class Ensemble:
         self.engines, self.cfg, self.how, self.randomize = list(engines), cfg, how, tuple(randomize)
         self.n_conditions, self.seed = (conditions if randomize else 1), seed
         self.threads = threads or os.cpu_count() or 1
-        self._nominal = {e: Evaluator(e, cfg, threads=self._share()) for e in self.engines}
+        self._nominal = {e: Evaluator(e, cfg, threads=self.threads) for e in self.engines}
         first = self._nominal[self.engines[0]]
         self.robot, self.n_joints, self.sensor_names = first.robot, first.n_joints, first.sensor_names
         self._tmp = tempfile.mkdtemp(prefix="gaitbench-variants-") if randomize else None
         self._current, self._key = {}, None
-
-    def _share(self) -> int:
-        """Every evaluator gets all the cores: their batches run in native code or worker
-        processes, so the OS shares the cores while several run and the slowest engine has
-        them all once the others are done (on 2 cores, MuJoCo + ODE: 1.6x faster than one
-        core each, where ODE's share is the bottleneck)."""
-        return self.threads
 
     @property
     def single(self) -> bool:
@@ -163,7 +159,7 @@ class Ensemble:
         if self._key != generation:
             for ev in self._current.values():
                 ev.close()
-            self._current = {(e, k): Evaluator(e, self.condition_config(c), threads=self._share())
+            self._current = {(e, k): Evaluator(e, self.condition_config(c), threads=self.threads)
                              for k, c in enumerate(conds) for e in self.engines}
             self._key = generation
         return [(e, k, ev) for (e, k), ev in self._current.items()], conds

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robots.model import read
 from robots.variants import with_masses
 
 from ..core.config import ConfigError, EvalConfig, to_dict
@@ -95,8 +96,7 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
     level = p.levels[index]
     rng = _trial_rng(seed, p.name, index)
     if p.name == "mass":  # a robot per trial: the trials spread over the cores, one engine load each
-        with Evaluator(engine, cfg, threads=1) as probe:
-            links = probe.robot.subtree
+        links = read(cfg.robot_path()).subtree
         configs = [_level_config(p, level, cfg, tmp, {link: level * float(rng.uniform(0.95, 1.05)) for link in links})
                    for _ in range(trials)]
         workers = min(trials, os.cpu_count() or 1)

@@ -133,6 +133,10 @@ def test_eval_on_every_engine(evolved):
     assert [row["backend"] for row in rows] == ["mujoco", "bullet", "dart", "ode"]
     assert rows[0]["fitness"] == s["best_fitness"]
     assert all({"fitness", "distance", "fell", "engine_version"} <= set(row) for row in rows)
+    for x in rows:  # the walker rule's verdict comes with the terms it failed
+        assert x["walker_rule"] == 2
+        assert x["walker"] is (x["walker_failures"] == [])
+        assert len(x["stance_slip"]) == 2 and len(x["steps"]) == 2 and len(x["hip_range"]) == 2
 
 
 def test_conformance_json_and_exit_status():
@@ -154,18 +158,6 @@ def test_a_bad_robot_leaves_no_store(tmp_path):
     _one_error_line(r, str(fifo), "not a regular file")
     assert not db.exists()
     assert gaitbench("check-urdf", str(fifo)).returncode == 1  # refused at once: a FIFO is never opened
-
-
-def test_eval_on_all_engines_reports_the_failed_terms(evolved):
-    _, s = evolved
-    r = gaitbench("eval", s["champion"], "--backend", "all", "--json")
-    assert r.returncode == 0, r.stderr
-    rows = json.loads(r.stdout)
-    assert [x["backend"] for x in rows] == ["mujoco", "bullet", "dart", "ode"]
-    for x in rows:
-        assert x["walker_rule"] == 2
-        assert x["walker"] is (x["walker_failures"] == [])
-        assert len(x["stance_slip"]) == 2 and len(x["steps"]) == 2 and len(x["hip_range"]) == 2
 
 
 @pytest.mark.parametrize("args,word", [
