@@ -240,8 +240,38 @@ def from_dict(cls, data: dict, section: str = ""):
     for name, value in data.items():
         f = fields[name]
         sub = f.default_factory if f.default_factory is not dataclasses.MISSING else None
+        where = f"{section}.{name}" if section else name
         if sub is not None and dataclasses.is_dataclass(sub):
-            kwargs[name] = from_dict(sub, value, f"{section}.{name}" if section else name)
+            kwargs[name] = from_dict(sub, value, where)
         else:
-            kwargs[name] = value
+            default = f.default if f.default is not dataclasses.MISSING else (sub() if sub else None)
+            kwargs[name] = _typed(value, default, where)
     return cls(**kwargs)
+
+
+def _typed(value, default, where: str):
+    """``value`` as the type of the field's default: a number is never a string or a bool, an
+    integer never 1.5; a tuple of strings comes as a list of strings (JSON). Ranges are the
+    dataclasses' own checks."""
+    def bad(expected: str):
+        return ConfigError(f"{where}: expected {expected}, got {type(value).__name__} {value!r:.60}")
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("true or false")
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad("an integer")
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad("a number")
+        value = float(value)
+        if not math.isfinite(value):
+            raise bad("a finite number")
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            raise bad("a string")
+    elif isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise bad("a list of strings")
+        value = tuple(value)
+    return value

@@ -141,9 +141,12 @@ def _field(doc: dict, key: str, where: str, kind=None):
 def _array(doc: dict, key: str, where: str, shape: tuple) -> np.ndarray:
     raw = _field(doc, key, where)
     try:
-        arr = np.asarray(raw, dtype=np.float64)
+        arr = np.asarray(raw)
     except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.dtype.kind not in "iuf":  # strings, booleans, null, ragged lists: not numbers
         raise GenomeError(f"{where}.{key}: not an array of numbers") from None
+    arr = arr.astype(np.float64)
     if arr.shape != shape:
         raise GenomeError(f"{where}.{key}: expected shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -216,7 +219,7 @@ def load(path: Path | str) -> Genome:
         raise GenomeError(f"{where}.world: must be 3d or planar, got {world!r}")
     return Genome(weights, biases, taus, bias_mode, float(coef), float(dt), strategy,
                   str(_field(doc, "robot", where, str)), world,
-                  dict(_field(doc, "evaluation", where, dict)), dict(doc.get("provenance", {})), sensors,
+                  dict(_field(doc, "evaluation", where, dict)), dict(_field(doc, "provenance", where, dict) if "provenance" in doc else {}), sensors,
                   sensor_weights)
 
 
