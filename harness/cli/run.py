@@ -103,10 +103,13 @@ def summary_text(s) -> str:
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
 @click.option("--quiet", is_flag=True)
-def resume(run_id, db, out, as_json, quiet):
+@click.option("--allow-code-change", is_flag=True,
+              help="Resume although the harness's git commit differs from the run's (engine and robot must match).")
+def resume(run_id, db, out, as_json, quiet, allow_code_change):
     """Continue an interrupted run from its last finished generation."""
-    with Store(db) as store:
-        summary = evolve_mod.resume(store, run_id, out, progress=not quiet and not as_json)
+    with Store(db, create=False) as store:
+        summary = evolve_mod.resume(store, run_id, out, progress=not quiet and not as_json,
+                                    allow_code_change=allow_code_change)
     emit(summary.to_json(), as_json, summary_text(summary))
 
 
@@ -115,9 +118,7 @@ def resume(run_id, db, out, as_json, quiet):
 @click.option("--json", "as_json", is_flag=True)
 def runs(db, as_json):
     """List the runs in the store."""
-    if not Path(db).exists():
-        raise StoreError(f"{db}: no such store")
-    with Store(db) as store:
+    with Store(db, create=False) as store:
         rows = store.runs()
     lines = [f"{r['id']:>4} {r['status']:<9} {r['backend']:<7} {r['strategy']:<16} {r['world']:<7} "
              f"seed {r['seed']:<5} gens {r['generations']:<5} best {r['best'] if r['best'] is None else round(r['best'], 3)}"

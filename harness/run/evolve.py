@@ -5,6 +5,7 @@ its first child. Nothing uses numpy's global generator.
 """
 from __future__ import annotations
 
+import hashlib
 import subprocess
 import sys
 import time
@@ -29,6 +30,19 @@ def git_commit() -> str:
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+def _check_unchanged(store: Store, run_id: int, rec: dict, cfg: RunConfig, allow_code_change: bool) -> None:
+    if rec["status"] == "finished":
+        return  # nothing left to compute: reusing a finished run's stored results mixes nothing
+    stored = store.run_meta(run_id).get("robot_sha256")
+    if stored is not None and stored != robot_digest(cfg):
+        raise StoreError(f"{store.path}: run {run_id}: the robot file {cfg.eval.robot_path()} changed since the run "
+                         "started (its sha256 differs): the run is not resumed")
+    now = git_commit()
+    if not allow_code_change and "unknown" not in (now, rec["git_commit"]) and now != rec["git_commit"]:
+        raise StoreError(f"{store.path}: run {run_id} was started at commit {rec['git_commit'][:10]}, the harness is "
+                         f"at {now[:10]}: resume with --allow-code-change to continue it anyway")
 
 
 def ga_rng(seed: int) -> np.random.Generator:
@@ -76,11 +90,19 @@ class _Progress:
             self.bar.close()
 
 
+def robot_digest(cfg: RunConfig) -> str:
+    """sha256 of the robot's URDF: a resumed run must walk the robot it started with."""
+    return hashlib.sha256(cfg.eval.robot_path().read_bytes()).hexdigest()
+
+
 def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = None, progress: bool = True,
-           threads: int | None = None, on_generation=None) -> RunSummary:
+           threads: int | None = None, on_generation=None, allow_code_change: bool = False) -> RunSummary:
     """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations.
 
-    ``on_generation(generation, scores)`` is called after each stored generation.
+    A resume is refused when the engine's version, the robot file's content or (unless
+    ``allow_code_change``) the harness's git commit differ from the run's: its generations
+    would not be one computation. ``on_generation(generation, scores)`` is called after each
+    stored generation.
     """
     started = time.perf_counter()
     evaluator = Ensemble(cfg.engines, cfg.eval, how=cfg.combine, randomize=parse_randomize(cfg.randomize),
@@ -92,12 +114,14 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
         if run_id is None:
             run_id = store.create_run(backend=cfg.backend, engine_version=version, seed=cfg.seed,
                                       strategy=cfg.ga.strategy, world=cfg.eval.world.world,
-                                      git_commit=git_commit(), config=to_dict(cfg))
+                                      git_commit=git_commit(), config=to_dict(cfg),
+                                      meta={"robot_sha256": robot_digest(cfg)})
         else:
             rec = store.run(run_id)
             if rec["engine_version"] != version:  # a resumed run must not mix two engines' physics
                 raise StoreError(f"{store.path}: run {run_id} was made with {rec['engine_version']}; this machine "
                                  f"has {version}: its results would not be comparable, so it is not resumed")
+            _check_unchanged(store, run_id, rec, cfg, allow_code_change)
             if rec["ga_state"] is not None:
                 ga.restore(rec["ga_state"])
         bar = _Progress(cfg.ga.generations, ga.generation, progress)
@@ -154,10 +178,12 @@ def _write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
     return path, scores
 
 
-def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None) -> RunSummary:
+def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None,
+           allow_code_change: bool = False) -> RunSummary:
     rec = store.run(run_id)
     cfg = from_dict(RunConfig, rec["config"])
-    return evolve(cfg, store, out_dir, run_id=run_id, progress=progress, threads=threads)
+    return evolve(cfg, store, out_dir, run_id=run_id, progress=progress, threads=threads,
+                  allow_code_change=allow_code_change)
 
 
 def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, population: int, ev: EvalConfig,

@@ -37,6 +37,11 @@ CREATE TABLE IF NOT EXISTS runs (
     ga_state TEXT,
     champion TEXT
 );
+CREATE TABLE IF NOT EXISTS run_meta (  -- what a resume checks besides the config (robot file digest)
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    key TEXT NOT NULL, value TEXT NOT NULL,
+    PRIMARY KEY (run_id, key)
+);
 CREATE TABLE IF NOT EXISTS generations (
     run_id INTEGER NOT NULL REFERENCES runs(id),
     generation INTEGER NOT NULL,
@@ -79,8 +84,12 @@ class StoreError(Exception):
 
 
 class Store:
-    def __init__(self, path: Path | str = DEFAULT_DB):
+    def __init__(self, path: Path | str = DEFAULT_DB, create: bool = True):
+        """``create=False``: the store must exist (resume, listing): a missing one is an error,
+        not a new empty file."""
         self.path = Path(path)
+        if not create and not self.path.exists():
+            raise StoreError(f"{self.path}: no such store")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -111,7 +120,8 @@ class Store:
     def __exit__(self, *exc):
         self.close()
 
-    def create_run(self, *, backend, engine_version, seed, strategy, world, git_commit, config: dict) -> int:
+    def create_run(self, *, backend, engine_version, seed, strategy, world, git_commit, config: dict,
+                   meta: dict | None = None) -> int:
         with self.conn:
             cur = self.conn.execute(
                 "INSERT INTO runs (created, status, backend, engine_version, seed, strategy, world, git_commit, config)"
@@ -119,7 +129,12 @@ class Store:
                 (time.strftime("%Y-%m-%dT%H:%M:%S%z"), backend, engine_version, seed, strategy, world, git_commit,
                  json.dumps(config)),
             )
+            self.conn.executemany("INSERT INTO run_meta VALUES (?, ?, ?)",
+                                  [(cur.lastrowid, k, str(v)) for k, v in (meta or {}).items()])
         return int(cur.lastrowid)
+
+    def run_meta(self, run_id: int) -> dict:
+        return dict(self.conn.execute("SELECT key, value FROM run_meta WHERE run_id = ?", (run_id,)).fetchall())
 
     def commit_generation(self, run_id: int, generation: int, genes: np.ndarray, scores, ga_state: dict,
                           seconds: float) -> None:
