@@ -9,8 +9,10 @@ simulation (``close`` ends it). A worker that dies ends its batch with a Backend
 """
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -24,7 +26,21 @@ _SIM = None  # the worker's own simulation
 
 def _init(simulation, urdf, world, actuator):
     global _SIM
+    _die_with_parent()
     _SIM = simulation(urdf, world, actuator)
+
+
+def _die_with_parent() -> None:
+    """A worker ends when its parent does, however the parent ended (SIGKILL included), and
+    leaves Ctrl-C and SIGTERM to the parent, which shuts the pool down (Linux: prctl)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: workers still end when the pool shuts down
+        pass
+    if os.getppid() == 1:  # the parent died before prctl took effect
+        os._exit(1)
 
 
 def _rollout(args):

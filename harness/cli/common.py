@@ -35,7 +35,8 @@ FINITE_UNIT = _FiniteUnit(0.0, 1.0)
 
 
 def fail(message: str) -> None:
-    click.echo(f"gaitbench: error: {message}", err=True)
+    """The one line of every user-facing error (an engine's multi-line message folded), exit 2."""
+    click.echo(f"gaitbench: error: {' '.join(str(message).split())}", err=True)
     sys.exit(2)
 
 

@@ -1,6 +1,8 @@
 """The click group every command registers on, and the one-line error policy."""
 from __future__ import annotations
 
+import signal
+
 import click
 
 from .common import USER_ERRORS, fail
@@ -10,6 +12,9 @@ class _Group(click.Group):
     """Turns the user-fixable errors of any subcommand into one line and exit status 2."""
 
     def invoke(self, ctx):
+        # SIGTERM (a scheduler, timeout, kill) ends a command as Ctrl-C does: the same clean-up
+        # (worker pools shut down, an interrupted run left resumable) and one line, no traceback.
+        signal.signal(signal.SIGTERM, _terminate)
         try:
             return super().invoke(ctx)
         except USER_ERRORS as exc:
@@ -17,6 +22,10 @@ class _Group(click.Group):
         except click.UsageError as exc:  # click's own (bad option values): one line too, not its usage block
             where = f"{exc.ctx.command_path} --help" if exc.ctx is not None else "--help"
             fail(f"{exc.format_message()} (see {where})")
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
