@@ -201,6 +201,8 @@ def _check_geometry(path, link, where, problems):
                 if target is None or not target.is_file():
                     problems.append(f"{w}: mesh filename: {fn!r} not found")
             elif shape.tag == "box":
+                if shape.get("size") is None:
+                    problems.append(f"{w}: box size: missing attribute")
                 size = _vector(shape, "size", f"{w} box", problems)
                 if size is not None and np.any(size <= 0):
                     problems.append(f"{w}: box size: must be positive, got {shape.get('size')!r}")
@@ -215,6 +217,8 @@ def _check_joint(joint, where, problems):
         problems.append(f"{where}: type {jtype!r} is not supported (supported: {', '.join(SUPPORTED_JOINTS)})")
     _vector(joint.find("origin"), "xyz", f"{where}: origin", problems)
     _vector(joint.find("origin"), "rpy", f"{where}: origin", problems)
+    if joint.find("axis") is not None and joint.find("axis").get("xyz") is None:
+        problems.append(f"{where}: axis xyz: missing attribute (an <axis> must give its direction)")
     axis = _vector(joint.find("axis"), "xyz", f"{where}: axis", problems, default=np.array([1.0, 0, 0]))
     if axis is not None and abs(np.linalg.norm(axis) - 1.0) > 1e-3:  # engines disagree on normalising it
         problems.append(f"{where}: axis xyz: must be a unit vector, got norm {np.linalg.norm(axis):.6g}")
@@ -237,9 +241,30 @@ def _check_joint(joint, where, problems):
             problems.append(f"{where}: limit effort: an actuated joint needs effort > 0, got 0")
 
 
+# Child elements the URDF allows once in their parent (engines disagree on a repeat: MuJoCo
+# refuses it, others take the first or the last).
+SINGULAR = {
+    "link": ("inertial",), "inertial": ("origin", "mass", "inertia"), "collision": ("origin", "geometry"),
+    "joint": ("origin", "parent", "child", "axis", "limit", "dynamics", "calibration", "mimic", "safety_controller"),
+}
+
+
+def _repeats(f: str, root) -> list[str]:
+    out = []
+    for owner in list(root.findall("link")) + list(root.findall("joint")):
+        where = f"{f}: {owner.tag} '{owner.get('name')}'"
+        for el in [owner, *owner.findall("inertial"), *owner.findall("collision")]:
+            for tag in SINGULAR[el.tag]:
+                n = len(el.findall(tag))
+                if n > 1:
+                    inside = "" if el is owner else f" {el.tag}"
+                    out.append(f"{where}{inside}: <{tag}> given {n} times; the URDF allows one")
+    return out
+
+
 def _problems(path: Path, root) -> list[str]:
     f = str(path)
-    problems: list[str] = []
+    problems: list[str] = _repeats(f, root)
     links = {}
     for link in root.findall("link"):
         name = link.get("name")
@@ -255,10 +280,15 @@ def _problems(path: Path, root) -> list[str]:
         if not (name == "world" and name not in has_parent and link.find("inertial") is None):
             _check_inertial(link, where, problems)
         _check_geometry(path, link, where, problems)
-    parents, children = {}, {}
+    parents, children, joint_names = {}, {}, set()
     for joint in root.findall("joint"):
         name = joint.get("name")
         where = f"{f}: joint '{name}'"
+        if not name:
+            problems.append(f"{f}: a <joint> has no name")
+        elif name in joint_names:
+            problems.append(f"{where}: defined twice")
+        joint_names.add(name)
         p_el, c_el = joint.find("parent"), joint.find("child")
         parent = p_el.get("link") if p_el is not None else None
         child = c_el.get("link") if c_el is not None else None
