@@ -80,8 +80,12 @@ def test_broken_genome_file(tmp_path):
     _one_error_line(r, str(bad), "network", "weights")
 
 
-def test_resume_unknown_run(tmp_path):
-    r = gaitbench("resume", "42", "--db", str(tmp_path / "db.sqlite"))
+def test_resume_unknown_run(tmp_path, evolved):
+    db = tmp_path / "db.sqlite"
+    r = gaitbench("resume", "42", "--db", str(db))
+    _one_error_line(r, str(db), "no such store")
+    assert not db.exists()  # a resume never creates a store
+    r = gaitbench("resume", "42", "--db", str(evolved[0] / "db.sqlite"))
     _one_error_line(r, "no run with id 42")
 
 

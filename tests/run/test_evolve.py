@@ -102,3 +102,37 @@ def test_champion_paths_are_stored_relative_to_the_store(tmp_path):
     shutil.move(tmp_path / "a", tmp_path / "b")  # store and results moved together
     study = load_study(tmp_path / "b" / "db.sqlite")
     assert study["runs"][0]["champion_scores"]["fitness"] == study["runs"][0]["history"][0]["best"]
+
+
+def test_resume_refuses_a_changed_robot_file_and_another_commit(tmp_path):
+    """Issue 14: resume ignored the URDF's content and the git commit."""
+    import dataclasses
+    import shutil
+
+    from harness.core.config import EvalConfig
+
+    urdf = tmp_path / "biped.urdf"
+    shutil.copy(EvalConfig().robot_path(), urdf)
+    cfg = dataclasses.replace(_cfg(generations=3), eval=EvalConfig(robot=str(urdf)))
+    db = tmp_path / "db.sqlite"
+    with Store(db) as store:
+        with pytest.raises(KeyboardInterrupt):
+            evolve(cfg, store, tmp_path, progress=False, on_generation=_stop_after(0))
+        assert len(store.run_meta(1)["robot_sha256"]) == 64
+        urdf.write_text(urdf.read_text().replace('<mass value="6.0"', '<mass value="6.5"'))
+        with pytest.raises(StoreError, match="robot file .* changed"):
+            resume(store, 1, tmp_path, progress=False)
+        shutil.copy(EvalConfig().robot_path(), urdf)  # the same content again: resumable
+        store.conn.execute("UPDATE runs SET git_commit = 'f00d' || substr(git_commit, 5) WHERE id = 1")
+        store.conn.commit()
+        with pytest.raises(StoreError, match="--allow-code-change"):
+            resume(store, 1, tmp_path, progress=False)
+        s = resume(store, 1, tmp_path, progress=False, allow_code_change=True)
+    assert len(s.history) == 3
+
+
+def _stop_after(at):
+    def stop(generation, _):
+        if generation == at:
+            raise KeyboardInterrupt
+    return stop

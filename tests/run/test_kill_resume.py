@@ -1,0 +1,138 @@
+"""Kill and resume: ``gaitbench evolve`` killed with SIGKILL at seeded random moments (the
+process, or one of its engine worker processes), resumed each time, ends with exactly the
+history, stored individuals and champion of an uninterrupted run; the store passes
+``PRAGMA integrity_check`` after every kill, and no kill leaves a process waiting forever.
+
+CI kills each run a few times; ``GAITBENCH_KILLS=100`` is the long profile.
+"""
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import require
+
+KILLS = int(os.environ.get("GAITBENCH_KILLS", "4"))
+RUN = {"mujoco": ["--population", "60", "--generations", "6"],
+       "bullet": ["--population", "6", "--generations", "5", "--threads", "2"]}
+
+
+def _cli(*args) -> list:
+    return [sys.executable, "-m", "harness.cli", *map(str, args)]
+
+
+def _start(args, db, out):
+    return subprocess.Popen(_cli(*args, "--db", db, "--out", out, "--quiet", "--no-report")
+                            if args[0] == "evolve" else _cli(*args, "--db", db, "--out", out, "--quiet"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _workers(pid: int) -> list:
+    """The engine worker processes of ``pid`` (multiprocessing's spawned children)."""
+    try:
+        kids = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except OSError:
+        return []
+    return [int(k) for k in kids if "spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")]
+
+
+def _contents(db) -> dict:
+    with sqlite3.connect(db) as conn:
+        return {
+            "runs": conn.execute("SELECT status, backend, seed, config FROM runs").fetchall(),
+            "generations": conn.execute("SELECT run_id, generation, best, mean, std, walkers, diverged "
+                                        "FROM generations ORDER BY generation").fetchall(),
+            "individuals": conn.execute("SELECT generation, idx, genes, fitness, distance, fell, diverged, walker, "
+                                        "status FROM individuals ORDER BY generation, idx").fetchall(),
+        }
+
+
+def _champion(out) -> dict:
+    doc = json.loads((Path(out) / "run-1" / "champion.json").read_text())
+    return {"network": doc["network"], "fitness": doc["provenance"]["fitness"]}
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "bullet"])
+def test_killed_at_random_and_resumed_equals_uninterrupted(tmp_path, engine):
+    require(engine)
+    args = ["evolve", "--backend", engine, "--seed", "11", *RUN[engine]]
+    ref_db, ref_out = tmp_path / "ref.sqlite", tmp_path / "ref"
+    t0 = time.perf_counter()
+    ref = _start(args, ref_db, ref_out)
+    assert ref.wait(timeout=600) == 0, ref.stderr.read()
+    duration = time.perf_counter() - t0
+
+    rng = np.random.default_rng(2026)  # the kill moments: seeded, so a failure can be replayed
+    db, out = tmp_path / "cut.sqlite", tmp_path / "cut"
+    kills, worker_kills, rounds = 0, 0, 0
+    while True:
+        rounds += 1
+        assert rounds < KILLS + 20, "the run never finished"
+        has_run = db.exists() and sqlite3.connect(db).execute("SELECT count(*) FROM runs").fetchone()[0] > 0
+        proc = _start(["resume", "1"] if has_run else args, db, out)
+        if kills < KILLS:
+            if engine == "bullet" and kills % 2:  # every other kill: a worker dies mid-generation
+                workers = []
+                for _ in range(600):
+                    workers = _workers(proc.pid)
+                    if workers or proc.poll() is not None:
+                        break
+                    time.sleep(0.05)
+                time.sleep(rng.uniform(0.0, 0.5))
+            else:
+                time.sleep(rng.uniform(0.2, 1.0) * duration)
+                workers = []
+            if workers:
+                os.kill(workers[0], signal.SIGKILL)
+                worker_kills += 1
+                code = proc.wait(timeout=120)  # no hang: the run stops with one line, resumable
+                assert code in (0, 2), proc.stderr.read()
+            else:
+                proc.kill()
+                proc.wait(timeout=60)
+            kills += 1
+            if db.exists():
+                with sqlite3.connect(db) as conn:
+                    assert conn.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+            continue
+        assert proc.wait(timeout=600) == 0, proc.stderr.read()
+        break
+    assert kills == KILLS
+    assert engine != "bullet" or worker_kills >= KILLS // 2
+    cut, full = _contents(db), _contents(ref_db)
+    assert cut["generations"] == full["generations"]
+    assert cut["individuals"] == full["individuals"]
+    assert [r[0] for r in cut["runs"]] == ["finished"]
+    assert _champion(out) == _champion(ref_out)
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
+def test_a_terminated_run_ends_its_workers(tmp_path, how):
+    """SIGTERM ends evolve as Ctrl-C does (one line, exit 2, resumable) instead of four worker
+    tracebacks; after SIGKILL of the parent its workers do not linger (they die with it)."""
+    require("bullet")
+    proc = _start(["evolve", "--backend", "bullet", "--population", "6", "--generations", "50", "--threads", "2"],
+                  tmp_path / "db.sqlite", tmp_path)
+    workers = []
+    for _ in range(600):
+        workers = _workers(proc.pid)
+        if len(workers) == 2:
+            break
+        time.sleep(0.05)
+    assert len(workers) == 2
+    proc.send_signal(getattr(signal, how))
+    code = proc.wait(timeout=60)
+    err = proc.stderr.read()
+    if how == "SIGTERM":
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "interrupted" in err, err
+    deadline = time.time() + 10
+    while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.1)
+    assert not [w for w in workers if Path(f"/proc/{w}").exists()]
