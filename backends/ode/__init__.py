@@ -77,7 +77,8 @@ def _lib():
         lib.gb_begin.argtypes = [ctypes.POINTER(_Model)]
         lib.gb_read.restype = ctypes.c_int
         lib.gb_read.argtypes = [ctypes.c_void_p, D, D, D, D, D, D, D]
-        lib.gb_step.restype = None
+        lib.gb_step.restype = ctypes.c_int
+        lib.gb_last_error.restype = ctypes.c_char_p
         lib.gb_step.argtypes = [ctypes.c_void_p, D]
         lib.gb_end.restype = None
         lib.gb_end.argtypes = [ctypes.c_void_p]
@@ -177,15 +178,16 @@ class OdeSimulation:
                                   _ptr(q), _ptr(status), None if bpos is None else _ptr(bpos),
                                   None if bquat is None else _ptr(bquat), _ptr(ended))
         if rc != 0:
-            raise RuntimeError(f"ODE shim failed with code {rc}")
+            raise BackendError(f"ODE could not start an episode: {self._last_error()}")
         diverged = status != 0
+        reasons = [self._last_error() if s == 2 else "non-finite state" if s else "" for s in status]
         links = lquat = None
         if record_links:  # link frame = body (COM) frame moved back by the inertial offset
             idx = self._subtree_bodies
             R = quat_to_matrix(bquat[:, :, idx])
             links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
             lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
-        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
+        return Trajectory(self.dt, pos, quat, com, q, diverged, reasons,
                           self.robot.subtree if record_links else (), links, lquat, ended.astype(np.int64))
 
     def closed_loop(self, policy: Policy, batch: int, steps: int,
@@ -203,7 +205,7 @@ class OdeSimulation:
         eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
         try:
             if not all(eps):
-                raise RuntimeError("ODE shim could not start an episode")
+                raise BackendError(f"ODE could not start an episode: {self._last_error()}")
             active = np.arange(B)
             for t in range(T + 1):
                 row = [np.empty((B, n)) for n in (3, 4, 3, J)]
@@ -241,6 +243,10 @@ class OdeSimulation:
         return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
                           self.robot.subtree, links, lquat, ended)
 
+    def _last_error(self) -> str:
+        """ODE's message of the last error in this thread (the shim's handler keeps it)."""
+        return self._lib.gb_last_error().decode(errors="replace").strip() or "no message from ODE"
+
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The shim stepping the same episodes, reading joint angles only (speed baseline)."""
         self._model.bare = 1
@@ -260,7 +266,7 @@ class OdeSimulation:
         self._end_episode()
         self._episode = self._lib.gb_begin(ctypes.byref(self._model))
         if not self._episode:
-            raise RuntimeError("ODE shim could not start an episode")
+            raise BackendError(f"ODE could not start an episode: {self._last_error()}")
         self._t = 0
         return self._observe()
 

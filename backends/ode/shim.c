@@ -17,6 +17,9 @@
  * Coulomb friction mu, restitution 0.
  */
 #include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <ode/ode.h>
@@ -66,8 +69,27 @@ typedef struct {
 
 static int gb_initialised = 0;
 
+/* ODE's errors (dError) and failed checks (dDebug) end the process once their handler
+ * returns (exit, abort): a worker that vanishes, an interpreter that dies. The shim's handler
+ * jumps back instead to the call that was stepping (each thread its own jump target), which
+ * ends that episode as failed with ODE's message (gb_last_error); the failed world is not
+ * touched again and not freed (its state is unknown). */
+static __thread jmp_buf *gb_jump = NULL;
+static __thread char gb_message[512];
+
+static void gb_on_error(int num, const char *msg, va_list ap) {
+    int n = snprintf(gb_message, sizeof gb_message, "ODE error %d: ", num);
+    vsnprintf(gb_message + n, sizeof gb_message - (size_t)n, msg, ap);
+    if (gb_jump) longjmp(*gb_jump, 1);
+    fprintf(stderr, "%s\n", gb_message); /* outside a shim call: ODE ends the process */
+}
+
+const char *gb_last_error(void) { return gb_message; }
+
 int gb_init(void) {
     if (!gb_initialised) {
+        dSetErrorHandler(gb_on_error);
+        dSetDebugHandler(gb_on_error);
         if (!dInitODE2(0)) return -1;
         dAllocateODEDataForThread(dAllocateMaskAll);
         gb_initialised = 1;
@@ -117,6 +139,7 @@ typedef struct {
     dJointID joints[256];
     int motor_joint[64];
     double total_w;
+    int failed; /* an ODE error ended it: gb_step does nothing, gb_read reports it non-finite */
 } gb_episode;
 
 /* The size of the model struct, so that the Python side can check its ctypes mirror. */
@@ -143,14 +166,26 @@ int gb_check(const gb_model *m) {
     return 0;
 }
 
+static gb_episode *build(const gb_model *m, gb_episode *e);
+
 gb_episode *gb_begin(const gb_model *m) {
     /* ODE needs per-thread data in every thread that steps a world (the harness may roll
        out two ODE batches at once from two threads); a no-op once allocated. */
     dAllocateODEDataForThread(dAllocateMaskAll);
+    gb_message[0] = 0;
     if (!gb_initialised && gb_init() < 0) return NULL;
     if (gb_check(m) != 0) return NULL;
     gb_episode *e = (gb_episode *)calloc(1, sizeof(gb_episode));
     if (!e) return NULL;
+    jmp_buf here;
+    if (setjmp(here)) { gb_jump = NULL; free(e); return NULL; } /* ODE refused the model: gb_last_error */
+    gb_jump = &here;
+    build(m, e);
+    gb_jump = NULL;
+    return e;
+}
+
+static gb_episode *build(const gb_model *m, gb_episode *e) {
     e->m = m;
     for (int j = 0; j < m->njoint; j++)
         if (m->joint_motor[j] >= 0) e->motor_joint[m->joint_motor[j]] = j;
@@ -238,6 +273,13 @@ gb_episode *gb_begin(const gb_model *m) {
 int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *com, double *joint_pos,
             double *joint_vel, double *body_pos, double *body_quat) {
     const gb_model *m = e->m;
+    if (e->failed) { /* NaN everywhere: the harness reads it as diverged */
+        double *outs[7] = {base_pos, base_quat, com, joint_pos, joint_vel, body_pos, body_quat};
+        int sizes[7] = {3, 4, 3, m->nmotor, m->nmotor, 3 * m->nbody, 4 * m->nbody};
+        for (int o = 0; o < 7; o++)
+            if (outs[o]) for (int k = 0; k < sizes[o]; k++) outs[o][k] = NAN;
+        return 0;
+    }
     const dReal *p = dBodyGetPosition(e->bodies[m->base_body]), *q = dBodyGetQuaternion(e->bodies[m->base_body]);
     int finite = 1;
     for (int k = 0; k < 3; k++) if (!isfinite(p[k]) || fabs(p[k]) > 1e6) finite = 0;
@@ -265,9 +307,14 @@ int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *co
 }
 
 /* Hold one command for one control step: at each of the substeps, the torque law from the
- * current joint state, then one physics step. */
-void gb_step(gb_episode *e, const double *command) {
+ * current joint state, then one physics step. Returns 0, or 1 when ODE raised an error (the
+ * episode has failed: gb_last_error says why). */
+int gb_step(gb_episode *e, const double *command) {
     const gb_model *m = e->m;
+    if (e->failed) return 1;
+    jmp_buf here;
+    if (setjmp(here)) { gb_jump = NULL; e->failed = 1; return 1; }
+    gb_jump = &here;
     for (int s = 0; s < m->substeps; s++) {
         for (int k = 0; k < m->nmotor; k++) {
             int j = e->motor_joint[k];
@@ -283,10 +330,13 @@ void gb_step(gb_episode *e, const double *command) {
         dWorldStep(e->ctx.world, m->dt);
         dJointGroupEmpty(e->ctx.contacts);
     }
+    gb_jump = NULL;
+    return 0;
 }
 
 void gb_end(gb_episode *e) {
     if (!e) return;
+    if (e->failed) { free(e); return; } /* the failed world is left as ODE left it */
     dJointGroupDestroy(e->ctx.contacts);
     dSpaceDestroy(e->ctx.space);
     dWorldDestroy(e->ctx.world);
@@ -317,8 +367,9 @@ static int is_down(const gb_model *m, const double *com, double com_z0, const do
     return com[2] < m->com_fraction * com_z0 || 1.0 - 2.0 * (x * x + y * y) < m->cos_tilt;
 }
 
-/* A batch of whole episodes. Returns 0; status[b] = 0 ok, 1 non-finite or absurd state (the
- * rest of that episode is NaN). ended[b]: the last simulated sample (steps, or the first
+/* A batch of whole episodes. Returns 0 (-1: an episode could not start, gb_last_error);
+ * status[b] = 0 ok, 1 non-finite or absurd state, 2 an ODE error (the rest of that episode
+ * is NaN). ended[b]: the last simulated sample (steps, or the first
  * sample that is down when m->terminate; the samples after it repeat it). body_pos
  * (B x (T+1) x nbody x 3) and body_quat (... x 4) are filled when not NULL. */
 int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
@@ -328,7 +379,7 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
     for (int b = 0; b < batch; b++) {
         gb_episode *e = gb_begin(m);
         if (!e) return -1;
-        int ok = 1;
+        int ok = 1, err = 0;
         ended[b] = steps;
         for (int t = 0; t <= steps; t++) {
             size_t o = (size_t)b * (steps + 1) + t;
@@ -351,9 +402,9 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                 break;
             }
             if (t == steps) break;
-            gb_step(e, commands + ((size_t)b * steps + t) * J);
+            err |= gb_step(e, commands + ((size_t)b * steps + t) * J); /* the next read reports it */
         }
-        status[b] = ok ? 0 : 1;
+        status[b] = err ? 2 : ok ? 0 : 1;
         gb_end(e);
     }
     return 0;

@@ -204,6 +204,27 @@ def test_ode_shim_checks_its_model():
     sim.close()
 
 
+def test_an_ode_error_ends_the_episode_not_the_process():
+    """ODE ends the process after an error or a failed check (exit, abort); the shim's handler
+    turns one into a diverged episode with ODE's message, and the next batch is unaffected.
+    (A zero physics step is refused by WorldSpec; set here behind its back to make ODE fail.)"""
+    require("ode")
+    from backends.ode import OdeSimulation
+
+    sim = OdeSimulation(EvalConfig().robot_path(), WorldSpec(), ActuatorSpec())
+    cmd = np.zeros((2, 20, 6))
+    good = sim.rollout(cmd)
+    sim._model.dt = 0.0
+    bad = sim.rollout(cmd)
+    assert bad.diverged.all() and all("stepsize must be > 0" in r for r in bad.reasons), bad.reasons
+    assert np.isnan(bad.base_pos[:, 1:]).all()
+    sim._model.dt = WorldSpec().physics_dt
+    again = sim.rollout(cmd)
+    assert not again.diverged.any()
+    np.testing.assert_array_equal(again.base_pos, good.base_pos)
+    sim.close()
+
+
 @pytest.mark.parametrize("name", ["bullet", "ode"])
 def test_a_killed_worker_is_an_error_not_a_hang(name):
     """Issue 14: a worker killed mid-batch made the parent wait forever."""
