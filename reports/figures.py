@@ -145,7 +145,8 @@ def walker_table(rows: list, judges: list) -> str:
     cols = ["own"] + list(judges) + ["all four"]
     matrix, labels = {}, []
     for r in rows:
-        label = f"{r['cell']} / {r['strategy']}" + ("" if r.get("sensors", "none") == "none" else f" / {r['sensors']}")
+        label = (f"{r['cell']} / {r['strategy']}" + ("" if r.get("sensors", "none") == "none" else f" / {r['sensors']}")
+                 + "".join(f" / {x}" for x in r.get("settings", ())))
         labels.append(label)
         matrix[label] = {"own": r["own"] / r["runs"], "all four": r["all"] / r["runs"],
                          **{j: r["on"][j] / r["runs"] for j in judges}}

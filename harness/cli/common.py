@@ -14,7 +14,7 @@ from backends.base import BackendError
 from robots.model import UrdfError
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, from_dict
+from ..core.config import ConfigError, EvalConfig, from_dict, override
 from ..core.genome import GenomeError
 from ..run.store import DEFAULT_DB, StoreError
 
@@ -101,6 +101,9 @@ def eval_options(f):
     f = click.option("--actuator", type=click.Choice(["spring", "velocity"]), default=None,
                      help="Joint actuator model (README: Actuators).")(f)
     f = click.option("--slope", type=float, default=None, help="Ground slope in degrees, uphill along +x.")(f)
+    f = click.option("--set", "settings", multiple=True, metavar="SECTION.FIELD=VALUE",
+                     help="Any evaluation setting, repeatable: fitness.alternation_power=3, "
+                          "controller.spring_band=0.8, world.friction=0.8 (README: Configuration).")(f)
     return f
 
 
@@ -110,12 +113,13 @@ def sensors_option(f):
                         help="Closed loop: proprioception into the network (none: open loop, the paper's).")(f)
 
 
-def eval_config(base: EvalConfig, robot, world, actuator, slope) -> EvalConfig:
+def eval_config(base: EvalConfig, robot, world, actuator, slope, settings=()) -> EvalConfig:
+    """``base`` with the evaluation options applied (``settings``: --set, after the others)."""
     w = base.world
     w = dataclasses.replace(w, world=world or w.world, slope_deg=w.slope_deg if slope is None else slope)
     a = base.actuator if actuator is None else dataclasses.replace(base.actuator, model=actuator)
     r = base.robot if robot is None else str(robot)
-    return dataclasses.replace(base, robot=r, world=w, actuator=a)
+    return override(dataclasses.replace(base, robot=r, world=w, actuator=a), settings)
 
 
 def check_writable_dir(path: Path, option: str = "--out") -> None:

@@ -39,11 +39,11 @@ def experiment():
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, sensors, n_runs, generations, population,
+def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, settings, sensors, n_runs, generations, population,
                 db, out, as_json):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
-    ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors)
+    ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
     cells = cells or walkers.DEFAULT_CELLS
     for c in cells:
         walkers.parse_cell(c)  # every cell checked before the first run starts
@@ -75,14 +75,14 @@ def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, senso
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, sensors, n_runs, generations,
+def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, settings, sensors, n_runs, generations,
                  population, db, out, as_json):
     """Evolve on each engine, walk each champion on every engine: the transfer matrix
     (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
     engines = list(backends.known()) if names == "all" else [n.strip() for n in names.split(",")]
     for name in engines:
         check_backend(name)
-    ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors)
+    ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
     with Store(db) as store:
         r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json,
                          sources=list(sources) or None, combine=combine)
@@ -106,12 +106,12 @@ def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slop
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def strategies_cmd(backend, names, robot, world, actuator, slope, n_runs, generations, population, threshold, db,
+def strategies_cmd(backend, names, robot, world, actuator, slope, settings, n_runs, generations, population, threshold, db,
                    out, as_json):
     """Seeded runs per strategy (paper, figure 2): best and mean fitness per generation with
     95 % bands, a summary table and Mann-Whitney U tests. Rerunning continues where it stopped."""
     check_backend(backend)
-    ev = eval_config(EvalConfig(), robot, world, actuator, slope)
+    ev = eval_config(EvalConfig(), robot, world, actuator, slope, settings)
     names = names or ("random", "cc-seeded", "adaptive")
     with Store(db) as store:
         r = strategies_study.run(backend, names, n_runs, generations, population, ev, store, out, threshold,

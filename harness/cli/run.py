@@ -46,7 +46,8 @@ from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
-def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, sensors, generations,
+def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
+           generations,
            population, seed, coef, mutation_probability, db, out, threads, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
@@ -54,7 +55,7 @@ def evolve(backend, combine, randomize, conditions, strategy, robot, world, actu
                   mutation_probability=mutation_probability)
     cfg = RunConfig(backend=",".join(engines), seed=seed, ga=ga, combine=combine,
                     randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
-                    eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope), sensors))
+                    eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors))
     read_robot(cfg.eval.robot_path())  # the robot, the engines and --out are checked before the store is created
     for name in engines:
         backends.get(name).version()
@@ -131,13 +132,13 @@ def runs(db, as_json):
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, several joined by ',', or all.")
 @eval_options
 @click.option("--json", "as_json", is_flag=True, help="One object; a list of them with --backend all.")
-def eval_cmd(genome_file, backend, robot, world, actuator, slope, as_json):
+def eval_cmd(genome_file, backend, robot, world, actuator, slope, settings, as_json):
     """Walk a saved genome with the evaluation settings stored in it (options override them)."""
     engines = check_engine_list(backend)
     g, base = load_genome(genome_file)
     if world is None and not g.evaluation:
         world = g.world
-    cfg = eval_config(base, robot, world, actuator, slope)
+    cfg = eval_config(base, robot, world, actuator, slope, settings)
     results = []
     for name in engines:
         with Evaluator(name, cfg) as ev:

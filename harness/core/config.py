@@ -6,6 +6,7 @@ resolved configuration stored with every run and every genome file.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -275,3 +276,51 @@ def _typed(value, default, where: str):
             raise bad("a list of strings")
         value = tuple(value)
     return value
+
+
+def override(cfg, settings, option: str = "--set"):
+    """``cfg`` (a config dataclass) with 'section.field=VALUE' settings applied, e.g.
+    'fitness.alternation_power=3' or 'controller.spring_band=0.8'. VALUE is JSON (3, 0.8,
+    true, ["a", "b"]), else taken as a string; every value is type- and range-checked as a
+    stored configuration is."""
+    d = to_dict(cfg)
+    for item in settings:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"{option} {item!r}: expected SECTION.FIELD=VALUE, e.g. fitness.alternation_power=3")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        node, parts = d, key.strip().split(".")
+        for i, part in enumerate(parts):
+            here = node.get(part) if isinstance(node, dict) else None
+            last = i == len(parts) - 1
+            if part not in node or (last and isinstance(here, dict)) or (not last and not isinstance(here, dict)):
+                choices = sorted(k if not isinstance(v, dict) else k + "." for k, v in node.items())
+                raise ConfigError(f"{option} {key}: no such setting; {'.'.join(parts[:i]) or 'top level'} has "
+                                  f"{', '.join(choices)}")
+            if last:
+                node[part] = value
+            else:
+                node = here
+    try:
+        return from_dict(type(cfg), d)
+    except ValueError as exc:  # ConfigError, or a backend spec's BackendError
+        raise ConfigError(f"{option}: {exc}") from None
+
+
+def differences(cfg, base) -> list[str]:
+    """'section.field=VALUE' for every field where ``cfg`` differs from ``base`` (the same
+    dataclass): how a table labels a configuration that is not the default."""
+    out = []
+
+    def walk(a, b, prefix):
+        for k in a:
+            if isinstance(a[k], dict) and isinstance(b.get(k), dict):
+                walk(a[k], b[k], f"{prefix}{k}.")
+            elif a[k] != b.get(k):
+                out.append(f"{prefix}{k}={json.dumps(a[k])}")
+
+    walk(to_dict(cfg), to_dict(base), "")
+    return out

@@ -14,7 +14,7 @@ import numpy as np
 import backends
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, to_dict
+from ..core.config import ConfigError, EvalConfig, differences, to_dict
 from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.walker import TERMS
@@ -63,7 +63,8 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                         rows[j] = evaluators[j].evaluate_genome(g).scores.row(0)
                     walked.append(rows)
                 table.append({**_row(cell_name(engines, randomize), own, strategy, runs, walked, judges),
-                              "sensors": ev.controller.sensors})
+                              "sensors": ev.controller.sensors, "settings": [d for d in differences(ev, EvalConfig())
+                                                                    if not d.startswith("controller.sensors=")]})
     finally:
         for e in evaluators.values():
             e.close()

@@ -207,3 +207,21 @@ def test_genome_path_a_directory_or_nested_too_deeply(tmp_path):
     for path, word in ((tmp_path, "not a genome file"), (deep, "nested too deeply")):
         r = gaitbench("eval", str(path))
         assert r.returncode == 2 and word in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_set_changes_any_evaluation_setting_and_is_checked(tmp_path):
+    db = tmp_path / "db.sqlite"
+    r = gaitbench("evolve", "--set", "fitness.alternation_power=3", "--set", "controller.spring_band=0.8",
+                  "--generations", "1", "--population", "4", "--db", str(db), "--out", str(tmp_path), "--json",
+                  "--no-report")
+    assert r.returncode == 0, r.stderr
+    with sqlite3.connect(db) as conn:
+        cfg = json.loads(conn.execute("SELECT config FROM runs").fetchone()[0])["eval"]
+    assert (cfg["fitness"]["alternation_power"], cfg["controller"]["spring_band"]) == (3.0, 0.8)
+    for setting, words in [("fitness.nope=1", ("--set fitness.nope", "alternation_power")),
+                           ("controller.warmup=1.5", ("controller.warmup", "integer")),
+                           ("fitness.alternation_power=0.5", ("alternation_power", ">= 1")),
+                           ("spring_band", ("SECTION.FIELD=VALUE",))]:
+        r = gaitbench("evolve", "--set", setting, "--db", str(tmp_path / "bad.sqlite"))
+        _one_error_line(r, *words)
+        assert not (tmp_path / "bad.sqlite").exists()

@@ -192,6 +192,9 @@ NUMBERS = st.one_of(st.sampled_from(["abc", "", "nan", "inf", "-inf", "1.5", "1e
     "--randomize": st.sampled_from(["friction=0.6:1.2", "friction=2:1", "mass=0:1", "gravity=1:2", "friction",
                                     "slope=-50:50", "friction=nan:1", ""]),
     "--strategy": st.sampled_from(["adaptive", "cc-seeded", "nope"]),
+    "--set": st.sampled_from(["fitness.alternation_power=3", "fitness.nope=1", "controller.warmup=1.5", "x",
+                              "world.dt=0", "fitness=1", "controller.sensors=\"nope\"", "fitness.hip_joints=[1]",
+                              "fitness.foot_links=[\"pelvis\"]", "controller.spring_band=-1"]),
 }))
 def test_evolve_options_fail_cleanly_and_write_nothing(options):
     """Valid values are kept small so that a run that starts finishes in seconds."""
