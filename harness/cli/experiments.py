@@ -28,6 +28,8 @@ def experiment():
                    + "; ".join(walkers.DEFAULT_CELLS) + ".")
 @click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True,
               help="Repeatable; default: cc-seeded and adaptive.")
+@click.option("--symmetry", type=click.Choice(["none", "bilateral"]), default="none", show_default=True,
+              help="bilateral: mirrored joints share genes (a left-right symmetric network).")
 @click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True,
               help="One fitness from several engines and conditions.")
 @eval_options
@@ -39,7 +41,7 @@ def experiment():
 @db_option(None)
 @out_option()
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, settings, sensors, n_runs, generations, population,
+def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, slope, settings, sensors, n_runs, generations, population,
                 db, out, as_json):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
@@ -49,7 +51,7 @@ def walkers_cmd(cells, strategies, combine, robot, world, actuator, slope, setti
         walkers.parse_cell(c)  # every cell checked before the first run starts
     with Store(db) as store:
         table = walkers.run(cells, strategies or ("cc-seeded", "adaptive"), n_runs, generations, population, ev,
-                            store, out, combine, progress=not as_json)
+                            store, out, combine, progress=not as_json, symmetry=symmetry)
     pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
     judges = list(table[0]["on"]) if table else []
     head = f"{'evolved on':<44}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges) + f"{'all four':>16}"

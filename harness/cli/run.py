@@ -36,6 +36,8 @@ from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=RunConfig.seed, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
+@click.option("--symmetry", type=click.Choice(["none", "bilateral"]), default="none", show_default=True,
+              help="bilateral: mirrored joints share genes (a left-right symmetric network; README: Genome).")
 @click.option("--mutation-probability", type=FINITE_UNIT, default=GAConfig.mutation_probability,
               show_default=True)
 @db_option(None)
@@ -48,11 +50,11 @@ from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
 def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
            generations,
-           population, seed, coef, mutation_probability, db, out, threads, as_json, quiet, report):
+           population, seed, coef, symmetry, mutation_probability, db, out, threads, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
-                  mutation_probability=mutation_probability)
+                  mutation_probability=mutation_probability, symmetry=symmetry)
     cfg = RunConfig(backend=",".join(engines), seed=seed, ga=ga, combine=combine,
                     randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
                     eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors))

@@ -35,6 +35,9 @@ class ControllerConfig:
     spring: target angle lo + o * (hi - lo) in the band [max(lower, -band), min(upper, band)]
       around the standing posture (all joints 0).
     sensors: closed loop (proprioception into Eq. 1's input; harness.core.sensors).
+    initial_state: y at the start of the warm-up, one value per neuron (() = all 0, the
+      paper's). A left-right symmetric network (ga.symmetry) started symmetric stays
+      symmetric, legs in phase: e.g. (1, 1, 1, -1, -1, -1) starts the legs apart.
     """
 
     warmup: int = 100
@@ -43,8 +46,12 @@ class ControllerConfig:
     reach_time: float = 1.0  # s, velocity model
     spring_band: float = 0.5  # rad, spring model
     sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
+    initial_state: tuple = ()
 
     def __post_init__(self):
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 100
+                   for v in self.initial_state):
+            raise ConfigError(f"controller.initial_state must be finite numbers in +-100, got {self.initial_state!r}")
         if self.sensors not in ("none", "proprio", "proprio+contact"):
             raise ConfigError(f"controller.sensors must be none, proprio or proprio+contact, got {self.sensors!r}")
         if not 0 <= self.warmup <= 100000:
@@ -125,6 +132,9 @@ class FitnessConfig:
             raise ConfigError(f"fitness.step_target must be an integer >= 0, got {self.step_target!r}")
         if not self.hip_range_target >= 0:
             raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
+        for key in ("hip_joints", "foot_links"):
+            if not all(isinstance(v, str) for v in getattr(self, key)):
+                raise ConfigError(f"fitness.{key} must be a list of names, got {getattr(self, key)!r}")
         if not self.low_penalty >= 0:
             raise ConfigError(f"fitness.low_penalty must be >= 0, got {self.low_penalty}")
         object.__setattr__(self, "hip_joints", tuple(self.hip_joints))
@@ -181,6 +191,7 @@ class GAConfig:
     elites: int = 1
     coef: float = 0.005  # Eq. 3, adaptive strategy only
     neurons: int = 0  # 0 = one per actuated joint
+    symmetry: str = "none"  # 'bilateral': mirrored joints share genes (genome.gene_index)
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -197,6 +208,8 @@ class GAConfig:
             raise ConfigError(f"ga.mutation_probability must be in [0, 1], got {self.mutation_probability}")
         if not 0 <= self.elites < self.population:
             raise ConfigError(f"ga.elites must be in [0, population), got {self.elites}")
+        if self.symmetry not in ("none", "bilateral"):
+            raise ConfigError(f"ga.symmetry must be none or bilateral, got {self.symmetry!r}")
         if not 0 <= self.coef <= 1:
             raise ConfigError(f"ga.coef must be in [0, 1], got {self.coef}")
 
@@ -271,9 +284,11 @@ def _typed(value, default, where: str):
     elif isinstance(default, str):
         if not isinstance(value, str):
             raise bad("a string")
-    elif isinstance(default, tuple):
-        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
-            raise bad("a list of strings")
+    elif isinstance(default, tuple):  # names, or numbers (the dataclass checks which)
+        if not isinstance(value, (list, tuple)) or not (
+                all(isinstance(v, str) for v in value)
+                or all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise bad("a list of names or a list of numbers")
         value = tuple(value)
     return value
 

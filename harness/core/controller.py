@@ -58,9 +58,17 @@ class Networks:
 def network_outputs(nets: Networks, cfg: ControllerConfig, physics_steps: int):
     """Run warm-up plus the episode for every network: CTRNNTrajectory (S+1, B, N)."""
     net_steps = cfg.warmup + -(-physics_steps // cfg.physics_per_network_step)
-    n = nets.weights.shape[-1]
-    return simulate(nets.weights, nets.biases, nets.taus, np.zeros(n), net_steps, dt=cfg.network_dt,
-                    bias_mode=nets.bias_mode, coef=nets.coef)
+    return simulate(nets.weights, nets.biases, nets.taus, initial_state(cfg, nets.weights.shape[-1]), net_steps,
+                    dt=cfg.network_dt, bias_mode=nets.bias_mode, coef=nets.coef)
+
+
+def initial_state(cfg: ControllerConfig, n: int) -> np.ndarray:
+    """y at the start of the warm-up: ControllerConfig.initial_state, or zeros."""
+    if not cfg.initial_state:
+        return np.zeros(n)
+    if len(cfg.initial_state) != n:
+        raise ValueError(f"controller.initial_state has {len(cfg.initial_state)} values for {n} neurons")
+    return np.asarray(cfg.initial_state, dtype=np.float64)
 
 
 def command_sequences(nets: Networks, cfg: ControllerConfig, motor: MotorMap, physics_steps: int):
@@ -87,7 +95,7 @@ class ClosedLoopPolicy:
     def __init__(self, nets: Networks, sensor_weights: np.ndarray, cfg: ControllerConfig, motor: MotorMap,
                  sensors, dt: float, steps: int):
         n = nets.weights.shape[-1]
-        warm = simulate(nets.weights, nets.biases, nets.taus, np.zeros(n), cfg.warmup, dt=cfg.network_dt,
+        warm = simulate(nets.weights, nets.biases, nets.taus, initial_state(cfg, n), cfg.warmup, dt=cfg.network_dt,
                         bias_mode=nets.bias_mode, coef=nets.coef)
         self.w, self.rate, self.v = nets.weights, cfg.network_dt / nets.taus, np.asarray(sensor_weights)
         self.y, self.theta, self.o = warm.states[-1].copy(), warm.biases[-1].copy(), warm.outputs[-1].copy()

@@ -15,7 +15,7 @@ from backends.base import Termination
 from robots.model import read
 from robots.rigid import ground_links
 
-from .config import EvalConfig
+from .config import ConfigError, EvalConfig
 from .controller import ClosedLoopPolicy, MotorMap, Networks, command_sequences
 from .fitness import Scores, score
 from .genome import Genome, bias_mode_of, decode, split_sensor_genes
@@ -67,6 +67,9 @@ class Evaluator:
             raise backends.BackendError(f"{self.urdf}: the walker rule needs foot links with collision boxes "
                                         f"(fitness.foot_links, default: links named '*foot*', else those touching the floor standing); "
                                         f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}")
+        if cfg.controller.initial_state and len(cfg.controller.initial_state) != len(names):
+            raise ConfigError(f"controller.initial_state has {len(cfg.controller.initial_state)} values; "
+                              f"{self.urdf} has {len(names)} actuated joints (one neuron each)")
         self._foot_corners = foot_corners(self.robot, self.feet)
         self.sensor_map = SensorMap.build(cfg.controller.sensors, self.robot, self.feet, self._foot_corners)
 

@@ -12,15 +12,20 @@ from __future__ import annotations
 import numpy as np
 
 from .config import GAConfig
-from .genome import center_crossing_genes, n_genes
+from .genome import center_crossing_genes, compact_positions, n_genes
 
 
 class GA:
-    def __init__(self, cfg: GAConfig, n_neurons: int, rng: np.random.Generator, extra_genes: int = 0):
-        """``extra_genes``: genes after the network's (the closed loop's sensor weights)."""
+    def __init__(self, cfg: GAConfig, n_neurons: int, rng: np.random.Generator, extra_genes: int = 0,
+                 index: np.ndarray | None = None):
+        """``extra_genes``: genes after the network's (the closed loop's sensor weights).
+        ``index``: a genotype map (genome.gene_index) when the GA searches fewer genes than
+        the network has (bilateral symmetry); ask and tell then speak the compact genes."""
         self.cfg = cfg
         self.n_neurons = n_neurons
-        self.n_genes = n_genes(n_neurons, cfg.strategy) + extra_genes
+        self.full_genes = n_genes(n_neurons, cfg.strategy) + extra_genes
+        self._index, self._keep = index, (None if index is None else compact_positions(index))
+        self.n_genes = self.full_genes if index is None else len(self._keep)
         self.rng = rng
         self.generation = 0
         self.evaluations = 0
@@ -30,8 +35,10 @@ class GA:
 
     def _initial_population(self) -> np.ndarray:
         pop = self.rng.uniform(-1.0, 1.0, size=(self.cfg.population, self.n_genes))
-        if self.cfg.strategy == "cc-seeded":
-            pop = center_crossing_genes(pop, self.n_neurons)
+        if self.cfg.strategy == "cc-seeded":  # Eq. 2 on the network's genes (symmetric weights: symmetric biases)
+            full = pop if self._index is None else pop[:, self._index]
+            pop = center_crossing_genes(full, self.n_neurons)
+            pop = pop if self._keep is None else pop[:, self._keep]
         return pop
 
     def ask(self) -> np.ndarray:
@@ -86,3 +93,4 @@ class GA:
         self.best_genes = None if state["best_genes"] is None else np.asarray(state["best_genes"])
         self.best_fitness = -np.inf if state["best_fitness"] is None else float(state["best_fitness"])
         self.rng.bit_generator.state = state["rng"]
+

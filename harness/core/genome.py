@@ -241,3 +241,53 @@ def genome_from_genes(genes, n_neurons: int, strategy: str, coef: float, dt: flo
     w, b, t = decode(net, n_neurons, strategy)
     return Genome(w, b, t, bias_mode_of(strategy), float(coef) if strategy == "adaptive" else 0.0, dt,
                   strategy, sensors=tuple(sensors), sensor_weights=v if sensors else None, **meta)
+
+
+SYMMETRIES = ("none", "bilateral")
+
+
+def mirror_of(names) -> list[int]:
+    """The left-right mirror of each joint, by name ('left'/'right' or 'l_'/'r_' swapped): a
+    permutation m with m[m[i]] == i; a joint with neither in its name is its own mirror."""
+    import re
+
+    names = list(names)
+    swap = {"left": "right", "right": "left", "Left": "Right", "Right": "Left", "l_": "r_", "r_": "l_",
+            "L_": "R_", "R_": "L_"}
+    pattern = re.compile(r"left|right|Left|Right|(?:^|(?<=_))[lrLR]_")
+    out = []
+    for i, n in enumerate(names):
+        twin = pattern.sub(lambda m: swap[m.group(0)], n)
+        if twin == n:
+            out.append(i)
+        elif twin in names:
+            out.append(names.index(twin))
+        else:
+            raise ValueError(f"bilateral symmetry: joint {n!r} has no mirror {twin!r} among {', '.join(names)}")
+    return out
+
+
+def gene_index(symmetry: str, n_neurons: int, strategy: str, mirror=None, extra_genes: int = 0):
+    """The genotype map: None ('none': the genes are the network's), or for 'bilateral' an
+    index array with full = compact[..., index] (full: the network genes of ``decode``, then
+    ``extra_genes`` free ones). Mirrored neurons share their genes: w(m j -> m i) = w(j -> i),
+    the same bias and time constant, so the network is left-right symmetric and a gait's two
+    legs are the same controller (about half the genes: 24 instead of 48 for six neurons)."""
+    if symmetry == "none":
+        return None
+    if symmetry != "bilateral":
+        raise ValueError(f"unknown symmetry {symmetry!r}; known: {', '.join(SYMMETRIES)}")
+    n, m = n_neurons, list(mirror)
+    keys = [("w", min((j, i), (m[j], m[i]))) for j in range(n) for i in range(n)]
+    if bias_mode_of(strategy) == "fixed":
+        keys += [("b", min(i, m[i])) for i in range(n)]
+    keys += [("t", min(i, m[i])) for i in range(n)]
+    keys += [("x", k) for k in range(extra_genes)]
+    ids: dict = {}
+    return np.array([ids.setdefault(k, len(ids)) for k in keys])
+
+
+def compact_positions(index) -> np.ndarray:
+    """For each compact gene, the first full position that copies it (full -> compact)."""
+    index = np.asarray(index)
+    return np.array([int(np.flatnonzero(index == k)[0]) for k in range(int(index.max()) + 1)])

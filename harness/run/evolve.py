@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import EvalConfig, GAConfig, RunConfig, from_dict, to_dict
+from ..core.config import ConfigError, EvalConfig, GAConfig, RunConfig, from_dict, to_dict
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
-from ..core.genome import genome_from_genes
+from ..core.genome import gene_index, genome_from_genes, mirror_of
 from .store import Store, StoreError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -30,6 +30,20 @@ def git_commit() -> str:
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+def genotype(cfg: RunConfig, n: int, evaluator, extra: int):
+    """The GA's genotype map (None: the network's genes themselves; ga.symmetry)."""
+    if cfg.ga.symmetry == "none":
+        return None
+    if n != evaluator.n_joints:
+        raise ConfigError("ga.symmetry needs one neuron per actuated joint (ga.neurons 0): mirrors are found by "
+                          "joint name")
+    try:
+        mirror = mirror_of(evaluator.robot.actuated)
+    except ValueError as exc:
+        raise ConfigError(f"{cfg.eval.robot_path()}: {exc}") from None
+    return gene_index(cfg.ga.symmetry, n, cfg.ga.strategy, mirror, extra)
 
 
 def _check_unchanged(store: Store, run_id: int, rec: dict, cfg: RunConfig, allow_code_change: bool) -> None:
@@ -109,7 +123,9 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                          conditions=cfg.conditions, seed=cfg.seed, threads=threads)
     try:
         n = cfg.ga.neurons or evaluator.n_joints
-        ga = GA(cfg.ga, n, ga_rng(cfg.seed), extra_genes=len(evaluator.sensor_names) * n)
+        extra = len(evaluator.sensor_names) * n
+        index = genotype(cfg, n, evaluator, extra)
+        ga = GA(cfg.ga, n, ga_rng(cfg.seed), extra_genes=extra, index=index)
         version = evaluator.version()
         if run_id is None:
             run_id = store.create_run(backend=cfg.backend, engine_version=version, seed=cfg.seed,
@@ -130,11 +146,12 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
             while not ga.stop():
                 t0 = time.perf_counter()
                 genes = ga.ask()
+                full = genes if index is None else genes[:, index]  # the network's genes (stored)
                 generation = ga.generation
-                scores = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef, generation)
+                scores = evaluator.evaluate_genes(full, cfg.ga.strategy, cfg.ga.coef, generation)
                 ga.tell(genes, scores.fitness)
                 secs = time.perf_counter() - t0
-                store.commit_generation(run_id, generation, genes, scores, ga.state(), secs)
+                store.commit_generation(run_id, generation, full, scores, ga.state(), secs)
                 evals += len(genes)
                 eval_secs += secs
                 bar.update(float(scores.fitness.max()), float(scores.fitness.mean()), evals / eval_secs,
@@ -187,7 +204,7 @@ def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, t
 
 
 def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, population: int, ev: EvalConfig,
-                store: Store, out_dir, progress: bool = True, **run_options) -> list:
+                store: Store, out_dir, progress: bool = True, symmetry: str = "none", **run_options) -> list:
     """Seeds 1..n_runs of one strategy; RunSummary per run. A run already in the store with
     the same configuration is reused (finished) or resumed (interrupted), so re-running a
     multi-run experiment continues where it stopped. ``run_options``: RunConfig's combine,
@@ -195,7 +212,8 @@ def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, popu
     summaries = []
     for seed in range(1, n_runs + 1):
         cfg = RunConfig(backend=backend, seed=seed, eval=ev, **run_options,
-                        ga=GAConfig(strategy=strategy, generations=generations, population=population))
+                        ga=GAConfig(strategy=strategy, generations=generations, population=population,
+                                    symmetry=symmetry))
         # re-running the command continues where it stopped
         previous = store.find_run(to_dict(cfg), resolve=lambda d: to_dict(from_dict(RunConfig, d)))
         summaries.append(evolve(cfg, store, out_dir, progress=progress, run_id=previous and previous["id"]))

@@ -41,7 +41,7 @@ def cell_name(engines: str, randomize: str) -> str:
 
 
 def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
-           combine: str = "min", progress: bool = True) -> list[dict]:
+           combine: str = "min", progress: bool = True, symmetry: str = "none") -> list[dict]:
     """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all."""
     judges = list(backends.known())
     evaluators = {}
@@ -52,7 +52,7 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
             own = engines.split(",")
             for strategy in strategies:
                 runs = seeded_runs(engines, strategy, n_runs, generations, population, ev, store, out_dir, progress,
-                                   combine=combine, randomize=randomize)
+                                   symmetry=symmetry, combine=combine, randomize=randomize)
                 walked = []
                 for s in runs:
                     g = genome_mod.load(s.champion)
@@ -64,7 +64,8 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                     walked.append(rows)
                 table.append({**_row(cell_name(engines, randomize), own, strategy, runs, walked, judges),
                               "sensors": ev.controller.sensors, "settings": [d for d in differences(ev, EvalConfig())
-                                                                    if not d.startswith("controller.sensors=")]})
+                                                                    if not d.startswith("controller.sensors=")]
+                                          + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])})
     finally:
         for e in evaluators.values():
             e.close()
@@ -91,12 +92,12 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
 
 
 def run(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
-        combine: str = "min", progress: bool = True) -> list[dict]:
+        combine: str = "min", progress: bool = True, symmetry: str = "none") -> list[dict]:
     """The census, stored with its configuration."""
     cells = [cell_name(*parse_cell(c)) for c in cells]
-    table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress)
+    table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress, symmetry)
     store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
                                       "generations": generations, "population": population, "combine": combine,
-                                      "eval": to_dict(ev)},
+                                      "eval": to_dict(ev), **({"symmetry": symmetry} if symmetry != "none" else {})},
                           {"cells": cells, "judges": list(backends.known()), "rows": table})
     return table

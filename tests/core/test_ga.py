@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from harness.core.config import GAConfig
+from harness.core.ctrnn import center_crossing_biases
 from harness.core.ga import GA
 
 
@@ -85,3 +86,14 @@ def test_tell_rejects_bad_shapes_and_nan():
         ga.tell(x[:5], np.zeros(5))
     with pytest.raises(ValueError, match="finite"):
         ga.tell(x, np.full(10, np.nan))
+
+
+def test_cc_seeded_symmetric_population_holds_center_crossing_biases():
+    from harness.core.genome import decode, gene_index
+
+    index = gene_index("bilateral", 6, "cc-seeded", [3, 4, 5, 0, 1, 2])
+    cfg = GAConfig(strategy="cc-seeded", population=8, mutation_variance=0.0)
+    ga = GA(cfg, 6, np.random.default_rng(1), index=index)
+    assert ga.ask().shape == (8, 24)
+    w, b, _ = decode(ga.ask()[:, index], 6, "cc-seeded")
+    np.testing.assert_allclose(b, np.clip(center_crossing_biases(w), -16, 16), atol=1e-12)

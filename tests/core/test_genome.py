@@ -85,3 +85,28 @@ def test_neurons_for_inverts_n_genes(strategy):
 
     for n in (1, 2, 5, 6, 10):
         assert neurons_for(n_genes(n, strategy), strategy) == n
+
+
+def test_bilateral_genotype_gives_a_mirror_symmetric_network():
+    from harness.core.genome import compact_positions, gene_index, mirror_of
+
+    names = ["left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle"]
+    m = mirror_of(names)
+    assert m == [3, 4, 5, 0, 1, 2]
+    assert mirror_of(["l_hip", "r_hip", "waist"]) == [1, 0, 2]  # a joint on the midline mirrors itself
+    with pytest.raises(ValueError, match="no mirror"):
+        mirror_of(["left_hip", "right_knee"])
+    rng = np.random.default_rng(5)
+    for strategy, size in [("adaptive", 21), ("cc-seeded", 24), ("random", 24)]:
+        index = gene_index("bilateral", 6, strategy, m)
+        assert index.max() + 1 == size and len(index) == n_genes(6, strategy)
+        compact = rng.uniform(-1, 1, (4, size))
+        w, b, t = decode(compact[:, index], 6, strategy)
+        np.testing.assert_array_equal(w[:, m][:, :, m], w)  # w(m j -> m i) == w(j -> i)
+        np.testing.assert_allclose(b[:, m], b, rtol=0, atol=1e-12)  # Eq. 2 sums in another order: last bits
+        np.testing.assert_array_equal(t[:, m], t)
+        np.testing.assert_array_equal(compact[:, index][:, compact_positions(index)], compact)  # a bijection back
+    assert gene_index("none", 6, "adaptive") is None
+    # closed loop: the sensor genes stay free, after the network's
+    index = gene_index("bilateral", 6, "adaptive", m, extra_genes=10)
+    assert index.max() + 1 == 31 and list(index[-10:]) == list(range(21, 31))

@@ -136,3 +136,23 @@ def _stop_after(at):
         if generation == at:
             raise KeyboardInterrupt
     return stop
+
+
+def test_a_symmetric_run_resumes_bit_identical_and_writes_a_symmetric_champion(tmp_path):
+    import dataclasses
+
+    from conftest import interrupted_and_resumed
+    from harness.core import genome as genome_mod
+    from harness.core.config import EvalConfig, override
+
+    ev = override(EvalConfig(), ["controller.initial_state=[1, 1, 1, -1, -1, -1]"])
+    cfg = dataclasses.replace(_cfg(generations=3), eval=ev,
+                              ga=GAConfig(strategy="cc-seeded", population=12, generations=3, symmetry="bilateral"))
+    with Store(tmp_path / "db.sqlite") as store:
+        whole = evolve(cfg, store, tmp_path / "whole", progress=False)
+    resumed = interrupted_and_resumed(cfg, tmp_path / "cut.sqlite", tmp_path / "cut")
+    assert resumed.history == whole.history
+    g = genome_mod.load(whole.champion)
+    m = [3, 4, 5, 0, 1, 2]
+    np.testing.assert_array_equal(g.weights[np.ix_(m, m)], g.weights)
+    assert g.evaluation["controller"]["initial_state"] == [1, 1, 1, -1, -1, -1]
