@@ -18,15 +18,18 @@ from .common import FINITE_UNIT, check_backend, check_engine_list, db_option, em
 @click.option("--n", "n", type=click.IntRange(1, 10**7), default=10000, show_default=True, help="Circuits.")
 @click.option("--neurons", type=click.IntRange(1, 64), default=5, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=0.005, show_default=True, help="Eq. 3 (adaptive).")
+@click.option("--tau-max", type=click.FloatRange(0.5, 100.0), default=10.0, show_default=True,
+              help="Time constants uniform in [0.5, TAU_MAX] (Beer's 10; the genome's 5).")
 @click.option("--seed", type=int, default=1, show_default=True)
 @db_option(None)
 @click.option("--json", "as_json", is_flag=True)
-def census_cmd(mode, n, neurons, coef, seed, db, as_json):
+def census_cmd(mode, n, neurons, coef, tau_max, seed, db, as_json):
     """Oscillation census of random circuits (Beer's protocol; reference [3]: 26.6 % of
     center-crossing and 1.2 % of random 5-neuron circuits oscillate). Stored; a rerun with
     the same settings prints the stored result."""
     with Store(db) as store:
-        result = census.run(census.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed), store)
+        result = census.run(census.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed,
+                                                tau_range=(0.5, tau_max)), store)
     pct = lambda f, ci: f"{100 * f:5.1f} % (95% CI {100 * ci[0]:.1f}-{100 * ci[1]:.1f})"  # noqa: E731
     r = result
     text = (f"{mode}, {n} circuits of {neurons} neurons:\n"
@@ -35,7 +38,9 @@ def census_cmd(mode, n, neurons, coef, seed, db, as_json):
             f"median period {r['median_period']}\n"
             f"  controller window: active       {pct(r['controller_active_fraction'], r['controller_active_ci95'])}\n"
             f"  controller window: periodic     "
-            f"{pct(r['controller_periodic_fraction'], r['controller_periodic_ci95'])}")
+            f"{pct(r['controller_periodic_fraction'], r['controller_periodic_ci95'])}\n"
+            f"  controller window: o_0 - o_N/2 alternating (>= 4 sign changes) "
+            f"{pct(r['controller_alternating_fraction'], r['controller_alternating_ci95'])}")
     emit(result, as_json, text)
 
 

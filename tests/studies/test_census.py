@@ -40,3 +40,19 @@ def test_phase_finds_the_two_fixed_points_of_a_bistable_neuron():
     cc = r["modes"]["center-crossing"]
     assert cc["attractors"] == 2 and 0.5 <= cc["same_attractor_fraction"] < 1.0
     assert cc["fraction_on_cycles"] == 0.0
+
+
+def test_hip_alternation_prior_center_crossing_against_adaptive():
+    """At the network level, before physics: o_0 - o_3 of six-neuron center-crossing circuits
+    (tau in [0.5, 5], the genome's) alternates as the walker rule asks in ~24 % of them; Eq. 3
+    as printed at coef 0.005 leaves almost none (its biases run away, the outputs saturate)."""
+    small = dict(n=400, chunk=400, initial_states=1, transient=10.0, neurons=6, tau_range=(0.5, 5.0))
+    cc = census(CensusConfig(mode="center-crossing", **small))
+    ad = census(CensusConfig(mode="adaptive", coef=0.005, **small))
+    assert cc["controller_alternating_ci95"][0] > 0.15
+    assert ad["controller_alternating_ci95"][1] < 0.05
+    # a pair that never moves never alternates: a bistable fixed point
+    cfg = CensusConfig(mode="random")
+    *_, flips = run_circuits(np.zeros((1, 2, 2)), np.array([[-2.75, -1.75]]), np.ones((1, 2)), np.zeros((1, 2)), 100,
+                             800, cfg, 0, pair=(0, 1))
+    assert flips[0] == 0
