@@ -19,6 +19,9 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except USER_ERRORS as exc:
             fail(str(exc))
+        except OSError as exc:  # the file system said no (permissions, a file where a folder must be, disk full)
+            where = exc.filename if exc.filename is not None else "a file"
+            fail(f"{where}: {exc.strerror or exc}")
         except click.UsageError as exc:  # click's own (bad option values): one line too, not its usage block
             where = f"{exc.ctx.command_path} --help" if exc.ctx is not None else "--help"
             fail(f"{exc.format_message()} (see {where})")

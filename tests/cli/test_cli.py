@@ -225,3 +225,14 @@ def test_set_changes_any_evaluation_setting_and_is_checked(tmp_path):
         r = gaitbench("evolve", "--set", setting, "--db", str(tmp_path / "bad.sqlite"))
         _one_error_line(r, *words)
         assert not (tmp_path / "bad.sqlite").exists()
+
+
+def test_file_system_refusals_are_one_line(tmp_path, evolved):
+    """A report or store where a file stands in for a folder (what a read-only folder gives a
+    non-root user): one line naming the path, exit 2."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    r = gaitbench("report", "--db", str(evolved[0] / "db.sqlite"), "--out", str(blocker / "report.html"))
+    _one_error_line(r, str(blocker))
+    r = gaitbench("evolve", "--db", str(blocker / "db.sqlite"), "--generations", "1")
+    _one_error_line(r, str(blocker))
