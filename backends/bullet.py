@@ -118,6 +118,12 @@ class BulletSimulation(SteppedRollout):
     def _advance(self) -> None:
         self.p.stepSimulation(physicsClientId=self.client)
 
+    def _push(self, force: np.ndarray) -> None:
+        p, c = self.p, self.client
+        com = (p.getBasePositionAndOrientation(self.body, physicsClientId=c)[0] if self.base_link == -1
+               else p.getLinkState(self.body, self.base_link, physicsClientId=c)[0])  # Bullet's frames are COM frames
+        p.applyExternalForce(self.body, self.base_link, list(force), list(com), p.WORLD_FRAME, physicsClientId=c)
+
     def _read(self):
         p, c, body = self.p, self.client, self.body
         if self.base_link == -1:

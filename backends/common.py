@@ -75,6 +75,16 @@ def check_commands(commands, n_joints: int) -> np.ndarray:
     return arr
 
 
+def check_forces(forces, batch: int, steps: int):
+    """Validate (B, T, 3) forces on the base (N, world frame; None: none) -> float64 or None."""
+    if forces is None:
+        return None
+    arr = np.ascontiguousarray(np.asarray(forces, dtype=np.float64))
+    if arr.shape != (batch, steps, 3) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"forces must be finite, of shape ({batch}, {steps}, 3), got {arr.shape}")
+    return arr
+
+
 def upright_cosine(quat: np.ndarray) -> np.ndarray:
     """cos of the angle between the base's z axis and the world's: 1 - 2 (x^2 + y^2) of a
     w, x, y, z quaternion (..., 4) -> (...)."""

@@ -136,7 +136,10 @@ class DartSimulation(SteppedRollout):
         self.skel.setForces(self._cmd)
 
     def _advance(self) -> None:
-        self.world.step()
+        self.world.step()  # also clears the commands and external forces
+
+    def _push(self, force: np.ndarray) -> None:
+        self.base_bn.setExtForce(np.asarray(force, float), self.base_bn.getLocalCOM(), False, True)
 
     def _read(self):
         T = self.base_bn.getWorldTransform()

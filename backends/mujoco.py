@@ -38,7 +38,7 @@ from .base import (
     Trajectory,
     WorldSpec,
 )
-from .common import check_commands, hold_after, is_down, load_robot, velocity_gains
+from .common import check_commands, check_forces, hold_after, is_down, load_robot, velocity_gains
 
 CHUNK = 100  # control steps per rollout call
 # Soft constraints (solref: time constant s, damping ratio), stiffer than MuJoCo's default
@@ -190,13 +190,20 @@ class MujocoSimulation:
 
     # -- batch path ---------------------------------------------------------
     def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None) -> Trajectory:
+                termination: Termination | None = None, forces: np.ndarray | None = None) -> Trajectory:
         """``mujoco.rollout`` over the batch, CHUNK control steps per call (warm start is off,
         so a chunked episode is bit-identical to one run straight through); with a
         termination, each call takes only the episodes still up."""
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         k, S = self.substeps, T + 1
+        push = check_forces(forces, B, T)
+        spec = self._mj.mjtState.mjSTATE_CTRL
+        if push is not None:  # the base body's xfrc_applied (at its centre of mass, world frame) beside ctrl
+            spec = spec | self._mj.mjtState.mjSTATE_XFRC_APPLIED
+            wrench = np.zeros((B, T, self.model.nbody, 6))
+            wrench[:, :, self.model.body(self.robot.base).id, :3] = push
+            cmd = np.concatenate([cmd, wrench.reshape(B, T, -1)], axis=2)
         # Sample t is the sensors of the state after t k physics steps, which MuJoCo records at
         # the start of step t k + 1: samples 0..T take (T + 1) k steps (the last command held).
         sensors = np.empty((B, S, self.model.nsensordata))
@@ -206,7 +213,8 @@ class MujocoSimulation:
         for start in range(0, S, CHUNK):
             stop = min(S, start + CHUNK)
             control = np.repeat(cmd[active][:, np.minimum(np.arange(start, stop), T - 1)], k, axis=1)
-            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=(stop - start) * k)
+            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=(stop - start) * k,
+                                      control_spec=int(spec))
             sensors[active, start:stop], state[active, start:stop] = y[:, ::k], s[:, k - 1::k]
             current[active] = s[:, -1]
             if termination is not None:

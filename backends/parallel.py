@@ -44,8 +44,8 @@ def _die_with_parent() -> None:
 
 
 def _rollout(args):
-    commands, record_links, termination = args
-    return _SIM.rollout(commands, record_links=record_links, termination=termination)
+    commands, record_links, termination, forces = args
+    return _SIM.rollout(commands, record_links=record_links, termination=termination, forces=forces)
 
 
 def _closed(args):
@@ -90,11 +90,13 @@ class ParallelRollout:
                                              initargs=self._spec)
         return [c for c in np.array_split(commands, min(self._workers, len(commands))) if len(c)]
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False, termination=None) -> Trajectory:
+    def rollout(self, commands: np.ndarray, record_links: bool = False, termination=None, forces=None) -> Trajectory:
         commands = np.asarray(commands, dtype=np.float64)
         if commands.ndim != 3 or commands.shape[0] < 2:
-            return self._inner.rollout(commands, record_links=record_links, termination=termination)
-        return _concat(self._pool_map(_rollout, [(c, record_links, termination) for c in self._chunks(commands)]),
+            return self._inner.rollout(commands, record_links=record_links, termination=termination, forces=forces)
+        chunks = self._chunks(commands)
+        split = [None] * len(chunks) if forces is None else np.array_split(np.asarray(forces, float), len(chunks))
+        return _concat(self._pool_map(_rollout, [(c, record_links, termination, f) for c, f in zip(chunks, split)]),
                        record_links)
 
     def closed_loop(self, policy, batch: int, steps: int, termination=None) -> Trajectory:

@@ -1,7 +1,8 @@
 """Batch rollout for engines whose API steps one world at a time (Bullet, DART).
 
 The subclass provides ``_start_episode()``, ``_joint_state()`` (angles and rates of the
-actuated joints), ``_torque(tau)`` (joint torques for the next physics step), ``_advance()``
+actuated joints), ``_torque(tau)`` (joint torques for the next physics step), ``_push(f)`` (a
+world-frame force on the base's centre of mass for the next physics step), ``_advance()``
 (one physics step), ``_read()`` (base position, base quaternion w-x-y-z, centre of mass)
 and ``_link_frames()`` (origins (L, 3) and quaternions (L, 4) of the link frames of
 ``robot.subtree``); its constructor calls ``_load()`` first. The episode loop (``episodes``:
@@ -15,7 +16,7 @@ import numpy as np
 from pathlib import Path
 
 from .base import ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec
-from .common import ABSURD, check_commands, hold_after, is_down, joint_torque, load_robot, velocity_gains
+from .common import ABSURD, check_commands, check_forces, hold_after, is_down, joint_torque, load_robot, velocity_gains
 
 
 def policy_command(policy, n_joints: int):
@@ -28,7 +29,7 @@ def policy_command(policy, n_joints: int):
     return command
 
 
-def episodes(sim, B: int, T: int, record_links: bool, termination, command) -> Trajectory:
+def episodes(sim, B: int, T: int, record_links: bool, termination, command, forces=None) -> Trajectory:
     """The episode loop of engines that step one world at a time: for each episode,
     ``sim._start_episode()``, then per control step read the sample (``sim._joint_state()``,
     ``sim._read()``; ``sim._link_frames()`` when links are recorded), stop at a
@@ -58,7 +59,8 @@ def episodes(sim, B: int, T: int, record_links: bool, termination, command) -> T
             if t == T:
                 break
             sim._control_step(command(b, t, lambda: Sample(pos[b, t][None], quat[b, t][None], com[b, t][None],
-                                                            q[b, t][None], links[b, t][None], quats[b, t][None])))
+                                                            q[b, t][None], links[b, t][None], quats[b, t][None])),
+                              None if forces is None or not forces[b, t].any() else forces[b, t])
     hold_after([pos, quat, com, q, links, quats], ended)
     return Trajectory(sim.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
                       sim.robot.subtree if record_links else (), links, quats, ended)
@@ -78,18 +80,22 @@ class SteppedRollout:
         self.kv = velocity_gains(actuator, self.rigid, self.joint_names)
         self.substeps = world.substeps
 
-    def _control_step(self, command: np.ndarray) -> None:
-        """Hold ``command`` for one control step: the torque law at each physics step."""
+    def _control_step(self, command: np.ndarray, force: np.ndarray | None = None) -> None:
+        """Hold ``command`` (and ``force`` on the base, ``_push``) for one control step: the
+        torque law at each physics step."""
         for _ in range(self.substeps):
             q, qd = self._joint_state()
             self._torque(joint_torque(self.actuator, command, q, qd, self.effort, self.kv))
+            if force is not None:
+                self._push(force)
             self._advance()
 
     def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None) -> Trajectory:
+                termination: Termination | None = None, forces: np.ndarray | None = None) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, _ = cmd.shape
-        return episodes(self, B, T, record_links, termination, lambda b, t, sample: cmd[b, t])
+        return episodes(self, B, T, record_links, termination, lambda b, t, sample: cmd[b, t],
+                        check_forces(forces, B, T))
 
     def closed_loop(self, policy: Policy, batch: int, steps: int,
                     termination: Termination | None = None) -> Trajectory:

@@ -23,7 +23,7 @@ import numpy as np
 from ..base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Policy,
                     Sample, Termination, Trajectory,
                     WorldSpec)
-from ..common import (ABSURD, check_commands, hold_after, is_down, load_robot, quat_from_matrices, quat_to_matrix,
+from ..common import (ABSURD, check_commands, check_forces, hold_after, is_down, load_robot, quat_from_matrices, quat_to_matrix,
                       velocity_gains)
 from ..parallel import ParallelRollout
 
@@ -72,7 +72,7 @@ def _lib():
         lib.gb_init.restype = ctypes.c_int
         lib.gb_version.restype = ctypes.c_char_p
         lib.gb_rollout.restype = ctypes.c_int
-        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D, I]
+        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D, I, D]
         lib.gb_begin.restype = ctypes.c_void_p
         lib.gb_begin.argtypes = [ctypes.POINTER(_Model)]
         lib.gb_read.restype = ctypes.c_int
@@ -158,9 +158,10 @@ class OdeSimulation:
         return ModelInfo(masses, inertias, tuple(joints))
 
     def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None) -> Trajectory:
+                termination: Termination | None = None, forces: np.ndarray | None = None) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
+        push = check_forces(forces, B, T)
         pos = np.empty((B, T + 1, 3))
         quat = np.empty((B, T + 1, 4))
         com = np.empty((B, T + 1, 3))
@@ -176,7 +177,8 @@ class OdeSimulation:
         bquat = np.empty((B, T + 1, nb, 4)) if record_links else None
         rc = self._lib.gb_rollout(ctypes.byref(self._model), B, T, _ptr(cmd), _ptr(pos), _ptr(quat), _ptr(com),
                                   _ptr(q), _ptr(status), None if bpos is None else _ptr(bpos),
-                                  None if bquat is None else _ptr(bquat), _ptr(ended))
+                                  None if bquat is None else _ptr(bquat), _ptr(ended),
+                                  None if push is None else _ptr(push))
         if rc != 0:
             raise BackendError(f"ODE could not start an episode: {self._last_error()}")
         diverged = status != 0

@@ -307,9 +307,10 @@ int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *co
 }
 
 /* Hold one command for one control step: at each of the substeps, the torque law from the
- * current joint state, then one physics step. Returns 0, or 1 when ODE raised an error (the
- * episode has failed: gb_last_error says why). */
-int gb_step(gb_episode *e, const double *command) {
+ * current joint state (and ``force``, when not NULL, on the base body's centre of mass, world
+ * frame), then one physics step. Returns 0, or 1 when ODE raised an error (the episode has
+ * failed: gb_last_error says why). */
+int gb_step_force(gb_episode *e, const double *command, const double *force) {
     const gb_model *m = e->m;
     if (e->failed) return 1;
     jmp_buf here;
@@ -326,6 +327,7 @@ int gb_step(gb_episode *e, const double *command) {
             if (tau < -cap) tau = -cap;
             dJointAddHingeTorque(jt, tau);
         }
+        if (force) dBodyAddForce(e->bodies[m->base_body], force[0], force[1], force[2]); /* cleared by the step */
         dSpaceCollide(e->ctx.space, &e->ctx, near_callback);
         dWorldStep(e->ctx.world, m->dt);
         dJointGroupEmpty(e->ctx.contacts);
@@ -333,6 +335,8 @@ int gb_step(gb_episode *e, const double *command) {
     gb_jump = NULL;
     return 0;
 }
+
+int gb_step(gb_episode *e, const double *command) { return gb_step_force(e, command, NULL); }
 
 void gb_end(gb_episode *e) {
     if (!e) return;
@@ -371,10 +375,11 @@ static int is_down(const gb_model *m, const double *com, double com_z0, const do
  * status[b] = 0 ok, 1 non-finite or absurd state, 2 an ODE error (the rest of that episode
  * is NaN). ended[b]: the last simulated sample (steps, or the first
  * sample that is down when m->terminate; the samples after it repeat it). body_pos
- * (B x (T+1) x nbody x 3) and body_quat (... x 4) are filled when not NULL. */
+ * (B x (T+1) x nbody x 3) and body_quat (... x 4) are filled when not NULL; forces (B x T x 3,
+ * or NULL): a force on the base's centre of mass held over each control step. */
 int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                double *base_pos, double *base_quat, double *com, double *joint_pos, int *status,
-               double *body_pos, double *body_quat, int *ended) {
+               double *body_pos, double *body_quat, int *ended, const double *forces) {
     int J = m->nmotor;
     for (int b = 0; b < batch; b++) {
         gb_episode *e = gb_begin(m);
@@ -402,7 +407,9 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                 break;
             }
             if (t == steps) break;
-            err |= gb_step(e, commands + ((size_t)b * steps + t) * J); /* the next read reports it */
+            const double *f = forces ? forces + ((size_t)b * steps + t) * 3 : NULL;
+            if (f && f[0] == 0.0 && f[1] == 0.0 && f[2] == 0.0) f = NULL; /* no force: exactly no push */
+            err |= gb_step_force(e, commands + ((size_t)b * steps + t) * J, f); /* the next read reports it */
         }
         status[b] = err ? 2 : ok ? 0 : 1;
         gb_end(e);

@@ -57,7 +57,11 @@ PERTURBATIONS = {p.name: p for p in (
                  "every joint's torque cap times level"),
     Perturbation("physics_step", "ms", (0.5, 1.0, 2.0, 2.5, 5.0), 1.0, False,
                  "the engine's physics step (the control step stays 10 ms)"),
+    Perturbation("push", "N s (+: forward)", (-30.0, -20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0, 30.0), 0.0, True,
+                 "a horizontal impulse on the pelvis: level / 0.1 s along x for 0.1 s, starting at a time "
+                 "drawn uniformly in [1, 7] s (a random phase of the gait)"),
 )}
+PUSH_SECONDS = 0.1  # the push's duration: 10 control steps
 
 
 def check_names(names) -> list:
@@ -105,14 +109,30 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
             return list(pool.map(_one_trial, [engine] * trials, configs, [genome] * trials))
     with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
-        if p.name != "motor_noise":
+        if p.name not in ("motor_noise", "push"):
             return [ev.evaluate_genome(genome).scores.row(0)]
+        if genome.sensors:
+            raise ConfigError(f"--perturb {p.name}: not built for closed-loop genomes yet (open-loop commands only)")
         nets = Networks.of_genome(genome)
         commands = command_sequences(nets, cfg.controller, ev.motor, cfg.physics_steps)[0]
         commands = np.repeat(commands, trials, axis=0)
-        commands = commands + rng.normal(0.0, 1.0, commands.shape) * level * np.abs(ev.motor.scale)
-        scores, _ = ev.evaluate_commands(commands)
+        if p.name == "motor_noise":
+            commands = commands + rng.normal(0.0, 1.0, commands.shape) * level * np.abs(ev.motor.scale)
+            scores, _ = ev.evaluate_commands(commands)
+        else:
+            scores, _ = ev.evaluate_commands(commands, forces=push_forces(level, trials, cfg, rng))
         return [scores.row(i) for i in range(trials)]
+
+
+def push_forces(impulse: float, trials: int, cfg: EvalConfig, rng: np.random.Generator) -> np.ndarray:
+    """(trials, T, 3): ``impulse`` N s along +x over PUSH_SECONDS, each trial from its own start."""
+    T, dt = cfg.physics_steps, cfg.world.dt
+    n = int(round(PUSH_SECONDS / dt))
+    starts = np.round(rng.uniform(1.0, 7.0, trials) / dt).astype(int)
+    forces = np.zeros((trials, T, 3))
+    for i, s in enumerate(np.minimum(starts, T - n)):
+        forces[i, s:s + n, 0] = impulse / (n * dt)
+    return forces
 
 
 def _one_trial(engine: str, cfg: EvalConfig, genome) -> dict:

@@ -249,3 +249,30 @@ def test_a_killed_worker_is_an_error_not_a_hang(name):
         one.close()
     finally:
         sim.close()
+
+
+def test_a_push_moves_the_centre_of_mass_as_momentum_says(engine):
+    """A horizontal force F on the pelvis of the robot in free fall (no contact) for t seconds
+    moves the centre of mass by F t^2 / 2M and leaves it at F t / M, on every engine (within
+    one physics step of the integrator's order: a t dt and a dt); a zero force is no force."""
+    from robots.model import read
+
+    urdf = urdf_path("3d")
+    M = sum(link.mass for link in read(urdf).links.values())
+    sim = backends.get(engine).load(urdf, WorldSpec(world="3d", drop=5.0), ActuatorSpec(), threads=2)
+    try:
+        T, F, dt = 50, 100.0, WorldSpec().physics_dt
+        cmd = np.zeros((2, T, 6))
+        forces = np.zeros((2, T, 3))
+        forces[1, 10:30, 0] = F
+        none, pushed = sim.rollout(cmd), sim.rollout(cmd, forces=forces)
+        np.testing.assert_array_equal(sim.rollout(cmd, forces=np.zeros((2, T, 3))).com, none.com)
+        np.testing.assert_array_equal(pushed.com[0], none.com[0])  # the unpushed episode of the batch
+        a, t = F / M, 0.2
+        x = pushed.com[1, 30, 0] - pushed.com[1, 10, 0]
+        v = (pushed.com[1, 50, 0] - pushed.com[1, 30, 0]) / 0.2  # coasting after the push
+        assert abs(x - a * t * t / 2) <= a * t * dt, (x, a * t * t / 2)
+        assert abs(v - a * t) <= 2 * a * dt, (v, a * t)
+        assert abs(none.com[0, 50, 0] - none.com[0, 0, 0]) < 1e-9
+    finally:
+        sim.close()
