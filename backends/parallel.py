@@ -9,10 +9,11 @@ simulation (``close`` ends it). A worker that dies ends its batch with a Backend
 """
 from __future__ import annotations
 
-import ctypes
 import multiprocessing as mp
 import os
 import signal
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -24,23 +25,27 @@ from .base import BackendError, Trajectory
 _SIM = None  # the worker's own simulation
 
 
-def _init(simulation, urdf, world, actuator):
+def _init(simulation, urdf, world, actuator, parent: int | None = None):
     global _SIM
-    _die_with_parent()
+    _die_with_parent(parent)
     _SIM = simulation(urdf, world, actuator)
 
 
-def _die_with_parent() -> None:
-    """A worker ends when its parent does, however the parent ended (SIGKILL included), and
-    leaves Ctrl-C and SIGTERM to the parent, which shuts the pool down (Linux: prctl)."""
+def _die_with_parent(parent: int | None = None) -> None:
+    """A worker ends when its parent (``parent``, the pid that started the pool: it may have
+    died while the worker was still importing) ends, however it ended (SIGKILL included), and
+    leaves Ctrl-C and SIGTERM to the parent, which shuts the pool down. A watcher thread sees
+    the worker re-parented (PR_SET_PDEATHSIG would fire when the *thread* that spawned the
+    worker ends: the ensemble's engine threads come and go)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # not Linux: workers still end when the pool shuts down
-        pass
-    if os.getppid() == 1:  # the parent died before prctl took effect
+    parent = os.getppid() if parent is None else parent
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.2)
         os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
 
 
 def _rollout(args):
@@ -87,7 +92,7 @@ class ParallelRollout:
     def _chunks(self, commands: np.ndarray):
         if self._pool is None:
             self._pool = ProcessPoolExecutor(self._workers, mp_context=mp.get_context("spawn"), initializer=_init,
-                                             initargs=self._spec)
+                                             initargs=(*self._spec, os.getpid()))
         return [c for c in np.array_split(commands, min(self._workers, len(commands))) if len(c)]
 
     def rollout(self, commands: np.ndarray, record_links: bool = False, termination=None, forces=None) -> Trajectory:

@@ -47,6 +47,7 @@ class Scores:
     steps: np.ndarray  # (B, F) complete steps per foot
     hip_range: np.ndarray  # (B, 2) rad
     rule_version: int = 0
+    max_tilt: np.ndarray | None = None  # (B,) rad, the pelvis's largest tilt up to the fall (not a rule term)
 
     def row(self, i: int) -> dict:
         return {
@@ -60,6 +61,7 @@ class Scores:
             "walker_rule": self.rule_version,
             "stance_slip": [None if not np.isfinite(v) else float(v) for v in self.stance_slip[i]],
             "steps": [int(v) for v in self.steps[i]], "hip_range": [float(v) for v in self.hip_range[i]],
+            **({} if self.max_tilt is None else {"max_tilt": float(self.max_tilt[i])}),
         }
 
 
@@ -132,6 +134,8 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     else:
         posture = 1.0
     legs = _legs(cfg, fs, hip_range)
+    quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
+    max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
     fitness = np.where(diverged, WORST_FITNESS, fitness)
     failed = failures(rule, diverged=diverged, fell=fell, height_error=height_error,
@@ -139,7 +143,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
                       hip_range=hip_range)
     return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
                   reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
-                  hip_range, rule.version)
+                  hip_range, rule.version, max_tilt)
 
 
 def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray) -> np.ndarray:

@@ -86,8 +86,9 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
             "median_best": float(np.median([s.best_fitness for s in runs])),
             "run_ids": [s.run_id for s in runs],
             "champions": [{"seed": s.seed, "run_id": s.run_id, "champion": s.champion,
-                           "scores": {j: {k: w[j][k] for k in ("fitness", "distance", "walker", "walker_failures",
-                                                               "stance_slip", "steps", "hip_sign_changes")}
+                           "scores": {j: {k: w[j].get(k) for k in ("fitness", "distance", "walker", "walker_failures",
+                                                                   "stance_slip", "steps", "hip_sign_changes",
+                                                                   "max_tilt")}
                                       for j in judges}} for s, w in zip(runs, walked)]}
 
 
