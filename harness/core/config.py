@@ -35,6 +35,9 @@ class ControllerConfig:
     spring: target angle lo + o * (hi - lo) in the band [max(lower, -band), min(upper, band)]
       around the standing posture (all joints 0).
     sensors: closed loop (proprioception into Eq. 1's input; harness.core.sensors).
+    invert_outputs: joints whose command takes 1 - o instead of o (not the paper's): with a
+      left-right symmetric network (ga.symmetry) and one side inverted, the network's
+      symmetric, in-phase solution drives the legs in anti-phase.
     initial_state: y at the start of the warm-up, one value per neuron (() = all 0, the
       paper's). A left-right symmetric network (ga.symmetry) started symmetric stays
       symmetric, legs in phase: e.g. (1, 1, 1, -1, -1, -1) starts the legs apart.
@@ -47,8 +50,11 @@ class ControllerConfig:
     spring_band: float = 0.5  # rad, spring model
     sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
     initial_state: tuple = ()
+    invert_outputs: tuple = ()  # joints driven by 1 - o (a mirrored network's legs in anti-phase)
 
     def __post_init__(self):
+        if not all(isinstance(v, str) for v in self.invert_outputs):
+            raise ConfigError(f"controller.invert_outputs must be joint names, got {self.invert_outputs!r}")
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 100
                    for v in self.initial_state):
             raise ConfigError(f"controller.initial_state must be finite numbers in +-100, got {self.initial_state!r}")

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import ControllerConfig
+from .config import ConfigError, ControllerConfig
 from .ctrnn import euler_step, simulate
 
 
@@ -21,15 +21,23 @@ class MotorMap:
     scale: np.ndarray  # (J,)
 
     @classmethod
-    def build(cls, model: str, limits, cfg: ControllerConfig) -> "MotorMap":
+    def build(cls, model: str, limits, cfg: ControllerConfig, names=()) -> "MotorMap":
+        """``names``: the joints' (for ControllerConfig.invert_outputs: those joints take 1 - o)."""
         lower = np.array([l[0] for l in limits])
         upper = np.array([l[1] for l in limits])
         if model == "velocity":
             v_max = (upper - lower) / cfg.reach_time
-            return cls(-v_max, 2.0 * v_max)  # v_max * (2o - 1)
-        lo = np.maximum(lower, -cfg.spring_band)
-        hi = np.minimum(upper, cfg.spring_band)
-        return cls(lo, hi - lo)
+            offset, scale = -v_max, 2.0 * v_max  # v_max * (2o - 1)
+        else:
+            lo = np.maximum(lower, -cfg.spring_band)
+            hi = np.minimum(upper, cfg.spring_band)
+            offset, scale = lo, hi - lo
+        unknown = [n for n in cfg.invert_outputs if n not in list(names)]
+        if unknown:
+            raise ConfigError(f"controller.invert_outputs: {', '.join(unknown)} not actuated joints "
+                              f"(actuated: {', '.join(names) or 'none given'})")
+        flip = np.array([n in cfg.invert_outputs for n in names], dtype=bool) if len(names) else False
+        return cls(np.where(flip, offset + scale, offset), np.where(flip, -scale, scale))  # offset + scale (1 - o)
 
     def __call__(self, outputs: np.ndarray) -> np.ndarray:
         return self.offset + self.scale * outputs

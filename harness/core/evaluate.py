@@ -53,7 +53,7 @@ class Evaluator:
         self.urdf = cfg.robot_path()
         self.robot = read(self.urdf)  # validated: one clear error before any engine sees the file
         self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
-        self.motor = MotorMap.build(cfg.actuator.model, self.robot.limits, cfg.controller)
+        self.motor = MotorMap.build(cfg.actuator.model, self.robot.limits, cfg.controller, self.robot.actuated)
         names = list(self.robot.actuated)
         hips = cfg.fitness.hip_joints or default_hips(names)
         missing = [h for h in hips if h not in names]
