@@ -22,6 +22,12 @@ def backends_cmd(as_json):
     rows = backends.available()
     lines = [f"{r['name']:<8} {'yes' if r['available'] else 'no ':<4} {r['version'] or r.get('hint', '')}"
              for r in rows]
+    try:
+        import ray
+        executor = {"name": "ray", "available": True, "version": ray.__version__}
+    except ImportError:
+        executor = {"name": "ray", "available": False, "version": None, "hint": "pip install -e '.[cluster]'"}
+    lines.append(f"\nexecutor ray (evolve --executor ray): {executor['version'] or 'not installed: ' + executor['hint']}")
     emit(rows, as_json, "engine   ok   version\n" + "\n".join(lines))
 
 

@@ -44,13 +44,19 @@ from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_
 @out_option("Folder for champion genome files.")
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
               help="Engine worker threads (default: all cores).")
+@click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="Where populations are evaluated: here, or on a Ray cluster (pip install -e '.[cluster]'; "
+                   "same results).")
+@click.option("--address", default="auto", show_default=True,
+              help="The Ray cluster (HOST:PORT, or auto: the one this machine runs).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
 def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
            generations,
-           population, seed, coef, symmetry, mutation_probability, db, out, threads, as_json, quiet, report):
+           population, seed, coef, symmetry, mutation_probability, db, out, threads, executor, address, as_json,
+           quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
@@ -64,7 +70,8 @@ def evolve(backend, combine, randomize, conditions, strategy, robot, world, actu
     check_writable_dir(out)
     with Store(db) as store:
         try:
-            summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads)
+            summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads,
+                                        executor=executor, address=address)
         except KeyboardInterrupt:
             fail(f"interrupted; finished generations are in {db}: resume with 'gaitbench runs --db {db}' "
                  "and 'gaitbench resume RUN_ID'")
@@ -108,11 +115,13 @@ def summary_text(s) -> str:
 @click.option("--quiet", is_flag=True)
 @click.option("--allow-code-change", is_flag=True,
               help="Resume although the harness's git commit differs from the run's (engine and robot must match).")
-def resume(run_id, db, out, as_json, quiet, allow_code_change):
+@click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
+@click.option("--address", default="auto", show_default=True, help="The Ray cluster (HOST:PORT or auto).")
+def resume(run_id, db, out, as_json, quiet, allow_code_change, executor, address):
     """Continue an interrupted run from its last finished generation."""
     with Store(db, create=False) as store:
         summary = evolve_mod.resume(store, run_id, out, progress=not quiet and not as_json,
-                                    allow_code_change=allow_code_change)
+                                    allow_code_change=allow_code_change, executor=executor, address=address)
     emit(summary.to_json(), as_json, summary_text(summary))
 
 

@@ -24,7 +24,7 @@ from robots.variants import with_masses
 
 from .config import ConfigError, EvalConfig
 from .evaluate import Evaluator
-from .fitness import Scores
+from .fitness import Scores, concat_scores
 
 COMBINES = ("min", "mean", "blend")
 # name -> (allowed range, unit): friction is the Coulomb coefficient itself, mass a factor
@@ -101,6 +101,12 @@ class EnsembleScores:
         self.diverged = np.any([x.diverged for x in s], axis=0)
         self.walker = np.all([x.walker for x in s], axis=0)
         self.reasons = [next((x.reasons[i] for x in s if x.reasons[i]), "") for i in range(len(self.fitness))]
+
+    @classmethod
+    def concat(cls, parts: list) -> "EnsembleScores":
+        """Ensemble scores of consecutive chunks of one batch, as one."""
+        return cls([(e, k, concat_scores([p.parts[j][2] for p in parts])) for j, (e, k, _) in enumerate(parts[0].parts)],
+                   parts[0].how, parts[0].conditions)
 
     def row(self, i: int) -> dict:
         return {"fitness": float(self.fitness[i]), "combine": self.how, "walker": bool(self.walker[i]),

@@ -5,6 +5,7 @@ The forward axis is +x of the floor (along the slope when there is one).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,20 @@ class Scores:
             "steps": [int(v) for v in self.steps[i]], "hip_range": [float(v) for v in self.hip_range[i]],
             **({} if self.max_tilt is None else {"max_tilt": float(self.max_tilt[i])}),
         }
+
+
+def concat_scores(parts: list) -> Scores:
+    """Scores of consecutive chunks of one batch, as one (arrays joined along the batch)."""
+    out = {}
+    for f in dataclasses.fields(Scores):
+        values = [getattr(p, f.name) for p in parts]
+        if isinstance(values[0], np.ndarray):
+            out[f.name] = np.concatenate(values)
+        elif isinstance(values[0], list):
+            out[f.name] = [v for chunk in values for v in chunk]
+        else:
+            out[f.name] = values[0]
+    return Scores(**out)
 
 
 def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarray,

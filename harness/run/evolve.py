@@ -18,6 +18,7 @@ from ..core.config import ConfigError, EvalConfig, GAConfig, RunConfig, from_dic
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import gene_index, genome_from_genes, mirror_of
+from .executor import LocalExecutor, RayExecutor
 from .store import Store, StoreError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -110,18 +111,24 @@ def robot_digest(cfg: RunConfig) -> str:
 
 
 def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = None, progress: bool = True,
-           threads: int | None = None, on_generation=None, allow_code_change: bool = False) -> RunSummary:
+           threads: int | None = None, on_generation=None, allow_code_change: bool = False,
+           executor: str = "local", address: str = "auto") -> RunSummary:
     """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations.
 
     A resume is refused when the engine's version, the robot file's content or (unless
     ``allow_code_change``) the harness's git commit differ from the run's: its generations
     would not be one computation. ``on_generation(generation, scores)`` is called after each
-    stored generation.
+    stored generation. ``executor``: where populations are evaluated (harness.run.executor:
+    'local', or 'ray' on the cluster at ``address``); the results are the same.
     """
     started = time.perf_counter()
-    evaluator = Ensemble(cfg.engines, cfg.eval, how=cfg.combine, randomize=parse_randomize(cfg.randomize),
+    args = {"engines": cfg.engines, "cfg": cfg.eval, "how": cfg.combine, "randomize": parse_randomize(cfg.randomize),
+            "conditions": cfg.conditions, "seed": cfg.seed}
+    evaluator = Ensemble(args["engines"], cfg.eval, how=cfg.combine, randomize=args["randomize"],
                          conditions=cfg.conditions, seed=cfg.seed, threads=threads)
+    pool = None
     try:
+        pool = LocalExecutor(evaluator) if executor == "local" else RayExecutor(args, address)
         n = cfg.ga.neurons or evaluator.n_joints
         extra = len(evaluator.sensor_names) * n
         index = genotype(cfg, n, evaluator, extra)
@@ -148,7 +155,7 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                 genes = ga.ask()
                 full = genes if index is None else genes[:, index]  # the network's genes (stored)
                 generation = ga.generation
-                scores = evaluator.evaluate_genes(full, cfg.ga.strategy, cfg.ga.coef, generation)
+                scores = pool.evaluate(full, cfg.ga.strategy, cfg.ga.coef, generation)
                 ga.tell(genes, scores.fitness)
                 secs = time.perf_counter() - t0
                 store.commit_generation(run_id, generation, full, scores, ga.state(), secs)
@@ -162,6 +169,8 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
             bar.close()
         champion_path, champion_scores = _write_champion(cfg, store, run_id, evaluator, version, out_dir)
     finally:
+        if pool is not None:
+            pool.close()
         evaluator.close()
     elapsed = time.perf_counter() - started
     history = [{"generation": h["generation"], "best": h["best"], "mean": h["mean"]} for h in store.history(run_id)]
@@ -196,11 +205,11 @@ def _write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
 
 
 def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None,
-           allow_code_change: bool = False) -> RunSummary:
+           allow_code_change: bool = False, executor: str = "local", address: str = "auto") -> RunSummary:
     rec = store.run(run_id)
     cfg = from_dict(RunConfig, rec["config"])
     return evolve(cfg, store, out_dir, run_id=run_id, progress=progress, threads=threads,
-                  allow_code_change=allow_code_change)
+                  allow_code_change=allow_code_change, executor=executor, address=address)
 
 
 def seeded_runs(backend: str, strategy: str, n_runs: int, generations: int, population: int, ev: EvalConfig,

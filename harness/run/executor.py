@@ -1,0 +1,103 @@
+"""Where a generation's population is evaluated: here (``local``) or on a Ray cluster (``ray``).
+
+``local`` is the run's own Ensemble (its engines' threads and worker processes). ``ray``
+keeps the GA and the store in the driver and splits each population over Ray actors, each
+holding its own loaded Ensemble (loaded once, many chunks evaluated). Episodes are
+independent and a generation's conditions depend only on (seed, generation), so the split
+changes no result: the two executors give bit-identical histories, champions and stored
+individuals (tested on a real local cluster). An actor that dies is noticed; its chunk is
+retried once on a fresh actor; if that fails too the run stops with one line and resumes.
+
+Ray is an optional extra: ``pip install -e '.[cluster]'``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.ensemble import Ensemble, EnsembleScores
+from ..core.fitness import concat_scores
+from .store import StoreError
+
+EXECUTORS = ("local", "ray")
+RAY_HINT = "Ray is not installed: pip install -e '.[cluster]' (into .venv)"
+
+
+class LocalExecutor:
+    """The run's own Ensemble evaluates the whole population."""
+
+    def __init__(self, ensemble: Ensemble):
+        self.ensemble = ensemble
+        self.workers = 1
+
+    def evaluate(self, genes, strategy, coef, generation):
+        return self.ensemble.evaluate_genes(genes, strategy, coef, generation)
+
+    def close(self) -> None:
+        pass
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError as exc:
+        raise StoreError(RAY_HINT) from exc
+    return ray
+
+
+class _Worker:
+    """One Ray actor: an Ensemble of the run's engines and settings, on one core."""
+
+    def __init__(self, engines, cfg, how, randomize, conditions, seed):
+        self.ensemble = Ensemble(engines, cfg, how=how, randomize=randomize, conditions=conditions, seed=seed,
+                                 threads=1)
+
+    def evaluate(self, genes, strategy, coef, generation):
+        return self.ensemble.evaluate_genes(genes, strategy, coef, generation)
+
+    def pid(self) -> int:
+        import os
+
+        return os.getpid()
+
+
+class RayExecutor:
+    """The population split over ``workers`` actors (default: the cluster's CPUs)."""
+
+    def __init__(self, ensemble_args: dict, address: str = "auto", workers: int | None = None):
+        ray = self.ray = _ray()
+        try:
+            if not ray.is_initialized():
+                ray.init(address=address, log_to_driver=False, configure_logging=False)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise StoreError(f"--address {address}: no Ray cluster there ({' '.join(str(exc).split())[:200]}); "
+                             "start one with 'ray start --head'") from None
+        self.args = ensemble_args
+        self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self._cls = ray.remote(num_cpus=1, max_restarts=0)(_Worker)
+        self.actors = [self._spawn() for _ in range(self.workers)]
+
+    def _spawn(self):
+        a = self.args
+        return self._cls.remote(a["engines"], a["cfg"], a["how"], a["randomize"], a["conditions"], a["seed"])
+
+    def evaluate(self, genes, strategy, coef, generation):
+        ray = self.ray
+        chunks = [c for c in np.array_split(genes, min(self.workers, len(genes))) if len(c)]
+        futures = [self.actors[i].evaluate.remote(c, strategy, coef, generation) for i, c in enumerate(chunks)]
+        parts = []
+        for i, (c, f) in enumerate(zip(chunks, futures)):
+            try:
+                parts.append(ray.get(f))
+            except ray.exceptions.RayActorError:
+                self.actors[i] = self._spawn()  # the actor died: its chunk again, once, on a fresh one
+                try:
+                    parts.append(ray.get(self.actors[i].evaluate.remote(c, strategy, coef, generation)))
+                except ray.exceptions.RayActorError:
+                    raise StoreError("a Ray worker died twice on the same chunk; finished generations are "
+                                     "stored: resume the run") from None
+        return concat_scores(parts) if not isinstance(parts[0], EnsembleScores) else EnsembleScores.concat(parts)
+
+    def close(self) -> None:
+        for a in self.actors:
+            self.ray.kill(a)
+        self.actors = []

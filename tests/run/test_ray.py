@@ -1,0 +1,100 @@
+"""The Ray executor on a real local cluster (``ray start --head`` on loopback, 2 CPUs): the
+same run as the local executor bit for bit, on every engine; a worker killed mid-generation
+is replaced and the generation's result does not change."""
+import json
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REQUIRE_ALL, require
+
+try:
+    import ray
+except ImportError:  # pragma: no cover - depends on the machine
+    ray = None
+    if REQUIRE_ALL:
+        pytest.fail("Ray missing in CI: pip install -e '.[cluster]'", pytrace=False)
+    pytestmark = pytest.mark.skip(reason="Ray is not installed: pip install -e '.[cluster]'")
+
+RAY = Path(sys.executable).with_name("ray")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    port = _free_port()
+    temp = tmp_path_factory.mktemp("ray")
+    subprocess.run([str(RAY), "start", "--head", f"--port={port}", "--num-cpus=2", "--node-ip-address=127.0.0.1",
+                    "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}"],
+                   check=True, capture_output=True, timeout=120)
+    try:
+        yield f"127.0.0.1:{port}"
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        subprocess.run([str(RAY), "stop", "--force"], capture_output=True, timeout=120)
+
+
+def _evolve(args, db, out):
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", *args, "--db", str(db), "--out", str(out),
+                        "--quiet", "--no-report", "--json"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def _stored(db):
+    with sqlite3.connect(db) as conn:
+        return conn.execute("SELECT generation, idx, genes, fitness, distance, fell, diverged, walker, status "
+                            "FROM individuals ORDER BY generation, idx").fetchall()
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "ode", "bullet", "dart"])
+def test_ray_equals_local_bit_for_bit(cluster, tmp_path, engine):
+    require(engine)
+    args = ["--backend", engine, "--generations", "2", "--population", "6", "--seed", "9", "--strategy", "cc-seeded"]
+    local = _evolve(args, tmp_path / "local.sqlite", tmp_path / "local")
+    remote = _evolve([*args, "--executor", "ray", "--address", cluster], tmp_path / "ray.sqlite", tmp_path / "ray")
+    assert remote["history"] == local["history"]
+    assert _stored(tmp_path / "ray.sqlite") == _stored(tmp_path / "local.sqlite")
+    champion = lambda d: json.loads((tmp_path / d / "run-1" / "champion.json").read_text())["network"]  # noqa: E731
+    assert champion("ray") == champion("local")
+
+
+def test_a_worker_killed_mid_generation_is_replaced_and_changes_nothing(cluster):
+    from harness.core.config import EvalConfig
+    from harness.core.ensemble import Ensemble
+    from harness.core.genome import n_genes
+    from harness.run.executor import RayExecutor
+
+    cfg = EvalConfig()
+    args = {"engines": ["mujoco"], "cfg": cfg, "how": "min", "randomize": (), "conditions": 1, "seed": 1}
+    genes = np.random.default_rng(4).uniform(-1, 1, (40, n_genes(6, "cc-seeded")))
+    with Ensemble(["mujoco"], cfg, threads=1) as ens:
+        expected = ens.evaluate_genes(genes, "cc-seeded", 0.0, 0)
+    pool = RayExecutor(args, cluster, workers=2)
+    try:
+        victim = ray.get(pool.actors[0].pid.remote())
+        threading.Timer(0.3, lambda: os.kill(victim, signal.SIGKILL)).start()
+        t0 = time.time()
+        got = pool.evaluate(genes, "cc-seeded", 0.0, 0)
+        assert time.time() - t0 < 300
+        assert ray.get(pool.actors[0].pid.remote()) != victim  # a fresh actor took the chunk
+        np.testing.assert_array_equal(got.fitness, expected.fitness)
+        np.testing.assert_array_equal(got.distance, expected.distance)
+        assert got.reasons == expected.reasons
+    finally:
+        pool.close()
