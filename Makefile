@@ -17,7 +17,7 @@ system:
 $(STAMP): pyproject.toml setup.py backends/ode/shim.c | system
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -e '.[test,cluster]'
+	$(VENV)/bin/pip install --quiet -e '.[test,cluster,peer]'
 	touch $(STAMP)
 
 evolve: system $(STAMP)  ## the main job: evolve a gait with the embedded defaults, then write the report

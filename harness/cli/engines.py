@@ -93,6 +93,14 @@ def bench_cmd(backend, population, repeats, threads, sensors, db, as_json):
              + (f"  closed loop ({sensors}): {r['closed_loop_steps_per_s'] * r['substeps']:.0f} steps/s, "
                 f"{r['closed_loop_ratio']:.2f} of open loop" if r["closed_loop_ratio"] is not None else "")
              for r in rows]
+    p = rows[0]["peer"]
+    lines.append("peer: Gymnasium not installed (pip install 'gymnasium[mujoco]'), comparison skipped" if p is None else
+                 f"peer: {p['env']} (Gymnasium {p['gymnasium']}, random actions, the loop a user writes, 1 core): "
+                 f"{p['sim_s_per_wall_s_per_core']:.0f} simulated s per wall s ({p['physics_steps_per_s_per_core']:.0f} "
+                 f"physics steps of {1e3 * p['physics_dt']:g} ms); gaitbench, full episodes, per core: "
+                 + ", ".join(f"{r['backend']} {r['sim_s_per_wall_s_per_core']:.0f} ({r['lead_over_peer']:.1f}x; "
+                             f"{r['physics_steps_per_s_per_core']:.0f} physics steps of {1e3 * r['physics_dt']:g} ms)"
+                             for r in rows))
     emit(rows if len(names) > 1 or backend == "all" else rows[0], as_json, "\n".join([head, *lines]))
 
 

@@ -6,6 +6,7 @@ ratio is what the harness keeps of the engine's own batch speed.
 from __future__ import annotations
 
 import dataclasses
+import os
 import statistics
 import time
 
@@ -64,6 +65,7 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
             cl.evaluate_genes(cgenes, strategy, coef)  # warm-up
             closed = _median_rate(lambda: cl.evaluate_genes(cgenes, strategy, coef), steps, repeats)
     k = cfg.world.substeps  # rates below are control steps per second; physics steps are k times as many
+    cores = threads or os.cpu_count() or 1
     return {"backend": backend, "engine_version": version, "population": population, "steps": T,
             "substeps": k, "bare_physics_steps_per_s": bare * k, "evaluation_physics_steps_per_s": full * k,
             "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,
@@ -71,12 +73,42 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
             "early_termination_steps_per_s": early, "termination_speedup": early / full,
             "steps_after_fall": float(1.0 - (np.asarray(ended) + 1).sum() / (population * (T + 1))),
             "populations_per_s": early / steps, "sensors": sensors,
-            "closed_loop_steps_per_s": closed, "closed_loop_ratio": None if closed is None else closed / full}
+            "closed_loop_steps_per_s": closed, "closed_loop_ratio": None if closed is None else closed / full,
+            "cores": cores, "sim_s_per_wall_s_per_core": full * cfg.world.dt / cores,
+            "physics_steps_per_s_per_core": full * k / cores, "physics_dt": cfg.world.physics_dt}
+
+
+def peer(seconds: float = 3.0) -> dict | None:
+    """Gymnasium's Walker2d-v5 stepped with random actions, the loop a user would write (one
+    core, reset at termination): simulated seconds per wall second. None without Gymnasium."""
+    try:
+        import gymnasium as gym
+        env = gym.make("Walker2d-v5")
+    except Exception:  # gymnasium, or its MuJoCo extra, missing  # noqa: BLE001
+        return None
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        n += 1
+        if terminated or truncated:
+            env.reset()
+    wall = time.perf_counter() - t0
+    dt, physics_dt = env.unwrapped.dt, env.unwrapped.model.opt.timestep
+    env.close()
+    return {"env": "Walker2d-v5", "gymnasium": gym.__version__, "steps": n, "dt": dt, "physics_dt": physics_dt,
+            "cores": 1, "sim_s_per_wall_s_per_core": n * dt / wall,
+            "physics_steps_per_s_per_core": n * round(dt / physics_dt) / wall}
 
 
 def run(names, population: int, repeats: int, store, threads: int | None = None, sensors: str = "none") -> list[dict]:
-    """``bench`` on each engine, stored."""
+    """``bench`` on each engine, and the Gymnasium peer measured in the same run; stored."""
     rows = [bench(name, population, repeats, threads=threads, sensors=sensors) for name in names]
+    walker2d = peer()
+    for r in rows:
+        r["peer"] = walker2d
+        r["lead_over_peer"] = None if walker2d is None else r["sim_s_per_wall_s_per_core"] / walker2d["sim_s_per_wall_s_per_core"]
     store.save_experiment("bench", {"backends": list(names), "population": population, "repeats": repeats,
                                     "sensors": sensors}, {"rows": rows})
     return rows

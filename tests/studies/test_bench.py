@@ -1,0 +1,16 @@
+"""The speed table's peer: Gymnasium's Walker2d-v5 stepped the way a user would."""
+import pytest
+
+from conftest import REQUIRE_ALL
+from harness.studies.bench import peer
+
+
+def test_walker2d_peer_measures_simulated_seconds_per_wall_second():
+    p = peer(seconds=0.5)
+    if p is None:
+        if REQUIRE_ALL:
+            pytest.fail("Gymnasium missing in CI: pip install -e '.[peer]'")
+        pytest.skip("Gymnasium is not installed: pip install -e '.[peer]'")
+    assert p["env"] == "Walker2d-v5" and p["physics_dt"] == 0.002 and p["dt"] == pytest.approx(0.008)
+    assert p["steps"] > 0 and p["sim_s_per_wall_s_per_core"] > 0
+    assert p["physics_steps_per_s_per_core"] == pytest.approx(p["sim_s_per_wall_s_per_core"] / 0.002)
