@@ -8,10 +8,10 @@ import click
 import backends
 from robots.model import read as read_robot
 
-from ..core.config import EvalConfig, GAConfig, RunConfig
+from ..core.config import ConfigError, EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import COMBINES, parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
-from ..core.genome import STRATEGIES
+from ..core.genome import STRATEGIES, GenomeError
 from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
@@ -152,7 +152,11 @@ def eval_cmd(genome_file, backend, robot, world, actuator, slope, settings, as_j
     cfg = eval_config(base, robot, world, actuator, slope, settings)
     results = []
     for name in engines:
-        with Evaluator(name, cfg) as ev:
+        try:
+            ev = Evaluator(name, cfg)
+        except ConfigError as exc:  # the genome's evaluation settings do not fit the robot
+            raise GenomeError(f"{genome_file}: evaluation: {exc}") from None
+        with ev:
             row = ev.evaluate_genome(g).scores.row(0)
             results.append({"backend": name, "engine_version": ev.version(), "genome": str(genome_file),
                             "world": cfg.world.world, **row})

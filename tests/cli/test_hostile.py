@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, note, settings
+from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
+from hypothesis.errors import InvalidArgument
 
 from harness.cli import main
 from harness.core.config import EvalConfig, to_dict
@@ -43,7 +44,16 @@ def run(*args):
     assert r.exit_code in (0, 2), (args, r.exit_code, r.stderr)
     if r.exit_code == 2:
         assert len(lines) == 1 and lines[0].startswith("gaitbench: error: "), (args, r.stderr)
+    _count(f"{args[0]}: exit {r.exit_code}")
     return r.exit_code, lines
+
+
+def _count(outcome: str) -> None:
+    """Tallied by --hypothesis-show-statistics (only inside a property)."""
+    try:
+        event(outcome)
+    except InvalidArgument:
+        pass
 
 
 def base_genome() -> dict:
@@ -88,11 +98,11 @@ def mutated_genomes(draw):
             del parent[where[-1]]
             note(f"{'.'.join(map(str, where))} deleted")
         elif op == "add" and isinstance(parent, dict):
-            value = draw(HOSTILE)
+            value = copy.deepcopy(draw(HOSTILE))  # never the same object twice (a cycle is no JSON)
             parent["unexpected_" + str(draw(st.integers(0, 9)))] = value
             note(f"{'.'.join(map(str, where[:-1]))}: a key added ({value!r})")
         else:
-            value = parent[where[-1]] = draw(HOSTILE)
+            value = parent[where[-1]] = copy.deepcopy(draw(HOSTILE))
             note(f"{'.'.join(map(str, where))} = {value!r}")
         if where[-1] not in (parent if isinstance(parent, dict) else range(len(parent))):
             break
@@ -173,6 +183,7 @@ def _check_and_eval(tmp_path, text, engine):
     r = CliRunner().invoke(main, ["check-urdf", str(path)], catch_exceptions=True)
     assert r.exception is None or isinstance(r.exception, SystemExit), repr(r.exception)
     assert r.exit_code in (0, 1), r.stderr
+    _count(f"check-urdf: exit {r.exit_code}")
     if r.exit_code == 1:
         assert all(line.startswith(str(path)) for line in r.stderr.splitlines() if line.strip()), r.stderr
         return
