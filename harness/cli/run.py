@@ -16,6 +16,8 @@ from ..run import evolve as evolve_mod
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
+
+MAIN_JOB_GENERATIONS = 60  # the walker census cells' budget: the main job is one of their runs (README: Walkers)
 from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_option, with_sensors, db_option, emit, eval_config, eval_options, fail, load_genome, out_option
 
 
@@ -32,7 +34,8 @@ from .common import FINITE_UNIT, check_engine_list, check_writable_dir, sensors_
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
 @sensors_option
-@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--generations", type=click.IntRange(1, 100000), default=MAIN_JOB_GENERATIONS, show_default=True,
+              help="The walker census's 60 (the paper's Fig. 2 protocol: 100).")
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=RunConfig.seed, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")

@@ -47,7 +47,7 @@ class ControllerConfig:
     network_dt: float = 0.1
     physics_per_network_step: int = 1
     reach_time: float = 1.0  # s, velocity model
-    spring_band: float = 0.5  # rad, spring model
+    spring_band: float = 0.8  # rad, spring model (0.5 until the walker census of issue 10: README, Walkers)
     sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
     initial_state: tuple = ()
     invert_outputs: tuple = ()  # joints driven by 1 - o (a mirrored network's legs in anti-phase)
@@ -188,7 +188,7 @@ class EvalConfig:
 class GAConfig:
     """The paper's GA: truncation to the best 25 %, Gaussian mutation in gene space, elitism."""
 
-    strategy: str = "adaptive"
+    strategy: str = "center-crossing"  # the main job's (the walker census's best cell); the paper's is adaptive
     population: int = 100
     generations: int = 100
     truncation: float = 0.25

@@ -19,7 +19,9 @@ def test_an_inverted_joint_takes_one_minus_the_output(model):
     np.testing.assert_allclose(inv(o)[:, 0], plain(o)[:, 0], rtol=0, atol=0)
     np.testing.assert_allclose(inv(o)[:, 1], plain(1.0 - o)[:, 1], rtol=0, atol=1e-15)
     if model == "spring":  # the same band, walked the other way
-        assert plain(np.array([0.0, 0.0]))[1] == inv(np.array([1.0, 1.0]))[1] == -0.5
+        band = ControllerConfig().spring_band  # joint 1's range [-2.3, 0]: its band [-band, 0]
+        assert plain(np.array([0.0, 0.0]))[1] == inv(np.array([1.0, 1.0]))[1] == -band
+        assert plain(np.array([1.0, 1.0]))[1] == inv(np.array([0.0, 0.0]))[1] == 0.0
 
 
 def test_inverting_an_unknown_joint_is_refused():
