@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import signal
+import sqlite3
 
 import click
 
@@ -19,6 +20,8 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except USER_ERRORS as exc:
             fail(str(exc))
+        except sqlite3.Error as exc:  # the store's file refused a write (read-only, locked too long, disk full)
+            fail(f"the store: {exc}")
         except OSError as exc:  # the file system said no (permissions, a file where a folder must be, disk full)
             where = exc.filename if exc.filename is not None else "a file"
             fail(f"{where}: {exc.strerror or exc}")
