@@ -75,13 +75,16 @@ def conformance_cmd(backend, robot, db, as_json):
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
               help="Engine worker threads (default: all cores).")
 @sensors_option
+@click.option("--scaling", "with_scaling", is_flag=True,
+              help="Also the local executor's scaling: 1 worker against every core (efficiency).")
 @db_option()
 @click.option("--json", "as_json", is_flag=True)
-def bench_cmd(backend, population, repeats, threads, sensors, db, as_json):
+def bench_cmd(backend, population, repeats, threads, sensors, with_scaling, db, as_json):
     """Population evaluation speed as a ratio to the bare engine, measured in the same run."""
     names = check_engine_list(backend)
     with Store(db) as store:
-        rows = bench.run(names, population, repeats, store, threads=threads, sensors=sensors)
+        rows = bench.run(names, population, repeats, store, threads=threads, sensors=sensors,
+                         with_scaling=with_scaling)
     head = (f"population {population} x {rows[0]['steps']} control steps of {rows[0]['substeps']} physics steps, "
             f"median of {repeats}; steps/s are physics steps; 'ratio': full episodes against the bare engine; "
             f"'ended at fall': the default, episodes stopped at the fall (generation 0, random genes)\n"
@@ -93,6 +96,12 @@ def bench_cmd(backend, population, repeats, threads, sensors, db, as_json):
              + (f"  closed loop ({sensors}): {r['closed_loop_steps_per_s'] * r['substeps']:.0f} steps/s, "
                 f"{r['closed_loop_ratio']:.2f} of open loop" if r["closed_loop_ratio"] is not None else "")
              for r in rows]
+    for r in rows:
+        if r["scaling"] is not None:
+            s = r["scaling"]
+            lines.append(f"scaling {r['backend']}: 1 worker {s['steps_per_s']['1'] * r['substeps']:.0f}, "
+                         f"{s['workers']} {s['steps_per_s'][str(s['workers'])] * r['substeps']:.0f} physics steps/s: "
+                         f"efficiency {s['efficiency']:.2f}")
     p = rows[0]["peer"]
     lines.append("peer: Gymnasium not installed (pip install 'gymnasium[mujoco]'), comparison skipped" if p is None else
                  f"peer: {p['env']} (Gymnasium {p['gymnasium']}, random actions, the loop a user writes, 1 core): "

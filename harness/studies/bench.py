@@ -78,6 +78,24 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
             "physics_steps_per_s_per_core": full * k / cores, "physics_dt": cfg.world.physics_dt}
 
 
+def scaling(backend: str, population: int = 100, repeats: int = 3, strategy: str = "adaptive",
+            cfg: EvalConfig = EvalConfig()) -> dict:
+    """The local executor's scaling: full-episode evaluation with 1 worker and with every core
+    (threads for MuJoCo, worker processes for the others), measured back to back; efficiency
+    = rate_n / (n rate_1)."""
+    rng = np.random.default_rng(0)
+    n = os.cpu_count() or 1
+    rates = {}
+    for workers in sorted({1, n}):
+        with Evaluator(backend, cfg, threads=workers, early_termination=False) as ev:
+            genes = rng.uniform(-1, 1, (population, n_genes(ev.n_joints, strategy)))
+            ev.evaluate_genes(genes, strategy, GAConfig().coef)  # warm-up (pool start)
+            rates[workers] = _median_rate(lambda: ev.evaluate_genes(genes, strategy, GAConfig().coef),
+                                          population * cfg.physics_steps, repeats)
+    return {"backend": backend, "workers": n, "steps_per_s": {str(k): v for k, v in rates.items()},
+            "efficiency": rates[n] / (n * rates[1])}
+
+
 def peer(seconds: float = 3.0) -> dict | None:
     """Gymnasium's Walker2d-v5 stepped with random actions, the loop a user would write (one
     core, reset at termination): simulated seconds per wall second. None without Gymnasium."""
@@ -102,13 +120,17 @@ def peer(seconds: float = 3.0) -> dict | None:
             "physics_steps_per_s_per_core": n * round(dt / physics_dt) / wall}
 
 
-def run(names, population: int, repeats: int, store, threads: int | None = None, sensors: str = "none") -> list[dict]:
-    """``bench`` on each engine, and the Gymnasium peer measured in the same run; stored."""
+def run(names, population: int, repeats: int, store, threads: int | None = None, sensors: str = "none",
+        with_scaling: bool = False) -> list[dict]:
+    """``bench`` on each engine (with ``with_scaling``, the 1-worker against all-cores scaling),
+    and the Gymnasium peer measured in the same run; stored."""
     rows = [bench(name, population, repeats, threads=threads, sensors=sensors) for name in names]
+    for r in rows:
+        r["scaling"] = scaling(r["backend"], population, repeats) if with_scaling else None
     walker2d = peer()
     for r in rows:
         r["peer"] = walker2d
         r["lead_over_peer"] = None if walker2d is None else r["sim_s_per_wall_s_per_core"] / walker2d["sim_s_per_wall_s_per_core"]
     store.save_experiment("bench", {"backends": list(names), "population": population, "repeats": repeats,
-                                    "sensors": sensors}, {"rows": rows})
+                                    "sensors": sensors, "scaling": with_scaling}, {"rows": rows})
     return rows

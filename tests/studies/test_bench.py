@@ -14,3 +14,14 @@ def test_walker2d_peer_measures_simulated_seconds_per_wall_second():
     assert p["env"] == "Walker2d-v5" and p["physics_dt"] == 0.002 and p["dt"] == pytest.approx(0.008)
     assert p["steps"] > 0 and p["sim_s_per_wall_s_per_core"] > 0
     assert p["physics_steps_per_s_per_core"] == pytest.approx(p["sim_s_per_wall_s_per_core"] / 0.002)
+
+
+def test_scaling_measures_one_worker_against_every_core():
+    import os
+
+    from harness.studies.bench import scaling
+
+    s = scaling("mujoco", population=4, repeats=1)
+    n = os.cpu_count() or 1
+    assert s["workers"] == n and set(s["steps_per_s"]) == {"1", str(n)}
+    assert s["efficiency"] == s["steps_per_s"][str(n)] / (n * s["steps_per_s"]["1"]) > 0
