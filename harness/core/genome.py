@@ -7,6 +7,7 @@ then N biases when they are free (bias mode 'fixed'), then N time constants.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -249,8 +250,6 @@ SYMMETRIES = ("none", "bilateral")
 def mirror_of(names) -> list[int]:
     """The left-right mirror of each joint, by name ('left'/'right' or 'l_'/'r_' swapped): a
     permutation m with m[m[i]] == i; a joint with neither in its name is its own mirror."""
-    import re
-
     names = list(names)
     swap = {"left": "right", "right": "left", "Left": "Right", "Right": "Left", "l_": "r_", "r_": "l_",
             "L_": "R_", "R_": "L_"}

@@ -124,8 +124,7 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
     started = time.perf_counter()
     args = {"engines": cfg.engines, "cfg": cfg.eval, "how": cfg.combine, "randomize": parse_randomize(cfg.randomize),
             "conditions": cfg.conditions, "seed": cfg.seed}
-    evaluator = Ensemble(args["engines"], cfg.eval, how=cfg.combine, randomize=args["randomize"],
-                         conditions=cfg.conditions, seed=cfg.seed, threads=threads)
+    evaluator = Ensemble(**args, threads=threads)
     pool = None
     try:
         pool = LocalExecutor(evaluator) if executor == "local" else RayExecutor(args, address)

@@ -12,6 +12,8 @@ Ray is an optional extra: ``pip install -e '.[cluster]'``.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..core.ensemble import Ensemble, EnsembleScores
@@ -27,7 +29,6 @@ class LocalExecutor:
 
     def __init__(self, ensemble: Ensemble):
         self.ensemble = ensemble
-        self.workers = 1
 
     def evaluate(self, genes, strategy, coef, generation):
         return self.ensemble.evaluate_genes(genes, strategy, coef, generation)
@@ -45,18 +46,16 @@ def _ray():
 
 
 class _Worker:
-    """One Ray actor: an Ensemble of the run's engines and settings, on one core."""
+    """One Ray actor: an Ensemble of the run's engines and settings (Ensemble's keyword
+    arguments), on one core."""
 
-    def __init__(self, engines, cfg, how, randomize, conditions, seed):
-        self.ensemble = Ensemble(engines, cfg, how=how, randomize=randomize, conditions=conditions, seed=seed,
-                                 threads=1)
+    def __init__(self, ensemble_args: dict):
+        self.ensemble = Ensemble(**ensemble_args, threads=1)
 
     def evaluate(self, genes, strategy, coef, generation):
         return self.ensemble.evaluate_genes(genes, strategy, coef, generation)
 
     def pid(self) -> int:
-        import os
-
         return os.getpid()
 
 
@@ -77,8 +76,7 @@ class RayExecutor:
         self.actors = [self._spawn() for _ in range(self.workers)]
 
     def _spawn(self):
-        a = self.args
-        return self._cls.remote(a["engines"], a["cfg"], a["how"], a["randomize"], a["conditions"], a["seed"])
+        return self._cls.remote(self.args)
 
     def evaluate(self, genes, strategy, coef, generation):
         ray = self.ray
