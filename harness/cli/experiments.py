@@ -24,8 +24,8 @@ def experiment():
 
 @experiment.command("walkers")
 @click.option("--cell", "cells", multiple=True,
-              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE], repeatable; default: "
-                   + "; ".join(walkers.DEFAULT_CELLS) + ".")
+              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE] ('all': the four), or a curriculum of such "
+                   "stages joined by '>' ('mujoco>all'), repeatable; default: " + "; ".join(walkers.DEFAULT_CELLS) + ".")
 @click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True,
               help="Repeatable; default: cc-seeded and adaptive.")
 @click.option("--symmetry", type=click.Choice(["none", "bilateral"]), default="none", show_default=True,
@@ -37,24 +37,27 @@ def experiment():
 @click.option("--runs", "n_runs", type=click.IntRange(1, 10000), default=10, show_default=True,
               help="Seeds 1..N per cell and strategy.")
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--stage-generations", type=click.IntRange(1, 100000), default=None,
+              help="Generations of a curriculum's later stages (default: --generations).")
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @db_option(None)
 @out_option()
 @executor_options("the runs go (ray: every run a task)")
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, slope, settings, sensors, n_runs, generations, population,
-                db, out, executor, address, allow_code_change, as_json):
+def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, slope, settings, sensors, n_runs, generations,
+                stage_generations, population, db, out, executor, address, allow_code_change, as_json):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
     ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
     cells = cells or walkers.DEFAULT_CELLS
     for c in cells:
-        walkers.parse_cell(c)  # every cell checked before the first run starts
+        walkers.parse_stages(c)  # every cell checked before the first run starts
     with Store(db) as store:
         table = walkers.run(cells, strategies or ("cc-seeded", "adaptive"), n_runs, generations, population, ev,
                             store, out, combine, progress=not as_json, symmetry=symmetry,
-                            where={"executor": executor, "address": address, "allow_code_change": allow_code_change})
+                            where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
+                            stage_generations=stage_generations)
     pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
     judges = list(table[0]["on"]) if table else []
     head = f"{'evolved on':<44}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges) + f"{'all four':>16}"

@@ -133,18 +133,21 @@ def ray_runs(cfgs: list[RunConfig], store: Store, out_dir, *, run_ids: list | No
 
 def seeded_runs(backend: str, strategy, n_runs: int, generations: int, population: int, ev: EvalConfig,
                 store: Store, out_dir, progress: bool = True, symmetry: str = "none", executor: str = "local",
-                address: str = "auto", allow_code_change: bool = False, **run_options) -> list:
+                address: str = "auto", allow_code_change: bool = False, sources: dict | None = None,
+                **run_options) -> list:
     """Seeds 1..n_runs of a strategy (or of each strategy in a list, strategy by strategy);
     RunSummary per run, in that order. A run already in the store with the same configuration
     is reused (finished) or resumed (interrupted; ``allow_code_change`` as evolve's), so
     re-running a multi-run experiment continues where it stopped. ``executor`` 'local': one run
     after the other, each over this machine's cores; 'ray': every run at once as a Ray task on
-    the cluster at ``address``, the same results. ``run_options``: RunConfig's combine,
-    randomize, conditions."""
+    the cluster at ``address``, the same results. ``sources``: seed -> 'STORE:RUN', the run
+    that seed's generation 0 comes from (a curriculum's later stage). ``run_options``:
+    RunConfig's combine, randomize, conditions."""
     cfgs, previous = [], []
     for name in ([strategy] if isinstance(strategy, str) else list(strategy)):
         for seed in range(1, n_runs + 1):
             cfg = RunConfig(backend=backend, seed=seed, eval=ev, **run_options,
+                            **({"init_from": sources[seed]} if sources else {}),
                             ga=GAConfig(strategy=name, generations=generations, population=population,
                                         symmetry=symmetry))
             cfgs.append(cfg)

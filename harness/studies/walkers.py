@@ -2,12 +2,18 @@
 walked on every engine and classified by the walker rule (current version).
 
 A cell's "evolved on" is one engine or several joined by ',' (the fitness combined over
-them), optionally with domain randomisation after '@': 'mujoco,ode@friction=0.6:1.2'.
+them; 'all' for the four), optionally with domain randomisation after '@':
+'mujoco,ode@friction=0.6:1.2'. A curriculum is stages joined by '>': 'mujoco>all' evolves
+seed S on MuJoCo, then goes on on the four engines from that run's next population
+(evolve --init-from), every seed whatever its first stage gave; the champion judged is
+the last stage's.
 For each cell: the fraction of runs whose champion walks on its own engine(s), on each of
 the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
 reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
 """
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
@@ -29,6 +35,8 @@ def parse_cell(text: str) -> tuple[str, str]:
     """'mujoco,ode@friction=0.6:1.2' -> ('mujoco,ode', 'friction=0.6:1.2') (canonical forms)."""
     engines, _, randomize = text.partition("@")
     names = [n.strip() for n in engines.split(",")]
+    if names == ["all"]:
+        names = list(backends.known())
     unknown = [n for n in names if n not in backends.known()]
     if unknown or len(set(names)) != len(names):
         raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE] with engines among "
@@ -40,20 +48,47 @@ def cell_name(engines: str, randomize: str) -> str:
     return engines + (f"@{randomize}" if randomize else "")
 
 
+def parse_stages(text: str) -> list[tuple[str, str]]:
+    """'mujoco>all' -> [('mujoco', ''), ('mujoco,bullet,dart,ode', '')]: a curriculum's stages."""
+    return [parse_cell(stage) for stage in text.split(">")]
+
+
+def stages_name(text: str) -> str:
+    return ">".join(cell_name(*stage) for stage in parse_stages(text))
+
+
+def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_generations: int, population: int,
+                    ev: EvalConfig, store: Store, out_dir, combine: str, progress: bool, symmetry: str,
+                    where: dict | None) -> tuple[list, list]:
+    """Seeds 1..n_runs through every stage, each stage's run of seed S starting from the
+    previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids)."""
+    sources, ids = None, []
+    for k, (engines, randomize) in enumerate(stages):
+        runs = seeded_runs(engines, strategy, n_runs, generations if k == 0 else stage_generations, population, ev,
+                           store, out_dir, progress, symmetry=symmetry, combine=combine, randomize=randomize,
+                           sources=sources, **(where or {}))
+        sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
+        ids.append([s.run_id for s in runs])
+    return runs, ids
+
+
 def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
-           combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None) -> list[dict]:
+           combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
+           stage_generations: int | None = None) -> list[dict]:
     """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all.
-    ``where``: seeded_runs' executor and address (the runs on a Ray cluster)."""
+    ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
+    ``stage_generations``: a curriculum's later stages' generations (default ``generations``)."""
     judges = list(backends.known())
     evaluators = {}
     table = []
     try:
         for text in cells:
-            engines, randomize = parse_cell(text)
-            own = engines.split(",")
+            stages = parse_stages(text)
+            own = stages[-1][0].split(",")
             for strategy in strategies:
-                runs = seeded_runs(engines, strategy, n_runs, generations, population, ev, store, out_dir, progress,
-                                   symmetry=symmetry, combine=combine, randomize=randomize, **(where or {}))
+                runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
+                                                  stage_generations or generations, population, ev, store, out_dir,
+                                                  combine, progress, symmetry, where)
                 walked = []
                 for s in runs:
                     g = genome_mod.load(s.champion)
@@ -63,7 +98,8 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                             evaluators[j] = Evaluator(j, ev)
                         rows[j] = evaluators[j].evaluate_genome(g).scores.row(0)
                     walked.append(rows)
-                table.append({**_row(cell_name(engines, randomize), own, strategy, runs, walked, judges),
+                table.append({**_row(stages_name(text), own, strategy, runs, walked, judges),
+                              **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
                               "sensors": ev.controller.sensors, "settings": [d for d in differences(ev, EvalConfig())
                                                                     if not d.startswith("controller.sensors=")]
                                           + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])})
@@ -94,13 +130,16 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
 
 
 def run(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
-        combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None) -> list[dict]:
+        combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
+        stage_generations: int | None = None) -> list[dict]:
     """The census, stored with its configuration."""
-    cells = [cell_name(*parse_cell(c)) for c in cells]
+    cells = [stages_name(c) for c in cells]
+    later = stage_generations if any(">" in c for c in cells) and stage_generations not in (None, generations) else None
     table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress, symmetry,
-                   where)
+                   where, later)
     store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
                                       "generations": generations, "population": population, "combine": combine,
-                                      "eval": to_dict(ev), **({"symmetry": symmetry} if symmetry != "none" else {})},
+                                      "eval": to_dict(ev), **({"symmetry": symmetry} if symmetry != "none" else {}),
+                                      **({"stage_generations": later} if later else {})},
                           {"cells": cells, "judges": list(backends.known()), "rows": table})
     return table

@@ -1,6 +1,7 @@
 """The walker census over (evolved on) cells: parsing, and a small census checked against eval."""
 import json
 
+import numpy as np
 import pytest
 
 from harness.core import genome as genome_mod
@@ -35,3 +36,32 @@ def test_small_census_counts_what_eval_says(tmp_path):
     with Evaluator("ode", ev) as e:  # the census's verdict is eval's
         row = e.evaluate_genome(genome_mod.load(champion["champion"])).scores.row(0)
     assert row["fitness"] == champion["scores"]["ode"]["fitness"]
+
+
+def test_stages_parse_and_all_names_the_four():
+    assert walkers.parse_stages("mujoco > all") == [("mujoco", ""), (",".join(walkers.backends.known()), "")]
+    assert walkers.stages_name("ode>mujoco, ode@friction=0.6:1.2") == "ode>mujoco,ode@friction=0.6:1.2"
+    for bad in ("mujoco>", "mujoco>>ode", "mujoco>nope"):
+        with pytest.raises(ConfigError):
+            walkers.parse_stages(bad)
+
+
+def test_a_curriculum_cell_starts_each_seed_from_its_own_first_stage(tmp_path):
+    """Stage 2 of seed S starts from stage 1 of seed S (its config says so, its generation 0
+    is that run's bred population), the row judges the last stage, and a rerun reuses all."""
+    ev = EvalConfig()
+    args = (["mujoco>mujoco,ode"], ("center-crossing",), 2, 2, 6, ev)
+    with Store(tmp_path / "db.sqlite") as store:
+        row, = walkers.run(*args, store, tmp_path, progress=False, stage_generations=1)
+        first, last = row["stage_run_ids"]
+        assert row["cell"] == "mujoco>mujoco,ode" and last == row["run_ids"] and len(first) == 2
+        for seed, (a, b) in enumerate(zip(first, last), start=1):
+            src, dst = store.run(a), store.run(b)
+            assert (src["backend"], dst["backend"], src["seed"], dst["seed"]) == ("mujoco", "mujoco,ode", seed, seed)
+            assert dst["config"]["init_from"] == f"{(tmp_path / 'db.sqlite').resolve()}:{a}"
+            assert dst["config"]["ga"]["generations"] == 1 and src["config"]["ga"]["generations"] == 2
+            bred = np.asarray(src["ga_state"]["population"])
+            assert np.array_equal(store.genes(b, 0), bred[np.arange(6) % len(bred)])
+        n = len(store.runs())
+        again, = walkers.run(*args, store, tmp_path, progress=False, stage_generations=1)
+        assert len(store.runs()) == n and again["run_ids"] == row["run_ids"]
