@@ -44,6 +44,12 @@ def interrupted_and_resumed(cfg, db, out, at: int = 1):
         return resume(store, 1, out, progress=False)
 
 
+def proc_stat(pid) -> list[str]:
+    """/proc/PID/stat's fields after the command name (state, ppid, ..., utime at [11])."""
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().rsplit(")", 1)[1].split()
+
+
 def kill_when_busy(pid: int, cpu_seconds: float = 0.1, limit: float = 120.0):
     """A thread that SIGKILLs process ``pid`` once it has used ``cpu_seconds`` of CPU (read from
     /proc): it is then mid-batch, whatever the machine's speed (a fixed delay raced a fast
@@ -55,8 +61,7 @@ def kill_when_busy(pid: int, cpu_seconds: float = 0.1, limit: float = 120.0):
     tick = os.sysconf("SC_CLK_TCK")
 
     def cpu() -> float:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
+        fields = proc_stat(pid)
         return (int(fields[11]) + int(fields[12])) / tick  # utime + stime
 
     def run():

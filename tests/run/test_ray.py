@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REQUIRE_ALL, kill_when_busy, require
+from conftest import REQUIRE_ALL, kill_when_busy, proc_stat, require
 
 try:
     import ray
@@ -149,7 +149,7 @@ def _task_pids(prefix: str = "ray::gaitbench-run-") -> list[int]:
         try:
             if not (entry.name.isdigit() and (entry / "cmdline").read_bytes().startswith(prefix.encode())):
                 continue
-            parent = (entry / "stat").read_text().rsplit(")", 1)[1].split()[1]
+            parent = proc_stat(entry.name)[1]
             if CLUSTER_TEMP[-1].encode() in Path(f"/proc/{parent}/cmdline").read_bytes():
                 pids.append(int(entry.name))
         except OSError:
