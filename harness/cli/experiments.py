@@ -71,7 +71,8 @@ def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, sl
 @click.option("--backends", "names", default="all", show_default=True,
               help="Comma-separated engines to walk on, or all.")
 @click.option("--source", "sources", multiple=True,
-              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE], repeatable (default: each engine of --backends).")
+              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE] or a curriculum of them joined by '>', as in "
+                   "experiment walkers; repeatable (default: each engine of --backends).")
 @click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True)
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
@@ -79,6 +80,8 @@ def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, sl
 @click.option("--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True,
               help="Seeds per source engine.")
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
+@click.option("--stage-generations", type=click.IntRange(1, 100000), default=None,
+              help="Generations of a curriculum's later stages (default: --generations).")
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @db_option(None)
 @out_option()
@@ -86,7 +89,7 @@ def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, sl
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
 def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, settings, sensors, n_runs, generations,
-                 population, db, out, executor, address, allow_code_change, as_json):
+                 stage_generations, population, db, out, executor, address, allow_code_change, as_json):
     """Evolve on each engine, walk each champion on every engine: the transfer matrix
     (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
     engines = list(backends.known()) if names == "all" else [n.strip() for n in names.split(",")]
@@ -96,7 +99,8 @@ def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slop
     with Store(db) as store:
         r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json,
                          sources=list(sources) or None, combine=combine,
-                         where={"executor": executor, "address": address, "allow_code_change": allow_code_change})
+                         where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
+                         stage_generations=stage_generations)
     width = max(22, *(len(s) + 2 for s in r["sources"]))
     head = "evolved on / walked on".ljust(width) + "".join(f"{t:>20}" for t in engines)
     rows = [f"{s:<{width}}" + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) "

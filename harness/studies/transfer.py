@@ -1,5 +1,6 @@
 """Transfer: evolve on each source (an engine, or several with one combined fitness, with
-optional randomisation: the walker census's cells), walk every champion on every engine."""
+optional randomisation, or a curriculum of such stages: the walker census's cells), walk
+every champion on every engine."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,28 +8,33 @@ import numpy as np
 from ..core import genome as genome_mod
 from ..core.config import EvalConfig, to_dict
 from ..core.evaluate import Evaluator
-from ..run.campaign import seeded_runs
 from ..run.store import Store
-from .walkers import cell_name, parse_cell
+from .walkers import curriculum_runs, later_generations, parse_stages, stages_name
+
+
+def _own(src: str) -> list[str]:
+    """The engines a source's champion was evolved on last (its last stage's)."""
+    return parse_stages(src)[-1][0].split(",")
 
 
 def matrix(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
-           out_dir, progress: bool = True, sources=None, combine: str = "min", where: dict | None = None) -> dict:
+           out_dir, progress: bool = True, sources=None, combine: str = "min", where: dict | None = None,
+           stage_generations: int | None = None) -> dict:
     """Evolve on each source (seeds 1..n_runs; default: each engine alone), walk every
     champion on every engine.
 
     fitness[s][t]: mean fitness on engine t of the champions evolved on s; kept[s][t]: the
     mean over champions of fitness on t / their mean fitness on the engines of s (nominal
-    conditions); walkers[s][t]: how many walk on t (walker rule, current version).
+    conditions); walkers[s][t]: how many walk on t (walker rule, current version). A
+    curriculum's later stages run ``stage_generations`` (default ``generations``).
     """
-    sources = [cell_name(*parse_cell(c)) for c in (sources or engines)]
+    sources = [stages_name(c) for c in (sources or engines)]
     champions = {}
     for src in sources:
-        names, randomize = parse_cell(src)
-        champions[src] = [genome_mod.load(r.champion) for r in
-                          seeded_runs(names, strategy, n_runs, generations, population, ev, store, out_dir, progress,
-                                      combine=combine, randomize=randomize, **(where or {}))]
-    judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in parse_cell(s)[0].split(",")]))
+        runs, _ = curriculum_runs(parse_stages(src), strategy, n_runs, generations, stage_generations or generations,
+                                  population, ev, store, out_dir, combine, progress, "none", where)
+        champions[src] = [genome_mod.load(r.champion) for r in runs]
+    judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in _own(s)]))
     scores = {}
     for tgt in judges:
         with Evaluator(tgt, ev) as evaluator:
@@ -36,7 +42,7 @@ def matrix(engines, n_runs: int, generations: int, population: int, strategy: st
                 scores[src, tgt] = [evaluator.evaluate_genome(g).scores.row(0) for g in champions[src]]
 
     def own(src, k):
-        return float(np.mean([scores[src, e][k]["fitness"] for e in parse_cell(src)[0].split(",")]))
+        return float(np.mean([scores[src, e][k]["fitness"] for e in _own(src)]))
 
     fit = {s: {t: float(np.mean([r["fitness"] for r in scores[s, t]])) for t in engines} for s in sources}
     kept = {s: {t: float(np.mean([b["fitness"] / own(s, k) if own(s, k) > 0 else 0.0
@@ -49,11 +55,15 @@ def matrix(engines, n_runs: int, generations: int, population: int, strategy: st
 
 
 def run(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
-        out_dir, progress: bool = True, sources=None, combine: str = "min", where: dict | None = None) -> dict:
+        out_dir, progress: bool = True, sources=None, combine: str = "min", where: dict | None = None,
+        stage_generations: int | None = None) -> dict:
     """The transfer matrix, stored with its configuration. ``where``: seeded_runs' executor and
     address (the runs on a Ray cluster)."""
-    r = matrix(engines, n_runs, generations, population, strategy, ev, store, out_dir, progress, sources, combine, where)
+    later = later_generations(sources or engines, generations, stage_generations)
+    r = matrix(engines, n_runs, generations, population, strategy, ev, store, out_dir, progress, sources, combine, where,
+               later)
     store.save_experiment("transfer", {"engines": list(engines), "sources": r["sources"], "runs": n_runs,
                                        "generations": generations, "population": population, "strategy": strategy,
-                                       "combine": combine, "eval": to_dict(ev)}, r)
+                                       "combine": combine, "eval": to_dict(ev),
+                                       **({"stage_generations": later} if later else {})}, r)
     return r

@@ -57,6 +57,13 @@ def stages_name(text: str) -> str:
     return ">".join(cell_name(*stage) for stage in parse_stages(text))
 
 
+def later_generations(cells, generations: int, stage_generations: int | None) -> int | None:
+    """A curriculum's later stages' generations when they differ from ``generations`` (then
+    part of an experiment's stored configuration), else None."""
+    curriculum = any(">" in c for c in cells)
+    return stage_generations if curriculum and stage_generations not in (None, generations) else None
+
+
 def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_generations: int, population: int,
                     ev: EvalConfig, store: Store, out_dir, combine: str, progress: bool, symmetry: str,
                     where: dict | None) -> tuple[list, list]:
@@ -134,7 +141,7 @@ def run(cells, strategies, n_runs: int, generations: int, population: int, ev: E
         stage_generations: int | None = None) -> list[dict]:
     """The census, stored with its configuration."""
     cells = [stages_name(c) for c in cells]
-    later = stage_generations if any(">" in c for c in cells) and stage_generations not in (None, generations) else None
+    later = later_generations(cells, generations, stage_generations)
     table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress, symmetry,
                    where, later)
     store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
