@@ -121,14 +121,34 @@ class ParallelRollout:
 
     def _pool_map(self, fn, items):
         """Each item to a worker, results in order. A worker that dies (killed, or the engine
-        aborting) ends the batch with one clear error instead of a wait that never ends."""
+        aborting) ends the batch with one clear error instead of a wait that never ends; an
+        interrupt (Ctrl-C, SIGTERM) kills the workers instead of waiting for their batch."""
+        pool = self._pool
         try:
-            return list(self._pool.map(fn, items))
+            return list(pool.map(fn, items))
         except BrokenProcessPool:
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = None
+            pool.shutdown(wait=False, cancel_futures=True)
+            if self._pool is pool:
+                self._pool = None
             raise BackendError(f"a {self._spec[0].__name__} worker process died during a batch (killed, or the "
                                "engine aborted); finished generations are stored: resume the run") from None
+        except BaseException:
+            self.abort()
+            raise
+
+    def abort(self) -> None:
+        """Kill the workers now, abandoning a batch in progress (its results would be thrown
+        away): an interrupted run must not wait up to a generation to end. Safe from another
+        thread; the next batch starts new workers."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        workers = list((getattr(pool, "_processes", None) or {}).values())  # no public kill before Python 3.14
+        pool.shutdown(wait=False, cancel_futures=True)
+        for w in workers:
+            w.kill()
+        for w in workers:
+            w.join()
 
     def close(self) -> None:
         if self._pool is not None:

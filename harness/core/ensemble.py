@@ -177,7 +177,12 @@ class Ensemble:
         if self.single:
             return pairs[0][2].evaluate_genes(genes, strategy, coef).scores
         with ThreadPoolExecutor(len(pairs)) as pool:
-            done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
+            try:
+                done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
+            except BaseException:  # an interrupt: the engines' threads must not finish their batches first
+                for _, _, ev in pairs:
+                    ev.abort()
+                raise
         return EnsembleScores([(e, k, s) for (e, k, _), s in zip(pairs, done)], self.how, conds)
 
     def close(self) -> None:

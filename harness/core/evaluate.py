@@ -12,6 +12,7 @@ import numpy as np
 
 import backends
 from backends.base import Termination
+from backends.parallel import ParallelRollout
 from robots.legs import LegError, alternation_weights, default_feet, leg_hips
 from robots.model import read
 
@@ -142,6 +143,11 @@ class Evaluator:
                 f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}")
         v = None if genome.sensor_weights is None else genome.sensor_weights[None]
         return self.evaluate_networks(Networks.of_genome(genome), record_links=record_links, sensor_weights=v)
+
+    def abort(self) -> None:
+        """Abandon a batch in progress in worker processes (an interrupt; see ParallelRollout)."""
+        if isinstance(self.sim, ParallelRollout):
+            self.sim.abort()
 
     def close(self) -> None:
         self.sim.close()

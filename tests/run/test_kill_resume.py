@@ -35,12 +35,22 @@ def _start(args, db, out):
 
 
 def _workers(pid: int) -> list:
-    """The engine worker processes of ``pid`` (multiprocessing's spawned children)."""
+    """The engine worker processes of ``pid`` (multiprocessing's spawned children, started by
+    any of its threads: an ensemble starts its pools from engine threads)."""
+    kids = []
     try:
-        kids = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            kids += (task / "children").read_text().split()
     except OSError:
         return []
-    return [int(k) for k in kids if "spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")]
+    out = []
+    for k in kids:
+        try:
+            if "spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace"):
+                out.append(int(k))
+        except OSError:
+            continue
+    return out
 
 
 def _contents(db) -> dict:
@@ -136,5 +146,49 @@ def test_a_terminated_run_ends_its_workers(tmp_path, how):
         assert code == 2 and len(err.strip().splitlines()) == 1 and "interrupted" in err, err
     deadline = time.time() + 10
     while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.1)
+    assert not [w for w in workers if Path(f"/proc/{w}").exists()]
+
+
+@pytest.mark.parametrize("engines", ["dart", "mujoco,dart"])
+def test_sigterm_mid_generation_does_not_wait_for_the_generation(tmp_path, engines):
+    """SIGTERM mid-batch kills the engine workers instead of waiting for their batch (on one
+    engine, and in an ensemble, whose engine threads would otherwise finish theirs first): the
+    command ends in well under the generation's own time, measured here by an uninterrupted
+    run of the same generation, and stores nothing of it."""
+    from conftest import proc_stat
+
+    for e in engines.split(","):
+        require(e)
+    args = ["evolve", "--backend", engines, "--population", "60", "--generations", "1", "--threads", "2"]
+    ref = tmp_path / "ref.sqlite"
+    assert subprocess.run(_cli(*args, "--db", ref, "--out", tmp_path / "ref", "--quiet", "--no-report"),
+                          capture_output=True).returncode == 0
+    with sqlite3.connect(ref) as conn:
+        (generation_seconds,) = conn.execute("SELECT seconds FROM generations").fetchone()
+    db = tmp_path / "db.sqlite"
+    proc = _start(args, db, tmp_path)
+    tick, first, workers = os.sysconf("SC_CLK_TCK"), {}, []
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and time.monotonic() < deadline:  # until a worker is 0.5 s into its batch
+        workers = _workers(proc.pid)
+        try:
+            used = {w: sum(int(v) for v in proc_stat(w)[11:13]) / tick for w in workers}  # utime + stime
+        except OSError:  # a pool that came and went (an evaluator's set-up)
+            continue
+        if any(u - first.setdefault(w, u) >= 0.5 for w, u in used.items()):
+            break
+        time.sleep(0.01)
+    assert len(workers) == 2
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    code = proc.wait(timeout=600)
+    took = time.monotonic() - sent
+    assert code == 2 and "interrupted" in proc.stderr.read()
+    assert took < generation_seconds / 2, (took, generation_seconds)
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("SELECT COUNT(*) FROM generations").fetchone() == (0,)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
         time.sleep(0.1)
     assert not [w for w in workers if Path(f"/proc/{w}").exists()]
