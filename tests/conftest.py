@@ -50,6 +50,12 @@ def proc_stat(pid) -> list[str]:
         return f.read().rsplit(")", 1)[1].split()
 
 
+def cpu_used(pid) -> float:
+    """CPU seconds process ``pid`` has used so far (utime + stime, from /proc)."""
+    fields = proc_stat(pid)
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def kill_when_busy(pid: int, cpu_seconds: float = 0.1, limit: float = 120.0):
     """A thread that SIGKILLs process ``pid`` once it has used ``cpu_seconds`` of CPU (read from
     /proc): it is then mid-batch, whatever the machine's speed (a fixed delay raced a fast
@@ -58,15 +64,9 @@ def kill_when_busy(pid: int, cpu_seconds: float = 0.1, limit: float = 120.0):
     import threading
     import time
 
-    tick = os.sysconf("SC_CLK_TCK")
-
-    def cpu() -> float:
-        fields = proc_stat(pid)
-        return (int(fields[11]) + int(fields[12])) / tick  # utime + stime
-
     def run():
-        start, deadline = cpu(), time.monotonic() + limit
-        while cpu() - start < cpu_seconds and time.monotonic() < deadline:
+        start, deadline = cpu_used(pid), time.monotonic() + limit
+        while cpu_used(pid) - start < cpu_seconds and time.monotonic() < deadline:
             time.sleep(0.005)
         os.kill(pid, signal.SIGKILL)
 

@@ -156,7 +156,7 @@ def test_sigterm_mid_generation_does_not_wait_for_the_generation(tmp_path, engin
     engine, and in an ensemble, whose engine threads would otherwise finish theirs first): the
     command ends in well under the generation's own time, measured here by an uninterrupted
     run of the same generation, and stores nothing of it."""
-    from conftest import proc_stat
+    from conftest import cpu_used
 
     for e in engines.split(","):
         require(e)
@@ -168,15 +168,15 @@ def test_sigterm_mid_generation_does_not_wait_for_the_generation(tmp_path, engin
         (generation_seconds,) = conn.execute("SELECT seconds FROM generations").fetchone()
     db = tmp_path / "db.sqlite"
     proc = _start(args, db, tmp_path)
-    tick, first, workers = os.sysconf("SC_CLK_TCK"), {}, []
+    first, workers = {}, []
     deadline = time.monotonic() + 300
     while proc.poll() is None and time.monotonic() < deadline:  # until a worker is 0.5 s into its batch
         workers = _workers(proc.pid)
         try:
-            used = {w: sum(int(v) for v in proc_stat(w)[11:13]) / tick for w in workers}  # utime + stime
+            now = {w: cpu_used(w) for w in workers}
         except OSError:  # a pool that came and went (an evaluator's set-up)
             continue
-        if any(u - first.setdefault(w, u) >= 0.5 for w, u in used.items()):
+        if any(u - first.setdefault(w, u) >= 0.5 for w, u in now.items()):
             break
         time.sleep(0.01)
     assert len(workers) == 2
