@@ -96,6 +96,9 @@ class FitnessConfig:
     * the walker rule's foot and leg factors (version 3; see fitness._legs): planted feet
     (median stance slip against slip_limit m/s), both feet stepping (against step_target
     steps) and no prop leg (each hip's range against hip_range_target rad)
+    * min(1, a / antiphase_target), a the hips' anti-phase share (fitness.antiphase: 0 in
+    phase, 1/2 independent, 1 in anti-phase), a continuous measure against bounding gaits
+    (off by default: 0)
     + alive_bonus * the fraction of the episode it was up (a gradient toward
     staying up while nobody walks yet).
     """
@@ -113,6 +116,7 @@ class FitnessConfig:
     slip_limit: float = 0.1  # m/s
     step_target: int = 3
     hip_range_target: float = 0.25  # rad
+    antiphase_target: float = 0.0  # hips' anti-phase share (fitness.antiphase) for full credit; 0 disables
     hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
     foot_links: tuple = ()  # () = the links named '*foot*'
 
@@ -139,6 +143,8 @@ class FitnessConfig:
             raise ConfigError(f"fitness.step_target must be an integer >= 0, got {self.step_target!r}")
         if not self.hip_range_target >= 0:
             raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
+        if not 0 <= self.antiphase_target <= 1:
+            raise ConfigError(f"fitness.antiphase_target must be in [0, 1], got {self.antiphase_target}")
         for key in ("hip_joints", "foot_links"):
             if not all(isinstance(v, str) for v in getattr(self, key)):
                 raise ConfigError(f"fitness.{key} must be a list of names, got {getattr(self, key)!r}")

@@ -49,6 +49,7 @@ class Scores:
     hip_range: np.ndarray  # (B, 2) rad
     rule_version: int = 0
     max_tilt: np.ndarray | None = None  # (B,) rad, the pelvis's largest tilt up to the fall (not a rule term)
+    antiphase: np.ndarray | None = None  # (B,) the hips' anti-phase share (fitness.antiphase; not a rule term)
 
     def row(self, i: int) -> dict:
         return {
@@ -63,6 +64,7 @@ class Scores:
             "stance_slip": [None if not np.isfinite(v) else float(v) for v in self.stance_slip[i]],
             "steps": [int(v) for v in self.steps[i]], "hip_range": [float(v) for v in self.hip_range[i]],
             **({} if self.max_tilt is None else {"max_tilt": float(self.max_tilt[i])}),
+            **({} if self.antiphase is None else {"antiphase": float(self.antiphase[i])}),
         }
 
 
@@ -152,6 +154,9 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     else:
         posture = 1.0
     legs = _legs(cfg, fs, hip_range)
+    phase = antiphase(hip_angles, scored, weights)
+    if cfg.antiphase_target > 0:
+        legs = legs * np.minimum(1.0, phase / cfg.antiphase_target)
     quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
     max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
@@ -161,7 +166,25 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
                       hip_range=hip_range)
     return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
                   reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
-                  hip_range, rule.version, max_tilt)
+                  hip_range, rule.version, max_tilt, phase)
+
+
+def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """How much of the hips' motion is anti-phase: var(d) / (var(d) + var(s)) over the scored
+    samples, d = hip_angles @ weights (the alternation signal: left - right), s = hip_angles @
+    |weights| (the in-phase signal: left + right). 0 for hips moving together (a bound), 1 for
+    hips mirroring each other (a walk), 1/2 for independent hips of equal amplitude or one hip
+    still; for two hips of equal amplitude it is (1 - r) / 2, r their correlation. Shape (B,);
+    1/2 where the hips do not move at all."""
+    n = np.maximum(scored.sum(axis=1), 1)
+
+    def var(x):
+        mean = (x * scored).sum(axis=1) / n
+        return (((x - mean[:, None]) ** 2) * scored).sum(axis=1) / n
+
+    vd, vs = var(hip_angles @ weights), var(hip_angles @ np.abs(weights))
+    total = vd + vs
+    return np.where(total > 1e-12, vd / np.where(total > 1e-12, total, 1.0), 0.5)
 
 
 def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray) -> np.ndarray:

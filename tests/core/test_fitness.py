@@ -297,3 +297,28 @@ def test_alternation_power_sharpens_the_stepping_factor():
     assert walk.fitness[0] == pytest.approx(score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3)).fitness[0])
     with pytest.raises(Exception, match="alternation_power"):
         FitnessConfig(alternation_power=0.5)
+
+
+@pytest.mark.parametrize("lag, share", [(0.0, 0.0), (np.pi / 2, 0.5), (2 * np.pi / 3, 0.75), (np.pi, 1.0)])
+def test_antiphase_share_of_two_equal_hips_is_one_minus_their_correlation_over_two(lag, share):
+    """Hips 0.3 sin(wt) and 0.3 sin(wt - lag) over whole periods: correlation cos(lag), share
+    (1 - cos lag) / 2: 0 for a bound (in phase), 1 for a walk (mirrored)."""
+    tr = traj(0.2 * t)
+    tr.joint_pos[0, :, 0] = 0.3 * np.sin(2 * np.pi * t)
+    tr.joint_pos[0, :, 3] = 0.3 * np.sin(2 * np.pi * t - lag)
+    assert score(tr, FitnessConfig(), (0, 3)).antiphase[0] == pytest.approx(share, abs=2e-3)
+
+
+def test_antiphase_of_one_still_hip_is_a_half_and_the_factor_scales_in_phase_credit():
+    tr = traj(0.2 * t)
+    tr.joint_pos[0, :, 0] = ALTERNATE  # the right hip still: independent, neither bound nor walk
+    assert score(tr, FitnessConfig(), (0, 3)).antiphase[0] == pytest.approx(0.5)
+    bound = traj(0.2 * t)
+    bound.joint_pos[0, :, 0] = bound.joint_pos[0, :, 3] = ALTERNATE + 0.01 * np.sin(7 * t)
+    off, on = (score(bound, FitnessConfig(antiphase_target=a), (0, 3)) for a in (0.0, 0.5))
+    assert on.antiphase[0] < 0.01
+    assert on.fitness[0] - BONUS == pytest.approx((off.fitness[0] - BONUS) * on.antiphase[0] / 0.5)
+    walk = traj(0.2 * t, hips=ALTERNATE)  # mirrored hips: the factor is 1, the score unchanged
+    assert score(walk, FitnessConfig(antiphase_target=0.5), (0, 3)).fitness[0] == pytest.approx(1.6 + BONUS)
+    with pytest.raises(Exception, match="antiphase_target"):
+        FitnessConfig(antiphase_target=1.5)
