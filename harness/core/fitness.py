@@ -170,21 +170,25 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
 
 
 def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """How much of the hips' motion is anti-phase: var(d) / (var(d) + var(s)) over the scored
-    samples, d = hip_angles @ weights (the alternation signal: left - right), s = hip_angles @
-    |weights| (the in-phase signal: left + right). 0 for hips moving together (a bound), 1 for
-    hips mirroring each other (a walk), 1/2 for independent hips of equal amplitude or one hip
-    still; for two hips of equal amplitude it is (1 - r) / 2, r their correlation. Shape (B,);
-    1/2 where the hips do not move at all."""
+    """How much of the hips' motion is alternation about equal angles: var(d) / (mean(d^2) +
+    var(s)) over the scored samples, d = hip_angles @ weights (the alternation signal: left -
+    right), s = hip_angles @ |weights| (the in-phase signal: left + right). 0 for hips moving
+    together (a bound) or held apart (one leg always ahead: mean(d) != 0 with no swing), 1 for
+    hips mirroring each other about equal angles (a walk); for two hips of equal amplitude and
+    no offset it is (1 - r) / 2, r their correlation; one hip still gives 1/2 less its offset.
+    It is what the walker rule's sign-change count (alternation) asks for, made continuous:
+    d crosses zero only when its swing outweighs its offset. Shape (B,); 0 where the hips do not
+    move at all."""
     n = np.maximum(scored.sum(axis=1), 1)
 
-    def var(x):
+    def moments(x):
         mean = (x * scored).sum(axis=1) / n
-        return (((x - mean[:, None]) ** 2) * scored).sum(axis=1) / n
+        return mean, (((x - mean[:, None]) ** 2) * scored).sum(axis=1) / n
 
-    vd, vs = var(hip_angles @ weights), var(hip_angles @ np.abs(weights))
-    total = vd + vs
-    return np.where(total > 1e-12, vd / np.where(total > 1e-12, total, 1.0), 0.5)
+    d_mean, vd = moments(hip_angles @ weights)
+    _, vs = moments(hip_angles @ np.abs(weights))
+    total = vd + d_mean ** 2 + vs
+    return np.where(total > 1e-12, vd / np.where(total > 1e-12, total, 1.0), 0.0)
 
 
 def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray) -> np.ndarray:

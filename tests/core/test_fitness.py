@@ -309,6 +309,18 @@ def test_antiphase_share_of_two_equal_hips_is_one_minus_their_correlation_over_t
     assert score(tr, FitnessConfig(), (0, 3)).antiphase[0] == pytest.approx(share, abs=2e-3)
 
 
+def test_antiphase_counts_an_offset_against_it_as_the_rule_does():
+    """Mirrored hips swinging 0.3 rad about +-m: d = 2m + 0.6 sin(wt), share 0.18 / (0.18 + 4m^2);
+    the hips cross (alternation) only while the swing outweighs the offset (m < 0.3)."""
+    for m, crosses in [(0.0, True), (0.1, True), (0.4, False)]:
+        tr = traj(0.2 * t)
+        tr.joint_pos[0, :, 0] = m + ALTERNATE
+        tr.joint_pos[0, :, 3] = -m - ALTERNATE
+        s = score(tr, FitnessConfig(), (0, 3))
+        assert s.antiphase[0] == pytest.approx(0.18 / (0.18 + 4 * m ** 2), rel=1e-3)
+        assert (s.hip_sign_changes[0] >= 4) == crosses
+
+
 def test_antiphase_of_one_still_hip_is_a_half_and_the_factor_scales_in_phase_credit():
     tr = traj(0.2 * t)
     tr.joint_pos[0, :, 0] = ALTERNATE  # the right hip still: independent, neither bound nor walk
