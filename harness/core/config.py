@@ -96,9 +96,9 @@ class FitnessConfig:
     * the walker rule's foot and leg factors (version 3; see fitness._legs): planted feet
     (median stance slip against slip_limit m/s), both feet stepping (against step_target
     steps) and no prop leg (each hip's range against hip_range_target rad)
-    * min(1, a / antiphase_target), a the hips' anti-phase share (fitness.antiphase: 0 in
-    phase, 1/2 independent, 1 in anti-phase), a continuous measure against bounding gaits
-    (off by default: 0)
+    * min(1, a / antiphase_target), a the hips' anti-phase share (fitness.antiphase: 0 for
+    hips in phase or held apart, 1 for hips mirroring each other about equal angles), the
+    rule's alternation made continuous, against bounding gaits (off by default: 0)
     + alive_bonus * the fraction of the episode it was up (a gradient toward
     staying up while nobody walks yet).
     """

@@ -153,10 +153,8 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
         posture = (per_sample * scored).sum(axis=1) / np.maximum(scored.sum(axis=1), 1)
     else:
         posture = 1.0
-    legs = _legs(cfg, fs, hip_range)
     phase = antiphase(hip_angles, scored, weights)
-    if cfg.antiphase_target > 0:
-        legs = legs * np.minimum(1.0, phase / cfg.antiphase_target)
+    legs = _legs(cfg, fs, hip_range, phase)
     quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
     max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
@@ -188,14 +186,16 @@ def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -
     d_mean, vd = moments(hip_angles @ weights)
     _, vs = moments(hip_angles @ np.abs(weights))
     total = vd + d_mean ** 2 + vs
-    return np.where(total > 1e-12, vd / np.where(total > 1e-12, total, 1.0), 0.0)
+    return np.divide(vd, total, out=np.zeros_like(vd), where=total > 1e-12)
 
 
-def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray) -> np.ndarray:
+def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray) -> np.ndarray:
     """The factors against what the walker rule rejects (fitness version 3), each 1 where the
     rule is met: planted feet clip(2 - slip / slip_limit, 0, 1) on the worse foot; both legs
     stepping min(1, (1 + steps) / (1 + step_target)) on the foot with fewer steps; no prop
-    leg min(1, range / hip_range_target) on the hip that moves less. 0 disables a factor."""
+    leg min(1, range / hip_range_target) on the hip that moves less; hips alternating
+    min(1, phase / antiphase_target), phase the anti-phase share (off by default). 0 disables
+    a factor."""
     out = np.ones(len(hip_range))
     if cfg.slip_limit > 0:
         out *= np.clip(2.0 - np.nan_to_num(fs.slip, nan=0.0).max(axis=1) / cfg.slip_limit, 0.0, 1.0)
@@ -203,4 +203,6 @@ def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray) -> np.ndarray:
         out *= np.minimum(1.0, (1.0 + fs.steps.min(axis=1)) / (1.0 + cfg.step_target))
     if cfg.hip_range_target > 0:
         out *= np.minimum(1.0, hip_range.min(axis=1) / cfg.hip_range_target)
+    if cfg.antiphase_target > 0:
+        out *= np.minimum(1.0, phase / cfg.antiphase_target)
     return out
