@@ -14,7 +14,7 @@ from .walkers import curriculum_runs, later_generations, parse_stages, stages_na
 
 def _own(src: str) -> list[str]:
     """The engines a source's champion was evolved on last (its last stage's)."""
-    return parse_stages(src)[-1][0].split(",")
+    return parse_stages(src)[-1].engines.split(",")
 
 
 def matrix(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
@@ -35,11 +35,16 @@ def matrix(engines, n_runs: int, generations: int, population: int, strategy: st
                                   population, ev, store, out_dir, combine, progress, "none", where)
         champions[src] = [genome_mod.load(r.champion) for r in runs]
     judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in _own(s)]))
+    groups = {}  # a source's champions are judged under its last stage's settings
+    for src in sources:
+        last = parse_stages(src)[-1]
+        groups.setdefault(last.settings, (last.eval_config(ev), []))[1].append(src)
     scores = {}
     for tgt in judges:
-        with Evaluator(tgt, ev) as evaluator:
-            for src in sources:
-                scores[src, tgt] = [evaluator.evaluate_genome(g).scores.row(0) for g in champions[src]]
+        for judge_ev, members in groups.values():
+            with Evaluator(tgt, judge_ev) as evaluator:
+                for src in members:
+                    scores[src, tgt] = [evaluator.evaluate_genome(g).scores.row(0) for g in champions[src]]
 
     def own(src, k):
         return float(np.mean([scores[src, e][k]["fitness"] for e in _own(src)]))

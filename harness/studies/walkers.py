@@ -2,25 +2,28 @@
 walked on every engine and classified by the walker rule (current version).
 
 A cell's "evolved on" is one engine or several joined by ',' (the fitness combined over
-them; 'all' for the four), optionally with domain randomisation after '@':
-'mujoco,ode@friction=0.6:1.2'. A curriculum is stages joined by '>': 'mujoco>all' evolves
-seed S on MuJoCo, then goes on on the four engines from that run's next population
-(evolve --init-from), every seed whatever its first stage gave; the champion judged is
-the last stage's.
+them; 'all' for the four), optionally with domain randomisation after '@' and evaluation settings of its own (--set's,
+over the experiment's) in braces: 'mujoco,ode@friction=0.6:1.2{fitness.antiphase_target=0.75}'.
+A curriculum is stages joined by '>': 'mujoco>all' evolves seed S on MuJoCo, then goes on
+on the four engines from that run's next population (evolve --init-from), every seed
+whatever its first stage gave; the champion judged is the last stage's, under the last
+stage's settings ('mujoco>mujoco{fitness.antiphase_target=0.75}': a curriculum in the fitness).
 For each cell: the fraction of runs whose champion walks on its own engine(s), on each of
 the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
 reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 import backends
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, differences, to_dict
+from ..core.config import ConfigError, EvalConfig, differences, override, to_dict
 from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.walker import TERMS
@@ -31,30 +34,66 @@ from .stats import wilson_interval
 DEFAULT_CELLS = ("mujoco", "ode", "mujoco,ode", "ode,bullet", "mujoco,ode@friction=0.6:1.2,mass=0.9:1.1")
 
 
-def parse_cell(text: str) -> tuple[str, str]:
-    """'mujoco,ode@friction=0.6:1.2' -> ('mujoco,ode', 'friction=0.6:1.2') (canonical forms)."""
-    engines, _, randomize = text.partition("@")
+class Stage(NamedTuple):
+    """One stage of a cell, in canonical form: engines 'a,b', randomisation 'k=lo:hi,...'
+    ('' none), settings 'section.field=JSON;...' sorted by field ('' none)."""
+    engines: str
+    randomize: str = ""
+    settings: str = ""
+
+    def eval_config(self, ev: EvalConfig) -> EvalConfig:
+        """``ev`` with this stage's own settings applied."""
+        return override(ev, self.settings.split(";"), option="--cell") if self.settings else ev
+
+
+def _settings_text(inner: str, text: str) -> str:
+    """'b.y=2; a.x=0.5' -> 'a.x=0.5;b.y=2' (values as JSON), each checked as --set checks it."""
+    items = {}
+    for item in filter(None, (i.strip() for i in inner.split(";"))):
+        key, sep, raw = item.partition("=")
+        try:
+            value = json.dumps(json.loads(raw))
+        except json.JSONDecodeError:
+            value = json.dumps(raw.strip())
+        if not sep or key.strip() in items:
+            raise ConfigError(f"--cell {text!r}: expected {{SECTION.FIELD=VALUE[;...]}}, each field once")
+        items[key.strip()] = value
+    canonical = ";".join(f"{k}={items[k]}" for k in sorted(items))
+    if canonical:
+        override(EvalConfig(), canonical.split(";"), option=f"--cell {text!r}")
+    return canonical
+
+
+def parse_cell(text: str) -> Stage:
+    """'mujoco, ode@friction=0.6:1.2{fitness.antiphase_target=0.75}' -> Stage('mujoco,ode',
+    'friction=0.6:1.2', 'fitness.antiphase_target=0.75') (canonical forms)."""
+    body, brace, inner = text.partition("{")
+    if brace and not inner.rstrip().endswith("}"):
+        raise ConfigError(f"--cell {text!r}: settings go in braces at the stage's end, {{SECTION.FIELD=VALUE;...}}")
+    engines, _, randomize = body.strip().partition("@")
     names = [n.strip() for n in engines.split(",")]
     if names == ["all"]:
         names = list(backends.known())
     unknown = [n for n in names if n not in backends.known()]
     if unknown or len(set(names)) != len(names):
-        raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE] with engines among "
-                          f"{', '.join(backends.known())}, each once")
-    return ",".join(names), randomize_text(parse_randomize(randomize))
+        raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE][{{SETTINGS}}] with engines "
+                          f"among {', '.join(backends.known())}, each once")
+    return Stage(",".join(names), randomize_text(parse_randomize(randomize)),
+                 _settings_text(inner.rstrip()[:-1], text) if brace else "")
 
 
-def cell_name(engines: str, randomize: str) -> str:
-    return engines + (f"@{randomize}" if randomize else "")
+def cell_name(stage: Stage) -> str:
+    return stage.engines + (f"@{stage.randomize}" if stage.randomize else "") + (
+        f"{{{stage.settings}}}" if stage.settings else "")
 
 
-def parse_stages(text: str) -> list[tuple[str, str]]:
-    """'mujoco>all' -> [('mujoco', ''), ('mujoco,bullet,dart,ode', '')]: a curriculum's stages."""
+def parse_stages(text: str) -> list[Stage]:
+    """'mujoco>all' -> [Stage('mujoco'), Stage('mujoco,bullet,dart,ode')]: a curriculum's stages."""
     return [parse_cell(stage) for stage in text.split(">")]
 
 
 def stages_name(text: str) -> str:
-    return ">".join(cell_name(*stage) for stage in parse_stages(text))
+    return ">".join(cell_name(stage) for stage in parse_stages(text))
 
 
 def later_generations(cells, generations: int, stage_generations: int | None) -> int | None:
@@ -70,10 +109,10 @@ def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_gener
     """Seeds 1..n_runs through every stage, each stage's run of seed S starting from the
     previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids)."""
     sources, ids = None, []
-    for k, (engines, randomize) in enumerate(stages):
-        runs = seeded_runs(engines, strategy, n_runs, generations if k == 0 else stage_generations, population, ev,
-                           store, out_dir, progress, symmetry=symmetry, combine=combine, randomize=randomize,
-                           sources=sources, **(where or {}))
+    for k, stage in enumerate(stages):
+        runs = seeded_runs(stage.engines, strategy, n_runs, generations if k == 0 else stage_generations, population,
+                           stage.eval_config(ev), store, out_dir, progress, symmetry=symmetry, combine=combine,
+                           randomize=stage.randomize, sources=sources, **(where or {}))
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
         ids.append([s.run_id for s in runs])
     return runs, ids
@@ -91,7 +130,7 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
     try:
         for text in cells:
             stages = parse_stages(text)
-            own = stages[-1][0].split(",")
+            own, judge_ev = stages[-1].engines.split(","), stages[-1].eval_config(ev)
             for strategy in strategies:
                 runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
                                                   stage_generations or generations, population, ev, store, out_dir,
@@ -101,9 +140,9 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                     g = genome_mod.load(s.champion)
                     rows = {}
                     for j in judges:
-                        if j not in evaluators:
-                            evaluators[j] = Evaluator(j, ev)
-                        rows[j] = evaluators[j].evaluate_genome(g).scores.row(0)
+                        if (j, stages[-1].settings) not in evaluators:
+                            evaluators[j, stages[-1].settings] = Evaluator(j, judge_ev)
+                        rows[j] = evaluators[j, stages[-1].settings].evaluate_genome(g).scores.row(0)
                     walked.append(rows)
                 table.append({**_row(stages_name(text), own, strategy, runs, walked, judges),
                               **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),

@@ -1,5 +1,6 @@
 """The walker census over (evolved on) cells: parsing, and a small census checked against eval."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -13,8 +14,8 @@ from harness.studies import walkers
 
 def test_cells_parse_to_canonical_forms():
     assert walkers.parse_cell("mujoco, ode@mass=0.9:1.1,friction=0.6:1.2") == (
-        "mujoco,ode", "friction=0.6:1.2,mass=0.9:1.1")
-    assert walkers.parse_cell("ode") == ("ode", "")
+        "mujoco,ode", "friction=0.6:1.2,mass=0.9:1.1", "")
+    assert walkers.parse_cell("ode") == ("ode", "", "")
     for bad in ("nope", "ode,ode", "ode@friction=3:1"):
         with pytest.raises(ConfigError):
             walkers.parse_cell(bad)
@@ -38,8 +39,23 @@ def test_small_census_counts_what_eval_says(tmp_path):
     assert row["fitness"] == champion["scores"]["ode"]["fitness"]
 
 
+def test_stage_settings_parse_to_one_canonical_form_and_are_checked_as_set_is():
+    stage = walkers.parse_cell("mujoco@friction=0.6:1.2{ fitness.antiphase_target = 0.75; controller.spring_band=0.8 }")
+    assert stage == ("mujoco", "friction=0.6:1.2", "controller.spring_band=0.8;fitness.antiphase_target=0.75")
+    assert walkers.cell_name(stage) == "mujoco@friction=0.6:1.2{controller.spring_band=0.8;fitness.antiphase_target=0.75}"
+    assert walkers.stages_name(walkers.cell_name(stage)) == walkers.cell_name(stage)
+    ev = stage.eval_config(EvalConfig())
+    assert (ev.fitness.antiphase_target, ev.controller.spring_band) == (0.75, 0.8)
+    assert walkers.parse_cell("ode").eval_config(ev) is ev
+    for bad, says in (("mujoco{fitness.nope=1}", "no such setting"), ("mujoco{fitness.antiphase_target=2}", "[0, 1]"),
+                      ("mujoco{fitness.antiphase_target=0.5", "braces"), ("mujoco{a.b=1;a.b=2}", "each field once"),
+                      ("mujoco{fitness.antiphase_target}", "SECTION.FIELD=VALUE")):
+        with pytest.raises(ConfigError, match=re.escape(says)):
+            walkers.parse_cell(bad)
+
+
 def test_stages_parse_and_all_names_the_four():
-    assert walkers.parse_stages("mujoco > all") == [("mujoco", ""), (",".join(walkers.backends.known()), "")]
+    assert walkers.parse_stages("mujoco > all") == [("mujoco", "", ""), (",".join(walkers.backends.known()), "", "")]
     assert walkers.stages_name("ode>mujoco, ode@friction=0.6:1.2") == "ode>mujoco,ode@friction=0.6:1.2"
     for bad in ("mujoco>", "mujoco>>ode", "mujoco>nope"):
         with pytest.raises(ConfigError):
@@ -65,3 +81,19 @@ def test_a_curriculum_cell_starts_each_seed_from_its_own_first_stage(tmp_path):
         n = len(store.runs())
         again, = walkers.run(*args, store, tmp_path, progress=False, stage_generations=1)
         assert len(store.runs()) == n and again["run_ids"] == row["run_ids"]
+
+
+def test_a_curriculum_in_the_fitness_runs_each_stage_under_its_settings_and_judges_the_last(tmp_path):
+    ev = EvalConfig()
+    cell = "mujoco{fitness.antiphase_target=0.5}>mujoco{fitness.antiphase_target=1}"
+    with Store(tmp_path / "db.sqlite") as store:
+        row, = walkers.run([cell], ("center-crossing",), 1, 2, 6, ev, store, tmp_path, progress=False,
+                           stage_generations=1)
+        (first,), (last,) = row["stage_run_ids"]
+        targets = [store.run(r)["config"]["eval"]["fitness"]["antiphase_target"] for r in (first, last)]
+    assert targets == [0.5, 1.0] and row["cell"] == cell and row["settings"] == []
+    champion = row["champions"][0]
+    judge = walkers.parse_stages(cell)[-1].eval_config(ev)
+    with Evaluator("mujoco", judge) as e:  # judged under the last stage's fitness
+        assert e.evaluate_genome(genome_mod.load(champion["champion"])).scores.row(0)["fitness"] == \
+            champion["scores"]["mujoco"]["fitness"]
