@@ -109,23 +109,25 @@ def test_transfer_matrix_diagonal_is_each_champions_stored_fitness(tmp_path):
 
 
 def test_a_curriculum_source_in_transfer_is_the_walker_census_cell_run_for_run(tmp_path):
-    """Transfer's 'mujoco>mujoco,ode' row is the walker census's cell of that name: the same
-    stored runs (none evolved again), its champions judged alike on each engine."""
+    """Transfer's curriculum row is the walker census's cell of that name: the same stored runs
+    (none evolved again), its champions judged alike on each engine (under the last stage's
+    own settings)."""
     from harness.studies import walkers
     from harness.studies.transfer import matrix as transfer
 
+    cell = "mujoco>mujoco,ode{fitness.antiphase_target=1.0}"
     with Store(tmp_path / "db.sqlite") as store:
-        row, = walkers.run(["mujoco>mujoco,ode"], ["center-crossing"], 2, 2, 6, EvalConfig(), store, tmp_path,
+        row, = walkers.run([cell], ["center-crossing"], 2, 2, 6, EvalConfig(), store, tmp_path,
                            progress=False, stage_generations=1)
         n = len(store.runs())
         r = transfer(["mujoco", "ode"], 2, 2, 6, "center-crossing", EvalConfig(), store, tmp_path, progress=False,
-                     sources=["mujoco > mujoco, ode"], stage_generations=1)
+                     sources=[cell.replace(">", " > ")], stage_generations=1)
         assert len(store.runs()) == n
-    assert r["sources"] == ["mujoco>mujoco,ode"] and r["champions"]["mujoco>mujoco,ode"] == [str(i) for i in row["run_ids"]]
+    assert r["sources"] == [cell] and r["champions"][cell] == [str(i) for i in row["run_ids"]]
     for e in ("mujoco", "ode"):
-        got = [c["fitness"] for c in r["cells"][f"mujoco>mujoco,ode->{e}"]]
+        got = [c["fitness"] for c in r["cells"][f"{cell}->{e}"]]
         assert got == [c["scores"][e]["fitness"] for c in row["champions"]]
-        assert r["walkers"]["mujoco>mujoco,ode"][e] == row["on"][e]
+        assert r["walkers"][cell][e] == row["on"][e]
 
 
 def test_robustness_experiment_sweeps_each_census_champion_and_ranks_them(tmp_path, monkeypatch):
