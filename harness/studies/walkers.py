@@ -2,8 +2,9 @@
 walked on every engine and classified by the walker rule (current version).
 
 A cell's "evolved on" is one engine or several joined by ',' (the fitness combined over
-them; 'all' for the four), optionally with domain randomisation after '@' and evaluation settings of its own (--set's,
-over the experiment's) in braces: 'mujoco,ode@friction=0.6:1.2{fitness.antiphase_target=0.75}'.
+them; 'all' for the four), optionally with domain randomisation after '@' and evaluation
+settings of its own (--set's, over the experiment's) in braces:
+'mujoco,ode@friction=0.6:1.2{fitness.antiphase_target=0.75}'.
 A curriculum is stages joined by '>': 'mujoco>all' evolves seed S on MuJoCo, then goes on
 on the four engines from that run's next population (evolve --init-from), every seed
 whatever its first stage gave; the champion judged is the last stage's, under the last
