@@ -311,6 +311,18 @@ def _typed(value, default, where: str):
     return value
 
 
+def parse_setting(item: str, option: str = "--set") -> tuple:
+    """'section.field=VALUE' -> ('section.field', value): VALUE as JSON (3, 0.8, true,
+    ["a", "b"]), else the string; one message naming ``option`` when there is no '='."""
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"{option} {item!r}: expected SECTION.FIELD=VALUE, e.g. fitness.alternation_power=3")
+    try:
+        return key.strip(), json.loads(raw)
+    except json.JSONDecodeError:
+        return key.strip(), raw
+
+
 def override(cfg, settings, option: str = "--set"):
     """``cfg`` (a config dataclass) with 'section.field=VALUE' settings applied, e.g.
     'fitness.alternation_power=3' or 'controller.spring_band=0.8'. VALUE is JSON (3, 0.8,
@@ -318,14 +330,8 @@ def override(cfg, settings, option: str = "--set"):
     stored configuration is."""
     d = to_dict(cfg)
     for item in settings:
-        key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"{option} {item!r}: expected SECTION.FIELD=VALUE, e.g. fitness.alternation_power=3")
-        try:
-            value = json.loads(raw)
-        except json.JSONDecodeError:
-            value = raw
-        node, parts = d, key.strip().split(".")
+        key, value = parse_setting(item, option)
+        node, parts = d, key.split(".")
         for i, part in enumerate(parts):
             here = node.get(part) if isinstance(node, dict) else None
             last = i == len(parts) - 1

@@ -24,7 +24,7 @@ import numpy as np
 import backends
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, differences, override, to_dict
+from ..core.config import ConfigError, EvalConfig, differences, override, parse_setting, to_dict
 from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.walker import TERMS
@@ -49,19 +49,15 @@ class Stage(NamedTuple):
 
 def _settings_text(inner: str, text: str) -> str:
     """'b.y=2; a.x=0.5' -> 'a.x=0.5;b.y=2' (values as JSON), each checked as --set checks it."""
-    items = {}
+    option, items = f"--cell {text!r}", {}
     for item in filter(None, (i.strip() for i in inner.split(";"))):
-        key, sep, raw = item.partition("=")
-        try:
-            value = json.dumps(json.loads(raw))
-        except json.JSONDecodeError:
-            value = json.dumps(raw.strip())
-        if not sep or key.strip() in items:
-            raise ConfigError(f"--cell {text!r}: expected {{SECTION.FIELD=VALUE[;...]}}, each field once")
-        items[key.strip()] = value
+        key, value = parse_setting(item, option)
+        if key in items:
+            raise ConfigError(f"{option}: {key} set twice; each field once")
+        items[key] = json.dumps(value.strip() if isinstance(value, str) else value)
     canonical = ";".join(f"{k}={items[k]}" for k in sorted(items))
     if canonical:
-        override(EvalConfig(), canonical.split(";"), option=f"--cell {text!r}")
+        override(EvalConfig(), canonical.split(";"), option=option)
     return canonical
 
 
@@ -131,7 +127,8 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
     try:
         for text in cells:
             stages = parse_stages(text)
-            own, judge_ev = stages[-1].engines.split(","), stages[-1].eval_config(ev)
+            last = stages[-1]  # the champion is judged under the last stage's settings
+            own, judge_ev = last.engines.split(","), last.eval_config(ev)
             for strategy in strategies:
                 runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
                                                   stage_generations or generations, population, ev, store, out_dir,
@@ -141,9 +138,9 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                     g = genome_mod.load(s.champion)
                     rows = {}
                     for j in judges:
-                        if (j, stages[-1].settings) not in evaluators:
-                            evaluators[j, stages[-1].settings] = Evaluator(j, judge_ev)
-                        rows[j] = evaluators[j, stages[-1].settings].evaluate_genome(g).scores.row(0)
+                        if (j, last.settings) not in evaluators:
+                            evaluators[j, last.settings] = Evaluator(j, judge_ev)
+                        rows[j] = evaluators[j, last.settings].evaluate_genome(g).scores.row(0)
                     walked.append(rows)
                 table.append({**_row(stages_name(text), own, strategy, runs, walked, judges),
                               **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
