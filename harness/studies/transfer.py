@@ -7,14 +7,8 @@ import numpy as np
 
 from ..core import genome as genome_mod
 from ..core.config import EvalConfig, to_dict
-from ..core.evaluate import Evaluator
 from ..run.store import Store
-from .walkers import curriculum_runs, later_generations, parse_stages, stages_name
-
-
-def _own(src: str) -> list[str]:
-    """The engines a source's champion was evolved on last (its last stage's)."""
-    return parse_stages(src)[-1].engines.split(",")
+from .walkers import Judges, curriculum_runs, later_generations, parse_stages, stages_name
 
 
 def matrix(engines, n_runs: int, generations: int, population: int, strategy: str, ev: EvalConfig, store: Store,
@@ -29,25 +23,20 @@ def matrix(engines, n_runs: int, generations: int, population: int, strategy: st
     curriculum's later stages run ``stage_generations`` (default ``generations``).
     """
     sources = [stages_name(c) for c in (sources or engines)]
+    stages = {src: parse_stages(src) for src in sources}
+    own_engines = {src: stages[src][-1].engines.split(",") for src in sources}  # its last stage's
     champions = {}
     for src in sources:
-        runs, _ = curriculum_runs(parse_stages(src), strategy, n_runs, generations, stage_generations or generations,
+        runs, _ = curriculum_runs(stages[src], strategy, n_runs, generations, stage_generations or generations,
                                   population, ev, store, out_dir, combine, progress, "none", where)
         champions[src] = [genome_mod.load(r.champion) for r in runs]
-    judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in _own(s)]))
-    groups = {}  # a source's champions are judged under its last stage's settings
-    for src in sources:
-        last = parse_stages(src)[-1]
-        groups.setdefault(last.settings, (last.eval_config(ev), []))[1].append(src)
-    scores = {}
-    for tgt in judges:
-        for judge_ev, members in groups.values():
-            with Evaluator(tgt, judge_ev) as evaluator:
-                for src in members:
-                    scores[src, tgt] = [evaluator.evaluate_genome(g).scores.row(0) for g in champions[src]]
+    judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in own_engines[s]]))
+    with Judges(ev) as judge:
+        scores = {(src, tgt): [judge.walk(stages[src], tgt, g) for g in champions[src]]
+                  for tgt in judges for src in sources}
 
     def own(src, k):
-        return float(np.mean([scores[src, e][k]["fitness"] for e in _own(src)]))
+        return float(np.mean([scores[src, e][k]["fitness"] for e in own_engines[src]]))
 
     fit = {s: {t: float(np.mean([r["fitness"] for r in scores[s, t]])) for t in engines} for s in sources}
     kept = {s: {t: float(np.mean([b["fitness"] / own(s, k) if own(s, k) > 0 else 0.0

@@ -89,8 +89,35 @@ def parse_stages(text: str) -> list[Stage]:
     return [parse_cell(stage) for stage in text.split(">")]
 
 
+def cell_name_of(stages: list[Stage]) -> str:
+    return ">".join(cell_name(stage) for stage in stages)
+
+
 def stages_name(text: str) -> str:
-    return ">".join(cell_name(stage) for stage in parse_stages(text))
+    return cell_name_of(parse_stages(text))
+
+
+class Judges:
+    """Walks champions on any engine under a curriculum's last stage's settings (a stage that
+    changes the controller changes the dynamics, so the experiment's settings would judge a
+    different gait): one Evaluator per (engine, settings), opened on first use."""
+
+    def __init__(self, ev: EvalConfig):
+        self.ev, self._open = ev, {}
+
+    def walk(self, stages: list[Stage], engine: str, genome) -> dict:
+        """The score row of ``genome`` on ``engine`` (nominal conditions)."""
+        last = stages[-1]
+        if (engine, last.settings) not in self._open:
+            self._open[engine, last.settings] = Evaluator(engine, last.eval_config(self.ev))
+        return self._open[engine, last.settings].evaluate_genome(genome).scores.row(0)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for e in self._open.values():
+            e.close()
 
 
 def later_generations(cells, generations: int, stage_generations: int | None) -> int | None:
@@ -122,34 +149,22 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
     ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
     ``stage_generations``: a curriculum's later stages' generations (default ``generations``)."""
     judges = list(backends.known())
-    evaluators = {}
     table = []
-    try:
+    with Judges(ev) as judge:
         for text in cells:
             stages = parse_stages(text)
-            last = stages[-1]  # the champion is judged under the last stage's settings
-            own, judge_ev = last.engines.split(","), last.eval_config(ev)
+            own = stages[-1].engines.split(",")
             for strategy in strategies:
                 runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
                                                   stage_generations or generations, population, ev, store, out_dir,
                                                   combine, progress, symmetry, where)
-                walked = []
-                for s in runs:
-                    g = genome_mod.load(s.champion)
-                    rows = {}
-                    for j in judges:
-                        if (j, last.settings) not in evaluators:
-                            evaluators[j, last.settings] = Evaluator(j, judge_ev)
-                        rows[j] = evaluators[j, last.settings].evaluate_genome(g).scores.row(0)
-                    walked.append(rows)
-                table.append({**_row(stages_name(text), own, strategy, runs, walked, judges),
+                walked = [{j: judge.walk(stages, j, g) for j in judges}
+                          for g in (genome_mod.load(s.champion) for s in runs)]
+                table.append({**_row(cell_name_of(stages), own, strategy, runs, walked, judges),
                               **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
                               "sensors": ev.controller.sensors, "settings": [d for d in differences(ev, EvalConfig())
                                                                     if not d.startswith("controller.sensors=")]
                                           + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])})
-    finally:
-        for e in evaluators.values():
-            e.close()
     return table
 
 
