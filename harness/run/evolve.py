@@ -240,10 +240,29 @@ def summary(cfg: RunConfig, store: Store, run_id: int, version: str, champion_pa
                       seconds, evals_per_second)
 
 
-def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, version: str, out_dir: Path):
-    best = store.best_individual(run_id)
-    if best is None:
+def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble) -> tuple[dict, dict | None]:
+    """The run's champion and, under randomisation, its nominal scores.
+
+    Without randomisation: the highest-fitness individual of the run. With it, each
+    generation was scored under its own draw, so the best stored fitness is the luckiest
+    draw's (the winner's curse of a noisy fitness): each generation's best is walked again
+    under the nominal conditions, in one batch, and the champion is the best of those
+    (earliest generation on ties)."""
+    if not cfg.randomize:
+        best = store.best_individual(run_id)
+        if best is None:
+            raise RuntimeError(f"run {run_id} has no evaluated individuals")
+        return best, None
+    bests = store.generation_bests(run_id)
+    if not bests:
         raise RuntimeError(f"run {run_id} has no evaluated individuals")
+    nominal = evaluator.evaluate_genes(np.stack([b["genes"] for b in bests]), cfg.ga.strategy, cfg.ga.coef)
+    k = int(np.argmax(nominal.fitness))  # the first maximum: the earliest generation
+    return bests[k], nominal.row(k)
+
+
+def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, version: str, out_dir: Path):
+    best, nominal = select_champion(cfg, store, run_id, evaluator)
     # Re-walk the champion under its generation's conditions: it must score exactly what the
     # store holds (determinism check). Its recorded scores are those of the nominal conditions.
     genes = best["genes"][None]
@@ -251,14 +270,15 @@ def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensembl
     if again["fitness"] != best["fitness"]:
         raise RuntimeError(f"run {run_id}: champion re-evaluated to {again['fitness']!r}, stored "
                            f"{best['fitness']!r}: the engine is not deterministic here")
-    scores = again if not cfg.randomize else evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef).row(0)
+    scores = again if nominal is None else nominal
     genome = genome_from_genes(
         best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
         sensors=evaluator.sensor_names, robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
         provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
                     "generation": best["generation"], "fitness": best["fitness"], "scores": scores,
                     "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,
-                    "evolved_scores": again, "git_commit": git_commit()},
+                    "evolved_scores": again, "git_commit": git_commit(),
+                    **({"selected_by": "nominal re-walk of each generation's best"} if nominal is not None else {})},
     )
     path = genome.save(Path(out_dir) / f"run-{run_id}" / "champion.json")
     store.finish_run(run_id, str(path))

@@ -251,6 +251,15 @@ class Store:
         keys = ("idx", "backend", "condition", "fitness", "distance", "fell", "walker")
         return [dict(zip(keys, row)) for row in cur.fetchall()]
 
+    def generation_bests(self, run_id: int) -> list[dict]:
+        """Each stored generation's highest-fitness individual (lowest index on ties), by generation."""
+        rows = self.conn.execute(
+            "SELECT i.generation, i.idx, i.genes, i.fitness FROM individuals i WHERE i.run_id = ? AND i.idx = ("
+            "SELECT j.idx FROM individuals j WHERE j.run_id = i.run_id AND j.generation = i.generation "
+            "ORDER BY j.fitness DESC, j.idx ASC LIMIT 1) ORDER BY i.generation", (run_id,)).fetchall()
+        return [{"generation": g, "idx": i, "genes": np.frombuffer(b, dtype="<f8").copy(), "fitness": f}
+                for g, i, b, f in rows]
+
     def best_individual(self, run_id: int) -> dict | None:
         """The highest-fitness individual of the run (earliest on ties)."""
         row = self.conn.execute(

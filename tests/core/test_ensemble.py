@@ -1,6 +1,7 @@
 """Evolution across engines and conditions: the combination, the draws, the store, resume."""
 import json
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -93,6 +94,27 @@ def test_randomised_run_across_engines_resumes_bit_identical(tmp_path):
     champion = json.loads((tmp_path / "cut" / "run-1" / "champion.json").read_text())
     assert [e["backend"] for e in champion["provenance"]["scores"]["engines"]] == ["mujoco", "ode"]
     assert champion["provenance"]["randomize"] == "friction=0.6:1.2,mass=0.9:1.1"
+
+
+def test_randomised_champion_is_the_best_generation_best_at_nominal_conditions(tmp_path):
+    """Under randomisation each generation is scored under its own draw: the champion is not
+    the luckiest stored score but the generation best that walks best under the nominal
+    conditions, and its recorded scores are that nominal walk."""
+    cfg = RunConfig(backend="mujoco", seed=5, randomize="friction=0.3:1.5,slope=-5:5",
+                    ga=GAConfig(population=12, generations=5))
+    with Store(tmp_path / "s.sqlite") as store:
+        run = evolve(cfg, store, tmp_path / "out", progress=False)
+        bests = store.generation_bests(run.run_id)
+        history = store.history(run.run_id)
+    assert [b["fitness"] for b in bests] == [h["best"] for h in history]
+    with Evaluator("mujoco", cfg.eval) as ev:
+        nominal = ev.evaluate_genes(np.stack([b["genes"] for b in bests]), cfg.ga.strategy, cfg.ga.coef).scores.fitness
+    k = int(np.argmax(nominal))
+    provenance = json.loads(Path(run.champion).read_text())["provenance"]
+    assert provenance["generation"] == bests[k]["generation"]
+    assert provenance["fitness"] == bests[k]["fitness"]  # the score it was selected on in evolution
+    assert provenance["scores"]["fitness"] == nominal[k]
+    assert provenance["selected_by"] == "nominal re-walk of each generation's best"
 
 
 def test_min_combination_changes_the_search():
