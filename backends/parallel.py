@@ -9,6 +9,7 @@ simulation (``close`` ends it). A worker that dies ends its batch with a Backend
 """
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import signal
@@ -46,6 +47,28 @@ def _die_with_parent(parent: int | None = None) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
+@contextlib.contextmanager
+def interrupts_held():
+    """Ctrl-C and SIGTERM arriving inside the block take effect when it ends. Python runs a
+    signal's handler in the main thread between bytecodes; one that raises while a spawned
+    worker is being handed its pickled start-up data (after the child exists, before the write
+    ends) leaves the child reading a closed pipe and printing an EOFError traceback. Hold them
+    around starting workers. Off the main thread no handler can raise: nothing to hold."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    kinds = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in kinds}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        if pending:
+            signal.raise_signal(pending[0])  # now handled as it would have been
 
 
 def _rollout(args):
@@ -125,7 +148,9 @@ class ParallelRollout:
         interrupt (Ctrl-C, SIGTERM) kills the workers instead of waiting for their batch."""
         pool = self._pool
         try:
-            return list(pool.map(fn, items))
+            with interrupts_held():  # map submits every item at once; a submit may start a worker
+                results = pool.map(fn, items)
+            return list(results)
         except BrokenProcessPool:
             pool.shutdown(wait=False, cancel_futures=True)
             if self._pool is pool:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from backends.parallel import interrupts_held
 from robots.model import read
 from robots.variants import with_masses
 
@@ -110,7 +111,9 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
         if workers == 1:
             return [_one_trial(engine, c, genome) for c in configs]
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            return list(pool.map(_one_trial, [engine] * trials, configs, [genome] * trials))
+            with interrupts_held():  # the submits start the workers
+                results = pool.map(_one_trial, [engine] * trials, configs, [genome] * trials)
+            return list(results)
     with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
         if p.name not in ("motor_noise", "push", "pose"):
             return [ev.evaluate_genome(genome).scores.row(0)]

@@ -130,24 +130,41 @@ def test_a_terminated_run_ends_its_workers(tmp_path, how):
     """SIGTERM ends evolve as Ctrl-C does (one line, exit 2, resumable) instead of four worker
     tracebacks; after SIGKILL of the parent its workers do not linger (they die with it)."""
     require("bullet")
-    proc = _start(["evolve", "--backend", "bullet", "--population", "6", "--generations", "50", "--threads", "2"],
-                  tmp_path / "db.sqlite", tmp_path)
-    workers = []
-    for _ in range(600):
-        workers = _workers(proc.pid)
-        if len(workers) == 2:
-            break
-        time.sleep(0.05)
-    assert len(workers) == 2
-    proc.send_signal(getattr(signal, how))
-    code = proc.wait(timeout=60)
-    err = proc.stderr.read()
-    if how == "SIGTERM":
-        assert code == 2 and len(err.strip().splitlines()) == 1 and "interrupted" in err, err
-    deadline = time.time() + 10
-    while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
-        time.sleep(0.1)
-    assert not [w for w in workers if Path(f"/proc/{w}").exists()]
+    for attempt in range(3):  # the signal lands the moment the second worker exists: often while the
+        # parent is still writing that worker's start-up data (3 of 10 tracebacks before it was held)
+        proc = _start(["evolve", "--backend", "bullet", "--population", "6", "--generations", "50", "--threads",
+                       "2"], tmp_path / f"db{attempt}.sqlite", tmp_path / str(attempt))
+        workers = []
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            workers = _workers(proc.pid)
+            time.sleep(0.001)
+        assert len(workers) == 2
+        proc.send_signal(getattr(signal, how))
+        code = proc.wait(timeout=60)
+        err = proc.stderr.read()
+        if how == "SIGTERM":
+            assert code == 2 and len(err.strip().splitlines()) == 1 and "interrupted" in err, err
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+            time.sleep(0.1)
+        assert not [w for w in workers if Path(f"/proc/{w}").exists()]
+
+
+def test_an_interrupt_while_workers_start_takes_effect_after():
+    """Inside ``interrupts_held`` a Ctrl-C waits for the block to end, then raises as usual;
+    the handlers are the old ones afterwards."""
+    from backends.parallel import interrupts_held
+
+    before, steps = signal.getsignal(signal.SIGINT), []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts_held():
+            signal.raise_signal(signal.SIGINT)
+            steps.append("the block went on")
+    assert steps == ["the block went on"]
+    assert signal.getsignal(signal.SIGINT) is before
+    with interrupts_held():
+        pass  # no signal, nothing raised
 
 
 @pytest.mark.parametrize("engines", ["dart", "mujoco,dart"])
