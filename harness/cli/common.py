@@ -71,15 +71,18 @@ def check_backend(name: str, allow_all: bool = False) -> list:
     return [name]
 
 
-def check_engine_list(text: str) -> list:
+def check_engine_list(text: str, option: str = "--backend") -> list:
     """--backend of evolve: one engine, several joined by ',' (each once), or all."""
     if text == "all":
         return list(backends.known())
     names = [n.strip() for n in text.split(",")]
     for n in names:
+        if n not in backends.known() and option != "--backend":
+            raise BackendError(f"{option} {text!r}: unknown engine {n!r}; known: {', '.join(backends.known())} "
+                               "(or all)")
         check_backend(n)
     if len(set(names)) != len(names):
-        raise BackendError(f"--backend {text!r} names an engine twice")
+        raise BackendError(f"{option} {text!r} names an engine twice")
     return names
 
 

@@ -24,8 +24,9 @@ def experiment():
 
 @experiment.command("walkers")
 @click.option("--cell", "cells", multiple=True,
-              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE] ('all': the four), or a curriculum of such "
-                   "stages joined by '>' ('mujoco>all'), repeatable; default: " + "; ".join(walkers.DEFAULT_CELLS) + ".")
+              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE][{SETTINGS}][~ENGINES] ('all': the four; '~': the "
+                   "champion selected by a walk on those, evolve --select-on), or a curriculum of such stages "
+                   "joined by '>' ('mujoco>all'), repeatable; default: " + "; ".join(walkers.DEFAULT_CELLS) + ".")
 @click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True,
               help="Repeatable; default: cc-seeded and adaptive.")
 @click.option("--symmetry", type=click.Choice(["none", "bilateral"]), default="none", show_default=True,

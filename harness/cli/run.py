@@ -55,6 +55,9 @@ def _absolute_store(init_from: str) -> str:
 @click.option("--init-from", default="", metavar="STORE.sqlite:RUN_ID",
               help="Generation 0 is that stored run's next population instead of a random one (a curriculum: "
                    "evolve on one engine, go on on others).")
+@click.option("--select-on", default="", metavar="ENGINES",
+              help="The champion is the candidate (the last generation, each generation's best) that a walk on "
+                   "these engines ranks first by --combine, not the best fitness evolved (README: Walkers).")
 @db_option(None)
 @out_option("Folder for champion genome files.")
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
@@ -66,8 +69,8 @@ def _absolute_store(init_from: str) -> str:
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
 def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
            generations,
-           population, seed, coef, symmetry, mutation_probability, init_from, db, out, threads, executor, address,
-           as_json, quiet, report):
+           population, seed, coef, symmetry, mutation_probability, init_from, select_on, db, out, threads, executor,
+           address, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
@@ -75,6 +78,7 @@ def evolve(backend, combine, randomize, conditions, strategy, robot, world, actu
     cfg = RunConfig(backend=",".join(engines), seed=seed, ga=ga, combine=combine,
                     randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
                     init_from=_absolute_store(init_from),
+                    select_on=",".join(check_engine_list(select_on, "--select-on")) if select_on else "",
                     eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors))
     read_robot(cfg.eval.robot_path())  # the robot, the engines and --out are checked before the store is created
     if cfg.init_from:
@@ -135,6 +139,29 @@ def resume(run_id, db, out, as_json, quiet, allow_code_change, executor, address
         summary = evolve_mod.resume(store, run_id, out, progress=not quiet and not as_json,
                                     allow_code_change=allow_code_change, executor=executor, address=address)
     emit(summary.to_json(), as_json, summary_text(summary))
+
+
+@main.command()
+@click.argument("run_id", type=int)
+@click.option("--on", "engines", default="all", show_default=True, metavar="ENGINES",
+              help="The engines whose walk chooses (several joined by ',', or all).")
+@db_option(None)
+@out_option()
+@click.option("--threads", type=click.IntRange(1, 1024), default=None,
+              help="Engine worker threads (default: all cores).")
+@click.option("--json", "as_json", is_flag=True)
+def select(run_id, engines, db, out, threads, as_json):
+    """Choose a stored run's champion again by a walk on other engines (evolve --select-on, after
+    the fact): OUT/run-N/champion-on-ENGINES.json beside its own; the run is not changed."""
+    names = check_engine_list(engines, "--on")
+    check_writable_dir(out)
+    with Store(db, create=False) as store:
+        path, scores = evolve_mod.reselect(store, run_id, names, out, threads)
+    c = {**scores, "champion": str(path)}
+    lines = [champion_line(e, f"  on {e['backend']}") for e in scores["engines"]]
+    emit(c, as_json, "\n".join([f"run {run_id}: selected on {','.join(names)}, combined fitness "
+                                f"{scores['fitness']:.3f}, walker on all: {scores['walker']}", *lines,
+                                f"champion: {Path(path).resolve()}"]))
 
 
 @main.command()

@@ -244,6 +244,7 @@ class RunConfig:
     randomize: str = ""
     conditions: int = 1
     init_from: str = ""  # 'STORE.sqlite:RUN': start from that run's next population (a curriculum)
+    select_on: str = ""  # engines 'a,b': the champion is chosen by a walk there (harness.run.select)
 
     def __post_init__(self):
         if not (isinstance(self.seed, int) and 0 <= self.seed < 2**63):

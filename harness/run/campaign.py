@@ -142,7 +142,7 @@ def seeded_runs(backend: str, strategy, n_runs: int, generations: int, populatio
     after the other, each over this machine's cores; 'ray': every run at once as a Ray task on
     the cluster at ``address``, the same results. ``sources``: seed -> 'STORE:RUN', the run
     that seed's generation 0 comes from (a curriculum's later stage). ``run_options``:
-    RunConfig's combine, randomize, conditions."""
+    RunConfig's combine, randomize, conditions, select_on."""
     cfgs, previous = [], []
     for name in ([strategy] if isinstance(strategy, str) else list(strategy)):
         for seed in range(1, n_runs + 1):

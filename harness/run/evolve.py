@@ -5,6 +5,7 @@ its first child. Nothing uses numpy's global generator.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import subprocess
 import sys
@@ -19,6 +20,7 @@ from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import gene_index, genome_from_genes, mirror_of
 from .executor import LocalExecutor, RayExecutor
+from .select import select_champion
 from .store import Store, StoreError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -240,37 +242,19 @@ def summary(cfg: RunConfig, store: Store, run_id: int, version: str, champion_pa
                       seconds, evals_per_second)
 
 
-def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble) -> tuple[dict, dict | None]:
-    """The run's champion and, under randomisation, its nominal scores.
-
-    Without randomisation: the highest-fitness individual of the run. With it, each
-    generation was scored under its own draw, so the best stored fitness is the luckiest
-    draw's (the winner's curse of a noisy fitness): each generation's best is walked again
-    under the nominal conditions, in one batch, and the champion is the best of those
-    (earliest generation on ties)."""
-    if not cfg.randomize:
-        best = store.best_individual(run_id)
-        if best is None:
-            raise RuntimeError(f"run {run_id} has no evaluated individuals")
-        return best, None
-    bests = store.generation_bests(run_id)
-    if not bests:
-        raise RuntimeError(f"run {run_id} has no evaluated individuals")
-    nominal = evaluator.evaluate_genes(np.stack([b["genes"] for b in bests]), cfg.ga.strategy, cfg.ga.coef)
-    k = int(np.argmax(nominal.fitness))  # the first maximum: the earliest generation
-    return bests[k], nominal.row(k)
-
-
-def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, version: str, out_dir: Path):
-    best, nominal = select_champion(cfg, store, run_id, evaluator)
+def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, version: str, out_dir: Path,
+                   name: str = "champion.json", finish: bool = True):
+    """Select the run's champion (harness.run.select), check it against the store, write it to
+    OUT/run-N/``name`` and (``finish``) record it as the run's: (path, its recorded scores)."""
+    best, chosen, selected_by = select_champion(cfg, store, run_id, evaluator, evaluator.threads)
     # Re-walk the champion under its generation's conditions: it must score exactly what the
-    # store holds (determinism check). Its recorded scores are those of the nominal conditions.
+    # store holds (determinism check). Its recorded scores are those it was selected by, if any.
     genes = best["genes"][None]
     again = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef, best["generation"]).row(0)
     if again["fitness"] != best["fitness"]:
         raise RuntimeError(f"run {run_id}: champion re-evaluated to {again['fitness']!r}, stored "
                            f"{best['fitness']!r}: the engine is not deterministic here")
-    scores = again if nominal is None else nominal
+    scores = again if chosen is None else chosen
     genome = genome_from_genes(
         best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
         sensors=evaluator.sensor_names, robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
@@ -278,11 +262,22 @@ def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensembl
                     "generation": best["generation"], "fitness": best["fitness"], "scores": scores,
                     "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,
                     "evolved_scores": again, "git_commit": git_commit(),
-                    **({"selected_by": "nominal re-walk of each generation's best"} if nominal is not None else {})},
+                    **({"selected_by": selected_by} if selected_by else {}),
+                    **({"selected_on": cfg.select_on} if cfg.select_on else {})},
     )
-    path = genome.save(Path(out_dir) / f"run-{run_id}" / "champion.json")
-    store.finish_run(run_id, str(path))
+    path = genome.save(Path(out_dir) / f"run-{run_id}" / name)
+    if finish:
+        store.finish_run(run_id, str(path))
     return path, scores
+
+
+def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: int | None = None):
+    """A stored run's champion chosen again by a walk on ``engines`` (harness.run.select),
+    written beside its own as OUT/run-N/champion-on-ENGINES.json; the run is not changed."""
+    cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines))
+    with Ensemble(**ensemble_args(cfg), threads=threads) as evaluator:
+        return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir,
+                              f"champion-on-{'+'.join(engines)}.json", finish=False)
 
 
 def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None,

@@ -260,14 +260,23 @@ class Store:
         return [{"generation": g, "idx": i, "genes": np.frombuffer(b, dtype="<f8").copy(), "fitness": f}
                 for g, i, b, f in rows]
 
-    def best_individual(self, run_id: int) -> dict | None:
-        """The highest-fitness individual of the run (earliest on ties)."""
-        row = self.conn.execute(
-            "SELECT generation, idx, genes, fitness, distance, fell, diverged, walker, status FROM individuals "
-            "WHERE run_id = ? ORDER BY fitness DESC, generation ASC, idx ASC LIMIT 1", (run_id,)).fetchone()
+    _INDIVIDUAL = ("generation", "idx", "genes", "fitness", "distance", "fell", "diverged", "walker", "status")
+
+    def _individual(self, where: str, args: tuple) -> dict | None:
+        row = self.conn.execute(f"SELECT {', '.join(self._INDIVIDUAL)} FROM individuals WHERE {where} LIMIT 1",
+                                args).fetchone()
         if row is None:
             return None
-        keys = ("generation", "idx", "genes", "fitness", "distance", "fell", "diverged", "walker", "status")
-        rec = dict(zip(keys, row))
+        rec = dict(zip(self._INDIVIDUAL, row))
         rec["genes"] = np.frombuffer(rec["genes"], dtype="<f8").copy()
+        return rec
+
+    def best_individual(self, run_id: int) -> dict | None:
+        """The highest-fitness individual of the run (earliest on ties)."""
+        return self._individual("run_id = ? ORDER BY fitness DESC, generation ASC, idx ASC", (run_id,))
+
+    def individual(self, run_id: int, generation: int, idx: int) -> dict:
+        rec = self._individual("run_id = ? AND generation = ? AND idx = ?", (run_id, generation, idx))
+        if rec is None:
+            raise StoreError(f"{self.path}: run {run_id} has no individual {idx} in generation {generation}")
         return rec

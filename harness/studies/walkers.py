@@ -9,6 +9,9 @@ A curriculum is stages joined by '>': 'mujoco>all' evolves seed S on MuJoCo, the
 on the four engines from that run's next population (evolve --init-from), every seed
 whatever its first stage gave; the champion judged is the last stage's, under the last
 stage's settings ('mujoco>mujoco{fitness.antiphase_target=0.75}': a curriculum in the fitness).
+A last stage may end in '~ENGINES': its champion is chosen by a walk on those engines
+(evolve --select-on; 'mujoco~all': evolved on MuJoCo, selected on the four, so the four no
+longer test transfer).
 For each cell: the fraction of runs whose champion walks on its own engine(s), on each of
 the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
 reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
@@ -37,10 +40,12 @@ DEFAULT_CELLS = ("mujoco", "ode", "mujoco,ode", "ode,bullet", "mujoco,ode@fricti
 
 class Stage(NamedTuple):
     """One stage of a cell, in canonical form: engines 'a,b', randomisation 'k=lo:hi,...'
-    ('' none), settings 'section.field=JSON;...' sorted by field ('' none)."""
+    ('' none), settings 'section.field=JSON;...' sorted by field ('' none), the engines its
+    champion is selected on ('' its own fitness)."""
     engines: str
     randomize: str = ""
     settings: str = ""
+    select: str = ""
 
     def eval_config(self, ev: EvalConfig) -> EvalConfig:
         """``ev`` with this stage's own settings applied."""
@@ -61,32 +66,43 @@ def _settings_text(inner: str, text: str) -> str:
     return canonical
 
 
-def parse_cell(text: str) -> Stage:
-    """'mujoco, ode@friction=0.6:1.2{fitness.antiphase_target=0.75}' -> Stage('mujoco,ode',
-    'friction=0.6:1.2', 'fitness.antiphase_target=0.75') (canonical forms)."""
-    body, brace, inner = text.partition("{")
-    if brace and not inner.rstrip().endswith("}"):
-        raise ConfigError(f"--cell {text!r}: settings go in braces at the stage's end, {{SECTION.FIELD=VALUE;...}}")
-    engines, _, randomize = body.strip().partition("@")
-    names = [n.strip() for n in engines.split(",")]
+def _engines(names: str, text: str) -> str:
+    names = [n.strip() for n in names.split(",")]
     if names == ["all"]:
         names = list(backends.known())
     unknown = [n for n in names if n not in backends.known()]
     if unknown or len(set(names)) != len(names):
-        raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE][{{SETTINGS}}] with engines "
-                          f"among {', '.join(backends.known())}, each once")
-    return Stage(",".join(names), randomize_text(parse_randomize(randomize)),
-                 _settings_text(inner.rstrip()[:-1], text) if brace else "")
+        raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE][{{SETTINGS}}][~ENGINES] with "
+                          f"engines among {', '.join(backends.known())}, each once")
+    return ",".join(names)
+
+
+def parse_cell(text: str) -> Stage:
+    """'mujoco, ode@friction=0.6:1.2{fitness.antiphase_target=0.75}~all' -> Stage('mujoco,ode',
+    'friction=0.6:1.2', 'fitness.antiphase_target=0.75', 'mujoco,bullet,dart,ode') (canonical forms)."""
+    cut = text.rfind("~")
+    select = ""
+    if cut > text.rfind("}"):
+        text, select = text[:cut], _engines(text[cut + 1:], text)
+    body, brace, inner = text.partition("{")
+    if brace and not inner.rstrip().endswith("}"):
+        raise ConfigError(f"--cell {text!r}: settings go in braces at the stage's end, {{SECTION.FIELD=VALUE;...}}")
+    engines, _, randomize = body.strip().partition("@")
+    return Stage(_engines(engines, text), randomize_text(parse_randomize(randomize)),
+                 _settings_text(inner.rstrip()[:-1], text) if brace else "", select)
 
 
 def cell_name(stage: Stage) -> str:
     return stage.engines + (f"@{stage.randomize}" if stage.randomize else "") + (
-        f"{{{stage.settings}}}" if stage.settings else "")
+        f"{{{stage.settings}}}" if stage.settings else "") + (f"~{stage.select}" if stage.select else "")
 
 
 def parse_stages(text: str) -> list[Stage]:
     """'mujoco>all' -> [Stage('mujoco'), Stage('mujoco,bullet,dart,ode')]: a curriculum's stages."""
-    return [parse_cell(stage) for stage in text.split(">")]
+    stages = [parse_cell(stage) for stage in text.split(">")]
+    if any(s.select for s in stages[:-1]):
+        raise ConfigError(f"--cell {text!r}: '~ENGINES' selects the champion judged, the last stage's: only there")
+    return stages
 
 
 def cell_name_of(stages: list[Stage]) -> str:
@@ -136,7 +152,7 @@ def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_gener
     for k, stage in enumerate(stages):
         runs = seeded_runs(stage.engines, strategy, n_runs, generations if k == 0 else stage_generations, population,
                            stage.eval_config(ev), store, out_dir, progress, symmetry=symmetry, combine=combine,
-                           randomize=stage.randomize, sources=sources, **(where or {}))
+                           randomize=stage.randomize, select_on=stage.select, sources=sources, **(where or {}))
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
         ids.append([s.run_id for s in runs])
     return runs, ids

@@ -14,9 +14,13 @@ from harness.studies import walkers
 
 def test_cells_parse_to_canonical_forms():
     assert walkers.parse_cell("mujoco, ode@mass=0.9:1.1,friction=0.6:1.2") == (
-        "mujoco,ode", "friction=0.6:1.2,mass=0.9:1.1", "")
-    assert walkers.parse_cell("ode") == ("ode", "", "")
-    for bad in ("nope", "ode,ode", "ode@friction=3:1"):
+        "mujoco,ode", "friction=0.6:1.2,mass=0.9:1.1", "", "")
+    assert walkers.parse_cell("ode") == ("ode", "", "", "")
+    four = ",".join(walkers.backends.known())
+    assert walkers.parse_cell("mujoco{fitness.antiphase_target=0.75} ~ all") == (
+        "mujoco", "", "fitness.antiphase_target=0.75", four)
+    assert walkers.stages_name("ode>mujoco~ode, mujoco") == "ode>mujoco~ode,mujoco"
+    for bad in ("nope", "ode,ode", "ode@friction=3:1", "mujoco~havok", "mujoco~ode,ode"):
         with pytest.raises(ConfigError):
             walkers.parse_cell(bad)
 
@@ -41,7 +45,7 @@ def test_small_census_counts_what_eval_says(tmp_path):
 
 def test_stage_settings_parse_to_one_canonical_form_and_are_checked_as_set_is():
     stage = walkers.parse_cell("mujoco@friction=0.6:1.2{ fitness.antiphase_target = 0.75; controller.spring_band=0.8 }")
-    assert stage == ("mujoco", "friction=0.6:1.2", "controller.spring_band=0.8;fitness.antiphase_target=0.75")
+    assert stage == ("mujoco", "friction=0.6:1.2", "controller.spring_band=0.8;fitness.antiphase_target=0.75", "")
     assert walkers.cell_name(stage) == "mujoco@friction=0.6:1.2{controller.spring_band=0.8;fitness.antiphase_target=0.75}"
     assert walkers.stages_name(walkers.cell_name(stage)) == walkers.cell_name(stage)
     ev = stage.eval_config(EvalConfig())
@@ -55,9 +59,9 @@ def test_stage_settings_parse_to_one_canonical_form_and_are_checked_as_set_is():
 
 
 def test_stages_parse_and_all_names_the_four():
-    assert walkers.parse_stages("mujoco > all") == [("mujoco", "", ""), (",".join(walkers.backends.known()), "", "")]
+    assert walkers.parse_stages("mujoco > all") == [("mujoco", "", "", ""), (",".join(walkers.backends.known()), "", "", "")]
     assert walkers.stages_name("ode>mujoco, ode@friction=0.6:1.2") == "ode>mujoco,ode@friction=0.6:1.2"
-    for bad in ("mujoco>", "mujoco>>ode", "mujoco>nope"):
+    for bad in ("mujoco>", "mujoco>>ode", "mujoco>nope", "mujoco~ode>ode"):
         with pytest.raises(ConfigError):
             walkers.parse_stages(bad)
 

@@ -1,0 +1,72 @@
+"""Which individual of a finished run is its champion.
+
+- By default: the run's highest stored fitness (earliest on ties).
+- Under randomisation each generation was scored under its own draw, so the best stored
+  fitness is the luckiest draw's (the winner's curse of a noisy fitness): each generation's
+  best is walked again under the nominal conditions, in one batch, and the champion is the
+  best of those (earliest generation on ties).
+- Selected on other engines (``RunConfig.select_on``): the candidates, every individual of
+  the last generation and each generation's best, are walked on those engines under the
+  nominal conditions (one batch per engine) and the champion is the best by the run's
+  combine rule over them (earliest on ties). The fitness alone chooses, not the walker rule.
+  A population evolved on one engine holds gaits that walk on all four which its own fitness
+  ranks low (README: Walkers, session 9); this picks among what evolution found, so the
+  engines it selects on no longer test transfer: the census names such a cell 'mujoco~all'.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.config import RunConfig
+from ..core.ensemble import Ensemble
+from .store import Store
+
+
+def candidates(store: Store, run_id: int) -> list[dict]:
+    """The last stored generation's individuals and each generation's best, each once, by
+    (generation, index): dicts of generation, idx, genes."""
+    bests = store.generation_bests(run_id)
+    if not bests:
+        raise RuntimeError(f"run {run_id} has no evaluated individuals")
+    last = bests[-1]["generation"]
+    found = {(b["generation"], b["idx"]): b["genes"] for b in bests}
+    found.update({(last, i): g for i, g in enumerate(store.genes(run_id, last))})
+    return [{"generation": g, "idx": i, "genes": found[g, i]} for g, i in sorted(found)]
+
+
+def walk_on(engines, cfg: RunConfig, genes: np.ndarray, threads: int | None = None):
+    """EnsembleScores of ``genes`` on ``engines`` under the nominal conditions, combined by the
+    run's rule."""
+    with Ensemble(engines, cfg.eval, how=cfg.combine, threads=threads) as judge:
+        return judge.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef)
+
+
+def select_on(cfg: RunConfig, store: Store, run_id: int, engines, threads: int | None = None) -> tuple[dict, dict]:
+    """The candidate of run ``run_id`` that ``engines`` rank first, and its scores there."""
+    pool = candidates(store, run_id)
+    scores = walk_on(engines, cfg, np.stack([c["genes"] for c in pool]), threads)
+    k = int(np.argmax(scores.fitness))
+    chosen = pool[k]
+    stored = store.individual(run_id, chosen["generation"], chosen["idx"])
+    return {**stored, "candidates": len(pool)}, scores.row(k)
+
+
+def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble,
+                    threads: int | None = None) -> tuple[dict, dict | None, str | None]:
+    """(the run's champion as stored, its recorded scores or None for its stored ones, how it
+    was selected or None for the default)."""
+    if cfg.select_on:
+        best, scores = select_on(cfg, store, run_id, cfg.select_on.split(","), threads)
+        return best, scores, (f"walk on {cfg.select_on} ({cfg.combine}) of the last generation and each "
+                              f"generation's best ({best['candidates']} candidates)")
+    if not cfg.randomize:
+        best = store.best_individual(run_id)
+        if best is None:
+            raise RuntimeError(f"run {run_id} has no evaluated individuals")
+        return best, None, None
+    bests = store.generation_bests(run_id)
+    if not bests:
+        raise RuntimeError(f"run {run_id} has no evaluated individuals")
+    nominal = evaluator.evaluate_genes(np.stack([b["genes"] for b in bests]), cfg.ga.strategy, cfg.ga.coef)
+    k = int(np.argmax(nominal.fitness))  # the first maximum: the earliest generation
+    return bests[k], nominal.row(k), "nominal re-walk of each generation's best"

@@ -1,0 +1,88 @@
+"""Selection on other engines (evolve --select-on, gaitbench select): the candidates, the
+choice, what is recorded, and that the run itself is left alone."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.core.config import GAConfig, RunConfig
+from harness.core.ensemble import Ensemble
+from harness.run.evolve import evolve, reselect
+from harness.run.select import candidates
+from harness.run.store import Store
+
+from conftest import require
+
+CFG = RunConfig(backend="mujoco", seed=7, ga=GAConfig(population=8, generations=4))
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    require("mujoco")
+    tmp = tmp_path_factory.mktemp("select")
+    with Store(tmp / "s.sqlite") as store:
+        summary = evolve(CFG, store, tmp / "out", progress=False)
+    return tmp, summary
+
+
+def test_candidates_are_the_last_generation_and_each_generation_best(run):
+    tmp, summary = run
+    with Store(tmp / "s.sqlite") as store:
+        pool = candidates(store, summary.run_id)
+        bests = store.generation_bests(summary.run_id)
+        last = store.genes(summary.run_id, CFG.ga.generations - 1)
+    keys = [(c["generation"], c["idx"]) for c in pool]
+    assert keys == sorted(set(keys))  # each once, in (generation, index) order
+    assert {(b["generation"], b["idx"]) for b in bests} <= set(keys)
+    assert [c["idx"] for c in pool if c["generation"] == CFG.ga.generations - 1] == list(range(len(last)))
+    assert len(pool) == len(last) + CFG.ga.generations - 1
+    assert all(np.array_equal(c["genes"], g) for c, g in zip(pool[-len(last):], last))
+
+
+def test_selecting_on_the_own_engine_gives_the_default_champion(run):
+    """A walk on the engine it evolved on scores each candidate as stored, and the run's best
+    is a generation's best: the same champion as without selection."""
+    tmp, summary = run
+    with Store(tmp / "s.sqlite") as store:
+        path, scores = reselect(store, summary.run_id, ["mujoco"], tmp / "again")
+        default = json.loads(Path(summary.champion).read_text())
+    chosen = json.loads(path.read_text())
+    assert chosen["network"] == default["network"]
+    assert scores["fitness"] == default["provenance"]["fitness"] == summary.best_fitness
+    assert chosen["provenance"]["selected_on"] == "mujoco"
+
+
+def test_selection_on_other_engines_takes_the_best_candidate_there_and_leaves_the_run(run):
+    require("ode")
+    tmp, summary = run
+    db = tmp / "s.sqlite"
+    with Store(db) as store:
+        before = store.run(summary.run_id)
+        pool = candidates(store, summary.run_id)
+    with Ensemble(["mujoco", "ode"], CFG.eval, how=CFG.combine) as judge:
+        walked = judge.evaluate_genes(np.stack([c["genes"] for c in pool]), CFG.ga.strategy, CFG.ga.coef)
+    k = int(np.argmax(walked.fitness))
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "select", str(summary.run_id), "--on", "mujoco,ode",
+                          "--db", str(db), "--out", str(tmp / "sel"), "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    doc = json.loads(Path(result["champion"]).read_text())
+    assert Path(result["champion"]).name == "champion-on-mujoco+ode.json"
+    assert (doc["provenance"]["generation"], result["fitness"]) == (pool[k]["generation"], walked.fitness[k])
+    assert [e["backend"] for e in result["engines"]] == ["mujoco", "ode"]
+    assert doc["provenance"]["selected_by"].startswith("walk on mujoco,ode (min)")
+    with Store(db) as store:
+        assert store.run(summary.run_id) == before  # the run, its champion included, is unchanged
+
+
+def test_an_unknown_selecting_engine_is_named(run):
+    tmp, summary = run
+    for args in (["select", str(summary.run_id), "--on", "mujoco,havok"],
+                 ["evolve", "--select-on", "havok", "--generations", "1"]):
+        out = subprocess.run([sys.executable, "-m", "harness.cli", *args, "--db", str(tmp / "s.sqlite"),
+                              "--out", str(tmp / "x")], capture_output=True, text=True)
+        assert out.returncode == 2 and "havok" in out.stderr and "--" in out.stderr, out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
