@@ -22,12 +22,17 @@ from ..core.ensemble import Ensemble
 from .store import Store
 
 
-def candidates(store: Store, run_id: int) -> list[dict]:
-    """The last stored generation's individuals and each generation's best, each once, by
-    (generation, index): dicts of generation, idx, genes."""
+def _bests(store: Store, run_id: int) -> list[dict]:
     bests = store.generation_bests(run_id)
     if not bests:
         raise RuntimeError(f"run {run_id} has no evaluated individuals")
+    return bests
+
+
+def candidates(store: Store, run_id: int) -> list[dict]:
+    """The last stored generation's individuals and each generation's best, each once, by
+    (generation, index): dicts of generation, idx, genes."""
+    bests = _bests(store, run_id)
     last = bests[-1]["generation"]
     found = {(b["generation"], b["idx"]): b["genes"] for b in bests}
     found.update({(last, i): g for i, g in enumerate(store.genes(run_id, last))})
@@ -59,14 +64,9 @@ def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
         best, scores = select_on(cfg, store, run_id, cfg.select_on.split(","), threads)
         return best, scores, (f"walk on {cfg.select_on} ({cfg.combine}) of the last generation and each "
                               f"generation's best ({best['candidates']} candidates)")
-    if not cfg.randomize:
-        best = store.best_individual(run_id)
-        if best is None:
-            raise RuntimeError(f"run {run_id} has no evaluated individuals")
-        return best, None, None
-    bests = store.generation_bests(run_id)
-    if not bests:
-        raise RuntimeError(f"run {run_id} has no evaluated individuals")
+    bests = _bests(store, run_id)
+    if not cfg.randomize:  # the best stored fitness (earliest on ties)
+        return bests[int(np.argmax([b["fitness"] for b in bests]))], None, None
     nominal = evaluator.evaluate_genes(np.stack([b["genes"] for b in bests]), cfg.ga.strategy, cfg.ga.coef)
     k = int(np.argmax(nominal.fitness))  # the first maximum: the earliest generation
     return bests[k], nominal.row(k), "nominal re-walk of each generation's best"

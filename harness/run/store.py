@@ -254,9 +254,9 @@ class Store:
     def generation_bests(self, run_id: int) -> list[dict]:
         """Each stored generation's highest-fitness individual (lowest index on ties), by generation."""
         rows = self.conn.execute(
-            "SELECT i.generation, i.idx, i.genes, i.fitness FROM individuals i WHERE i.run_id = ? AND i.idx = ("
-            "SELECT j.idx FROM individuals j WHERE j.run_id = i.run_id AND j.generation = i.generation "
-            "ORDER BY j.fitness DESC, j.idx ASC LIMIT 1) ORDER BY i.generation", (run_id,)).fetchall()
+            "SELECT generation, idx, genes, fitness FROM (SELECT generation, idx, genes, fitness, ROW_NUMBER() "
+            "OVER (PARTITION BY generation ORDER BY fitness DESC, idx ASC) AS rank FROM individuals "
+            "WHERE run_id = ?) WHERE rank = 1 ORDER BY generation", (run_id,)).fetchall()
         return [{"generation": g, "idx": i, "genes": np.frombuffer(b, dtype="<f8").copy(), "fitness": f}
                 for g, i, b, f in rows]
 
