@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.config import RunConfig
-from ..core.ensemble import Ensemble
+from ..core.ensemble import Ensemble, EnsembleScores
 from .store import Store
 
 
@@ -39,17 +39,19 @@ def candidates(store: Store, run_id: int) -> list[dict]:
     return [{"generation": g, "idx": i, "genes": found[g, i]} for g, i in sorted(found)]
 
 
-def walk_on(engines, cfg: RunConfig, genes: np.ndarray, threads: int | None = None):
+def walk_on(engines, cfg: RunConfig, genes: np.ndarray, threads: int | None = None) -> EnsembleScores:
     """EnsembleScores of ``genes`` on ``engines`` under the nominal conditions, combined by the
-    run's rule."""
+    run's rule (one engine too: its row then lists that engine, as several would)."""
     with Ensemble(engines, cfg.eval, how=cfg.combine, threads=threads) as judge:
-        return judge.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef)
+        scores = judge.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef)
+    return scores if isinstance(scores, EnsembleScores) else EnsembleScores([(engines[0], 0, scores)], cfg.combine, [{}])
 
 
 def select_on(cfg: RunConfig, store: Store, run_id: int, engines, threads: int | None = None) -> tuple[dict, dict]:
     """The candidate of run ``run_id`` that ``engines`` rank first, and its scores there."""
     pool = candidates(store, run_id)
     scores = walk_on(engines, cfg, np.stack([c["genes"] for c in pool]), threads)
+    store.save_selection(run_id, ",".join(engines), pool, scores.parts)  # every candidate's walk, to read later
     k = int(np.argmax(scores.fitness))
     chosen = pool[k]
     stored = store.individual(run_id, chosen["generation"], chosen["idx"])

@@ -4,7 +4,8 @@ Tables: ``runs`` (full resolved config, engine and version, seed, git commit, th
 GA state after the last finished generation), ``generations`` (best, mean, std,
 walkers, diverged, seconds per generation), ``individuals`` (genes as float64
 bytes, fitness and its terms) and, for runs over several engines or conditions,
-``engine_scores`` (each individual's score on each engine and condition). Each generation is one transaction: a killed run
+``engine_scores`` (each individual's score on each engine and condition), ``selection_walks``
+(the candidates walked to choose a champion on other engines, harness.run.select). Each generation is one transaction: a killed run
 loses at most the generation in progress, and resumes from the stored GA state.
 """
 from __future__ import annotations
@@ -75,6 +76,16 @@ CREATE TABLE IF NOT EXISTS engine_scores (
     condition INTEGER NOT NULL,
     fitness REAL NOT NULL, distance REAL NOT NULL, fell INTEGER NOT NULL, walker INTEGER NOT NULL,
     PRIMARY KEY (run_id, generation, idx, backend, condition)
+);
+CREATE TABLE IF NOT EXISTS selection_walks (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    engines TEXT NOT NULL,  -- the engines selected on, 'a,b'
+    generation INTEGER NOT NULL,
+    idx INTEGER NOT NULL,
+    backend TEXT NOT NULL,
+    fitness REAL NOT NULL, distance REAL NOT NULL, fell INTEGER NOT NULL, walker INTEGER NOT NULL,
+    hip_sign_changes INTEGER NOT NULL, max_tilt REAL NOT NULL,
+    PRIMARY KEY (run_id, engines, generation, idx, backend)
 );
 """
 
@@ -259,6 +270,22 @@ class Store:
             "WHERE run_id = ?) WHERE rank = 1 ORDER BY generation", (run_id,)).fetchall()
         return [{"generation": g, "idx": i, "genes": np.frombuffer(b, dtype="<f8").copy(), "fitness": f}
                 for g, i, b, f in rows]
+
+    def save_selection(self, run_id: int, engines: str, pool: list, parts: list) -> None:
+        """One transaction: each candidate's (``pool``: dicts of generation, idx) walk on each
+        engine (``parts``: [(engine, condition, Scores)]) of a selection on ``engines``."""
+        rows = [(run_id, engines, c["generation"], c["idx"], e, float(s.fitness[i]), float(s.distance[i]),
+                 int(s.fell[i]), int(s.walker[i]), int(s.hip_sign_changes[i]), float(s.max_tilt[i]))
+                for e, _, s in parts for i, c in enumerate(pool)]
+        with self.conn:
+            self.conn.executemany("INSERT OR REPLACE INTO selection_walks VALUES (?,?,?,?,?,?,?,?,?,?,?)", rows)
+
+    def selection_walks(self, run_id: int, engines: str) -> list[dict]:
+        keys = ("generation", "idx", "backend", "fitness", "distance", "fell", "walker", "hip_sign_changes",
+                "max_tilt")
+        cur = self.conn.execute(f"SELECT {', '.join(keys)} FROM selection_walks WHERE run_id = ? AND engines = ? "
+                                "ORDER BY generation, idx, backend", (run_id, engines))
+        return [dict(zip(keys, row)) for row in cur.fetchall()]
 
     _INDIVIDUAL = ("generation", "idx", "genes", "fitness", "distance", "fell", "diverged", "walker", "status")
 

@@ -76,6 +76,11 @@ def test_selection_on_other_engines_takes_the_best_candidate_there_and_leaves_th
     assert doc["provenance"]["selected_by"].startswith("walk on mujoco,ode (min)")
     with Store(db) as store:
         assert store.run(summary.run_id) == before  # the run, its champion included, is unchanged
+        walks = store.selection_walks(summary.run_id, "mujoco,ode")  # every candidate's walk, kept
+    assert len(walks) == 2 * len(pool)
+    ode = [w for w in walks if w["backend"] == "ode"]
+    assert [(w["generation"], w["idx"]) for w in ode] == [(c["generation"], c["idx"]) for c in pool]
+    assert [w["fitness"] for w in ode] == walked.parts[1][2].fitness.tolist()
 
 
 def test_an_unknown_selecting_engine_is_named(run):
