@@ -11,6 +11,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -152,19 +153,33 @@ def test_a_terminated_run_ends_its_workers(tmp_path, how):
 
 
 def test_an_interrupt_while_workers_start_takes_effect_after():
-    """Inside ``interrupts_held`` a Ctrl-C waits for the block to end, then raises as usual;
-    the handlers are the old ones afterwards."""
-    from backends.parallel import interrupts_held
-
-    before, steps = signal.getsignal(signal.SIGINT), []
-    with pytest.raises(KeyboardInterrupt):
+    """Inside ``interrupts_held`` a Ctrl-C or SIGTERM waits for the block to end, then raises as
+    the command's handlers make it (KeyboardInterrupt); the handlers are the old ones afterwards.
+    In a fresh interpreter, as a command runs: the test process's own signal state (an earlier
+    test's threads, masks, handlers) is not the command's."""
+    script = textwrap.dedent("""
+        import signal
+        from backends.parallel import interrupts_held
+        from harness.cli.group import _terminate
+        signal.signal(signal.SIGTERM, _terminate)
+        handlers = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+        for kind in (signal.SIGINT, signal.SIGTERM):
+            steps = []
+            try:
+                with interrupts_held():
+                    signal.raise_signal(kind)
+                    steps.append("went on")
+            except KeyboardInterrupt:
+                steps.append("raised after")
+            print(kind.name, steps)
+        print((signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == handlers)
         with interrupts_held():
-            signal.raise_signal(signal.SIGINT)
-            steps.append("the block went on")
-    assert steps == ["the block went on"]
-    assert signal.getsignal(signal.SIGINT) is before
-    with interrupts_held():
-        pass  # no signal, nothing raised
+            pass
+        print("quiet")
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.stdout.split("\n") == ["SIGINT ['went on', 'raised after']", "SIGTERM ['went on', 'raised after']",
+                                      "True", "quiet", ""], out.stderr
 
 
 @pytest.mark.parametrize("engines", ["dart", "mujoco,dart"])
