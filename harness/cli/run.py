@@ -13,6 +13,7 @@ from ..core.ensemble import COMBINES, parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.genome import STRATEGIES, GenomeError
 from ..run import evolve as evolve_mod
+from ..run.select import walker_counts
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
@@ -157,11 +158,14 @@ def select(run_id, engines, db, out, threads, as_json):
     check_writable_dir(out)
     with Store(db, create=False) as store:
         path, scores = evolve_mod.reselect(store, run_id, names, out, threads)
-    c = {**scores, "champion": str(path)}
+        counts = walker_counts(store, run_id, ",".join(names))
+    c = {**scores, "champion": str(path), **counts}
     lines = [champion_line(e, f"  on {e['backend']}") for e in scores["engines"]]
+    per = ", ".join(f"{e} {n}" for e, n in counts["walkers"].items())
     emit(c, as_json, "\n".join([f"run {run_id}: selected on {','.join(names)}, combined fitness "
                                 f"{scores['fitness']:.3f}, walker on all: {scores['walker']}", *lines,
-                                f"champion: {Path(path).resolve()}"]))
+                                f"candidates {counts['candidates']}: walkers {per}; on all "
+                                f"{counts['walkers_on_all']}", f"champion: {Path(path).resolve()}"]))
 
 
 @main.command()

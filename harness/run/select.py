@@ -72,3 +72,14 @@ def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
     nominal = evaluator.evaluate_genes(np.stack([b["genes"] for b in bests]), cfg.ga.strategy, cfg.ga.coef)
     k = int(np.argmax(nominal.fitness))  # the first maximum: the earliest generation
     return bests[k], nominal.row(k), "nominal re-walk of each generation's best"
+
+
+def walker_counts(store: Store, run_id: int, engines: str) -> dict:
+    """Of a stored selection's candidates: how many, how many walk on each engine and on all."""
+    walks = store.selection_walks(run_id, engines)
+    names = engines.split(",")
+    by = {}
+    for w in walks:
+        by.setdefault((w["generation"], w["idx"]), {})[w["backend"]] = bool(w["walker"])
+    return {"candidates": len(by), "walkers": {e: sum(v.get(e, False) for v in by.values()) for e in names},
+            "walkers_on_all": sum(all(v.get(e, False) for e in names) for v in by.values())}

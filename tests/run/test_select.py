@@ -81,6 +81,9 @@ def test_selection_on_other_engines_takes_the_best_candidate_there_and_leaves_th
     ode = [w for w in walks if w["backend"] == "ode"]
     assert [(w["generation"], w["idx"]) for w in ode] == [(c["generation"], c["idx"]) for c in pool]
     assert [w["fitness"] for w in ode] == walked.parts[1][2].fitness.tolist()
+    assert result["candidates"] == len(pool)
+    assert result["walkers"] == {e: int(part.walker.sum()) for e, _, part in walked.parts}
+    assert result["walkers_on_all"] == int(walked.walker.sum())
 
 
 def test_an_unknown_selecting_engine_is_named(run):
