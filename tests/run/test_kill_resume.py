@@ -155,12 +155,14 @@ def test_a_terminated_run_ends_its_workers(tmp_path, how):
 def test_an_interrupt_while_workers_start_takes_effect_after():
     """Inside ``interrupts_held`` a Ctrl-C or SIGTERM waits for the block to end, then raises as
     the command's handlers make it (KeyboardInterrupt); the handlers are the old ones afterwards.
-    In a fresh interpreter, as a command runs: the test process's own signal state (an earlier
-    test's threads, masks, handlers) is not the command's."""
+    In a fresh interpreter with the handlers a command started from a terminal has: started in
+    the background (as CI may be), a process inherits SIGINT ignored, and the block then rightly
+    leaves it ignored."""
     script = textwrap.dedent("""
         import signal
         from backends.parallel import interrupts_held
         from harness.cli.group import _terminate
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _terminate)
         handlers = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
         for kind in (signal.SIGINT, signal.SIGTERM):
