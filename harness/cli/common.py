@@ -61,26 +61,24 @@ def load_genome(path: Path):
         raise GenomeError(f"{path}: evaluation: {exc}") from None
 
 
-def check_backend(name: str, allow_all: bool = False) -> list:
-    """The engines a --backend value names ('all' = every known engine, where allowed)."""
+def check_backend(name: str, allow_all: bool = False, option: str = "--backend") -> list:
+    """The engines a value of ``option`` names ('all' = every known engine, where allowed)."""
     if allow_all and name == "all":
         return list(backends.known())
     if name not in backends.known():
         extra = " (or all)" if allow_all else ""
-        raise BackendError(f"unknown backend {name!r}; known: {', '.join(backends.known())}{extra}")
+        raise BackendError(f"{option}: unknown backend {name!r}; known: {', '.join(backends.known())}{extra}")
     return [name]
 
 
 def check_engine_list(text: str, option: str = "--backend") -> list:
-    """--backend of evolve: one engine, several joined by ',' (each once), or all."""
+    """An engine list (evolve's --backend, --select-on): one engine, several joined by ','
+    (each once), or all."""
     if text == "all":
         return list(backends.known())
     names = [n.strip() for n in text.split(",")]
     for n in names:
-        if n not in backends.known() and option != "--backend":
-            raise BackendError(f"{option} {text!r}: unknown engine {n!r}; known: {', '.join(backends.known())} "
-                               "(or all)")
-        check_backend(n)
+        check_backend(n, option=option)
     if len(set(names)) != len(names):
         raise BackendError(f"{option} {text!r} names an engine twice")
     return names

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import click
 
-import backends
-
 from ..core.config import EvalConfig, GAConfig
 from ..core.ensemble import COMBINES
 from ..core.genome import STRATEGIES
@@ -93,9 +91,7 @@ def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slop
                  stage_generations, population, db, out, executor, address, allow_code_change, as_json):
     """Evolve on each engine, walk each champion on every engine: the transfer matrix
     (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
-    engines = list(backends.known()) if names == "all" else [n.strip() for n in names.split(",")]
-    for name in engines:
-        check_backend(name)
+    engines = check_engine_list(names, "--backends")
     ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
     with Store(db) as store:
         r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json,

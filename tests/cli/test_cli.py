@@ -185,6 +185,8 @@ def test_evolve_refuses_bad_engine_lists_and_ranges(tmp_path, args, word):
     (["bench", "--repeats", "0"], "--repeats"),
     (["coef-sweep", "x.json", "--coef", "nan"], "--coef"),
     (["experiment", "walkers", "--runs", "0"], "--runs"),
+    (["experiment", "transfer", "--backends", "mujoco,havok"], "--backends: unknown backend 'havok'"),
+    (["experiment", "transfer", "--backends", "ode,ode"], "--backends 'ode,ode' names an engine twice"),
 ])
 def test_out_of_range_options_exit_2_naming_the_option(tmp_path, args, word):
     db = tmp_path / "db.sqlite"
