@@ -172,17 +172,26 @@ class Ensemble:
 
     def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float,
                        generation: int | None = None) -> Scores | EnsembleScores:
-        """Scores under ``generation``'s conditions (None: the nominal ones)."""
+        """Scores under ``generation``'s conditions (None: the nominal ones): a single engine
+        without randomisation gives its Evaluator's own Scores, anything else EnsembleScores."""
+        scores = self.evaluate_parts(genes, strategy, coef, generation)
+        return scores.parts[0][2] if self.single else scores
+
+    def evaluate_parts(self, genes: np.ndarray, strategy: str, coef: float,
+                       generation: int | None = None) -> EnsembleScores:
+        """EnsembleScores under ``generation``'s conditions, one part per (engine, condition),
+        whatever their number."""
         pairs, conds = self._evaluators(generation)
-        if self.single:
-            return pairs[0][2].evaluate_genes(genes, strategy, coef).scores
-        with ThreadPoolExecutor(len(pairs)) as pool:
-            try:
-                done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
-            except BaseException:  # an interrupt: the engines' threads must not finish their batches first
-                for _, _, ev in pairs:
-                    ev.abort()
-                raise
+        if len(pairs) == 1:
+            done = [pairs[0][2].evaluate_genes(genes, strategy, coef).scores]
+        else:
+            with ThreadPoolExecutor(len(pairs)) as pool:
+                try:
+                    done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
+                except BaseException:  # an interrupt: the engines' threads must not finish their batches first
+                    for _, _, ev in pairs:
+                        ev.abort()
+                    raise
         return EnsembleScores([(e, k, s) for (e, k, _), s in zip(pairs, done)], self.how, conds)
 
     def close(self) -> None:

@@ -43,8 +43,7 @@ def walk_on(engines, cfg: RunConfig, genes: np.ndarray, threads: int | None = No
     """EnsembleScores of ``genes`` on ``engines`` under the nominal conditions, combined by the
     run's rule (one engine too: its row then lists that engine, as several would)."""
     with Ensemble(engines, cfg.eval, how=cfg.combine, threads=threads) as judge:
-        scores = judge.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef)
-    return scores if isinstance(scores, EnsembleScores) else EnsembleScores([(engines[0], 0, scores)], cfg.combine, [{}])
+        return judge.evaluate_parts(genes, cfg.ga.strategy, cfg.ga.coef)
 
 
 def select_on(cfg: RunConfig, store: Store, run_id: int, engines, threads: int | None = None) -> tuple[dict, dict]:

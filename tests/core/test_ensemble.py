@@ -61,7 +61,12 @@ def test_single_engine_is_the_evaluator_unchanged():
     with Ensemble(["mujoco"], cfg) as ens, Evaluator("mujoco", cfg) as ev:
         a = ens.evaluate_genes(GENES, "adaptive", 0.005, generation=3)
         b = ev.evaluate_genes(GENES, "adaptive", 0.005).scores
+        parts = ens.evaluate_parts(GENES, "adaptive", 0.005)
     np.testing.assert_array_equal(a.fitness, b.fitness)
+    # evaluate_parts: the same scores as one engine's part, combined by the rule (min of one)
+    assert [(e, k) for e, k, _ in parts.parts] == [("mujoco", 0)]
+    np.testing.assert_array_equal(parts.fitness, b.fitness)
+    assert parts.row(0)["engines"][0]["backend"] == "mujoco"
 
 
 def test_two_engines_at_once_score_what_each_scores_alone():
