@@ -21,6 +21,10 @@ class BackendError(Exception):
     """A problem the user can fix (bad input, missing engine); the message says how."""
 
 
+class Abandoned(BackendError):
+    """A batch given up part-way because its evaluation was aborted (an interrupt)."""
+
+
 class BackendUnavailable(BackendError):
     """The engine's Python package or library is not installed."""
 

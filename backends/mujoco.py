@@ -21,11 +21,13 @@
 from __future__ import annotations
 
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
 
 from .base import (
+    Abandoned,
     ActuatorSpec,
     BackendError,
     BackendUnavailable,
@@ -80,6 +82,7 @@ class MujocoSimulation:
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None):
         mujoco, rollout = _import()
         self._mj = mujoco
+        self.abandon = threading.Event()  # set from another thread: a closed-loop batch stops at its next step
         self.robot, rigid = load_robot(urdf, world)
         self._rigid = rigid  # its lift: the same standing start as every other engine
         try:
@@ -244,7 +247,8 @@ class MujocoSimulation:
         """The batch in lockstep: per control step, the policy reads every running episode's
         sample and ``mujoco.rollout`` advances them all one control step in native code
         (substeps + 1 physics steps, the last one only to read the sensors after the
-        substeps, as ``rollout`` reads them: its state is discarded)."""
+        substeps, as ``rollout`` reads them: its state is discarded). Raises Abandoned at the
+        next control step once ``abandon`` is set (from another thread: an interrupt)."""
         B, T, k, J = batch, steps, self.substeps, len(self.joint_names)
         S = T + 1
         sensors = np.empty((B, S, self.model.nsensordata))
@@ -253,6 +257,8 @@ class MujocoSimulation:
         current = np.repeat(self._initial_state[None, :], B, axis=0)
         active, ended = np.arange(B), np.full(B, T)
         for t in range(T):
+            if self.abandon.is_set():
+                raise Abandoned("batch abandoned")
             cmd = np.asarray(policy(active, t, self._sample(sensors[active, t])), dtype=np.float64)
             if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
                 raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")

@@ -11,11 +11,12 @@ step, termination and divergence checks live here, once.
 """
 from __future__ import annotations
 
-import numpy as np
-
+import threading
 from pathlib import Path
 
-from .base import ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec
+import numpy as np
+
+from .base import Abandoned, ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec
 from .common import ABSURD, check_commands, check_forces, check_initial, hold_after, is_down, joint_torque, load_robot, velocity_gains
 
 
@@ -34,7 +35,9 @@ def episodes(sim, B: int, T: int, record_links: bool, termination, command, forc
     ``sim._start_episode()``, then per control step read the sample (``sim._joint_state()``,
     ``sim._read()``; ``sim._link_frames()`` when links are recorded), stop at a
     divergence or where ``termination`` says, ask ``command(b, t, sample)`` (``sample()``
-    builds the Sample) and hold it for one control step (``sim._control_step``)."""
+    builds the Sample) and hold it for one control step (``sim._control_step``). Raises
+    Abandoned at the next control step once ``sim.abandon`` is set (an interrupt, from
+    another thread: the batch runs in-process and nothing else can stop it)."""
     J, L = len(sim.joint_names), len(sim.robot.subtree)
     links = np.full((B, T + 1, L, 3), np.nan) if record_links else None
     quats = np.full((B, T + 1, L, 4), np.nan) if record_links else None
@@ -58,6 +61,8 @@ def episodes(sim, B: int, T: int, record_links: bool, termination, command, forc
                 break
             if t == T:
                 break
+            if sim.abandon.is_set():
+                raise Abandoned("batch abandoned")
             sim._control_step(command(b, t, lambda: Sample(pos[b, t][None], quat[b, t][None], com[b, t][None],
                                                             q[b, t][None], links[b, t][None], quats[b, t][None])),
                               None if forces is None or not forces[b, t].any() else forces[b, t])
@@ -79,6 +84,7 @@ class SteppedRollout:
         self.effort = np.array([e for _, _, e, _ in self.robot.limits])
         self.kv = velocity_gains(actuator, self.rigid, self.joint_names)
         self.substeps = world.substeps
+        self.abandon = threading.Event()  # set from another thread: the batch in progress stops (episodes)
 
     def _control_step(self, command: np.ndarray, force: np.ndarray | None = None) -> None:
         """Hold ``command`` (and ``force`` on the base, ``_push``) for one control step: the

@@ -157,7 +157,10 @@ def select(run_id, engines, db, out, threads, as_json):
     names = check_engine_list(engines, "--on")
     check_writable_dir(out)
     with Store(db, create=False) as store:
-        path, scores = evolve_mod.reselect(store, run_id, names, out, threads)
+        try:
+            path, scores = evolve_mod.reselect(store, run_id, names, out, threads)
+        except KeyboardInterrupt:
+            fail(f"interrupted; run {run_id} is unchanged: run select again (the walk is redone)")
         counts = walker_counts(store, run_id, ",".join(names))
     c = {**scores, "champion": str(path), **counts}
     lines = [champion_line(e, f"  on {e['backend']}") for e in scores["engines"]]

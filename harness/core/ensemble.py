@@ -182,6 +182,8 @@ class Ensemble:
         """EnsembleScores under ``generation``'s conditions, one part per (engine, condition),
         whatever their number."""
         pairs, conds = self._evaluators(generation)
+        for _, _, ev in pairs:
+            ev.rearm()
         if len(pairs) == 1:
             done = [pairs[0][2].evaluate_genes(genes, strategy, coef).scores]
         else:

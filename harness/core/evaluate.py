@@ -145,9 +145,21 @@ class Evaluator:
         return self.evaluate_networks(Networks.of_genome(genome), record_links=record_links, sensor_weights=v)
 
     def abort(self) -> None:
-        """Abandon a batch in progress in worker processes (an interrupt; see ParallelRollout)."""
+        """Abandon a batch in progress (an interrupt, from another thread): worker processes
+        are killed (ParallelRollout); an in-process stepped or closed-loop batch stops at its
+        next control step (``sim.abandon``; the ODE shim's batch and MuJoCo's open-loop one are
+        single native calls and end on their own)."""
         if isinstance(self.sim, ParallelRollout):
             self.sim.abort()
+        abandon = getattr(self.sim, "abandon", None)  # a ParallelRollout's own: a batch of one runs here
+        if abandon is not None:
+            abandon.set()
+
+    def rearm(self) -> None:
+        """Undo an ``abort`` that came when no batch was running (the next batch runs)."""
+        abandon = getattr(self.sim, "abandon", None)
+        if abandon is not None:
+            abandon.clear()
 
     def close(self) -> None:
         self.sim.close()
