@@ -298,10 +298,6 @@ class Store:
         rec["genes"] = np.frombuffer(rec["genes"], dtype="<f8").copy()
         return rec
 
-    def best_individual(self, run_id: int) -> dict | None:
-        """The highest-fitness individual of the run (earliest on ties)."""
-        return self._individual("run_id = ? ORDER BY fitness DESC, generation ASC, idx ASC", (run_id,))
-
     def individual(self, run_id: int, generation: int, idx: int) -> dict:
         rec = self._individual("run_id = ? AND generation = ? AND idx = ?", (run_id, generation, idx))
         if rec is None:

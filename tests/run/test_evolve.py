@@ -63,7 +63,11 @@ def test_store_holds_config_and_individuals(tmp_path):
         s = evolve(_cfg(generations=2, strategy="random"), store, tmp_path, progress=False)
         run = store.run(s.run_id)
         assert run["config"]["ga"]["strategy"] == "random" and run["engine_version"] == s.engine_version
-        best = store.best_individual(s.run_id)
+        bests = store.generation_bests(s.run_id)
+        top = max(bests, key=lambda b: b["fitness"])
+        best = store.individual(s.run_id, top["generation"], top["idx"])
+    assert [b["generation"] for b in bests] == [0, 1]
+    np.testing.assert_array_equal(best["genes"], top["genes"])
     assert best["genes"].shape == (48,)
     assert best["fitness"] == pytest.approx(max(h["best"] for h in s.history))
     assert np.all(np.abs(best["genes"]) <= 1.0)
