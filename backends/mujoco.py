@@ -82,7 +82,7 @@ class MujocoSimulation:
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None):
         mujoco, rollout = _import()
         self._mj = mujoco
-        self.abandon = threading.Event()  # set from another thread: a closed-loop batch stops at its next step
+        self.abandon = threading.Event()  # set from another thread: a batch stops at its next rollout call
         self.robot, rigid = load_robot(urdf, world)
         self._rigid = rigid  # its lift: the same standing start as every other engine
         try:
@@ -204,7 +204,8 @@ class MujocoSimulation:
                 initial: np.ndarray | None = None) -> Trajectory:
         """``mujoco.rollout`` over the batch, CHUNK control steps per call (warm start is off,
         so a chunked episode is bit-identical to one run straight through); with a
-        termination, each call takes only the episodes still up."""
+        termination, each call takes only the episodes still up. Raises Abandoned before the
+        next call once ``abandon`` is set (from another thread: an interrupt)."""
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         k, S = self.substeps, T + 1
@@ -227,6 +228,8 @@ class MujocoSimulation:
                 current[b], sensors0[b] = self._standing_state(posed[b])
         active, ended = np.arange(B), np.full(B, T)
         for start in range(0, S, CHUNK):
+            if self.abandon.is_set():
+                raise Abandoned("batch abandoned")
             stop = min(S, start + CHUNK)
             control = np.repeat(cmd[active][:, np.minimum(np.arange(start, stop), T - 1)], k, axis=1)
             s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=(stop - start) * k,

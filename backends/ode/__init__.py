@@ -20,9 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base import (ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation, Policy,
-                    Sample, Termination, Trajectory,
-                    WorldSpec)
+from ..base import (Abandoned, ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation,
+                    Policy, Sample, Termination, Trajectory, WorldSpec)
 from ..common import (ABSURD, check_commands, check_forces, check_initial, hold_after, initial_lift, is_down, load_robot,
                       quat_from_matrices, quat_to_matrix, velocity_gains)
 from robots.rigid import GEOM_KINDS, body_poses
@@ -51,8 +50,25 @@ class _Model(ctypes.Structure):
         ("gravity", ctypes.c_double * 3),
         ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
         ("bare", ctypes.c_int), ("terminate", ctypes.c_int), ("com_fraction", ctypes.c_double),
-        ("cos_tilt", ctypes.c_double),
+        ("cos_tilt", ctypes.c_double), ("abandon", ctypes.c_int),
     ]
+
+
+class _AbandonFlag:
+    """The model's ``abandon`` field as an Event (set, clear, is_set): gb_rollout reads it
+    before each episode while the GIL is released, so another thread can stop the batch."""
+
+    def __init__(self, model: _Model):
+        self._model = model
+
+    def set(self) -> None:
+        self._model.abandon = 1
+
+    def clear(self) -> None:
+        self._model.abandon = 0
+
+    def is_set(self) -> bool:
+        return bool(self._model.abandon)
 
 
 _LIB = None
@@ -150,6 +166,7 @@ class OdeSimulation:
         if code:
             raise BackendError(f"{urdf}: the ODE shim refuses the model: {CHECKS.get(code, code)}")
         self._model = m
+        self.abandon = _AbandonFlag(m)  # Evaluator.abort: the batch in progress stops before its next episode
         self._subtree_bodies = [r.body_names.index(n) for n in self.robot.subtree]
 
     def model_info(self) -> ModelInfo:
@@ -196,6 +213,8 @@ class OdeSimulation:
                                   None if bquat is None else _ptr(bquat), _ptr(ended),
                                   None if push is None else _ptr(push), None if init_pos is None else _ptr(init_pos),
                                   None if init_quat is None else _ptr(init_quat))
+        if rc == -2:
+            raise Abandoned("batch abandoned")
         if rc != 0:
             raise BackendError(f"ODE could not start an episode: {self._last_error()}")
         diverged = status != 0
@@ -247,6 +266,8 @@ class OdeSimulation:
                     active = active[~down]
                 if t == T or not len(active):
                     break
+                if self.abandon.is_set():
+                    raise Abandoned("batch abandoned")
                 cmd = np.ascontiguousarray(policy(active, t, Sample(pos[active, t], quat[active, t], com[active, t],
                                                                     q[active, t], links[active, t],
                                                                     lquat[active, t])), dtype=np.float64)

@@ -57,6 +57,7 @@ typedef struct {
     int bare;      /* 1: read joint angles only (the speed baseline of the benchmark) */
     int terminate; /* 1: end an episode at the first sample that is down (com_fraction, cos_tilt) */
     double com_fraction, cos_tilt;
+    volatile int abandon; /* set from another thread (an interrupt): gb_rollout returns -2 before its next episode */
 } gb_model;
 
 typedef struct {
@@ -391,7 +392,8 @@ static int is_down(const gb_model *m, const double *com, double com_z0, const do
     return com[2] < m->com_fraction * com_z0 || 1.0 - 2.0 * (x * x + y * y) < m->cos_tilt;
 }
 
-/* A batch of whole episodes. Returns 0 (-1: an episode could not start, gb_last_error);
+/* A batch of whole episodes. Returns 0 (-1: an episode could not start, gb_last_error;
+ * -2: abandoned, m->abandon set before an episode);
  * status[b] = 0 ok, 1 non-finite or absurd state, 2 an ODE error (the rest of that episode
  * is NaN). ended[b]: the last simulated sample (steps, or the first
  * sample that is down when m->terminate; the samples after it repeat it). body_pos
@@ -403,6 +405,7 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                const double *init_pos, const double *init_quat) {
     int J = m->nmotor;
     for (int b = 0; b < batch; b++) {
+        if (m->abandon) return -2;
         gb_episode *e = gb_begin(m);
         if (!e) return -1;
         if (init_pos) gb_pose(e, init_pos + (size_t)b * m->nbody * 3, init_quat + (size_t)b * m->nbody * 4);

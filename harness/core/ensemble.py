@@ -184,16 +184,15 @@ class Ensemble:
         pairs, conds = self._evaluators(generation)
         for _, _, ev in pairs:
             ev.rearm()
-        if len(pairs) == 1:
-            done = [pairs[0][2].evaluate_genes(genes, strategy, coef).scores]
-        else:
-            with ThreadPoolExecutor(len(pairs)) as pool:
-                try:
-                    done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
-                except BaseException:  # an interrupt: the engines' threads must not finish their batches first
-                    for _, _, ev in pairs:
-                        ev.abort()
-                    raise
+        # Every engine in a thread, one alone too: the main thread then waits where a signal can
+        # interrupt it (a native batch in the main thread would hold Ctrl-C until it returns).
+        with ThreadPoolExecutor(len(pairs)) as pool:
+            try:
+                done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
+            except BaseException:  # an interrupt: the engines' threads must not finish their batches first
+                for _, _, ev in pairs:
+                    ev.abort()
+                raise
         return EnsembleScores([(e, k, s) for (e, k, _), s in zip(pairs, done)], self.how, conds)
 
     def close(self) -> None:

@@ -15,7 +15,10 @@ from conftest import require
 
 OPEN = EvalConfig()
 CLOSED = dataclasses.replace(OPEN, controller=dataclasses.replace(OPEN.controller, sensors="proprio+contact"))
-CASES = [("bullet", OPEN), ("dart", OPEN), ("mujoco", CLOSED)]  # the in-process loops that step in Python
+# every engine's in-process batch, open and closed loop: the loops that step in Python check
+# the flag each control step, MuJoCo's open loop between its rollout calls, the ODE shim's
+# batch before each episode
+CASES = [(e, c) for e in ("mujoco", "bullet", "dart", "ode") for c in (OPEN, CLOSED)]
 
 
 def _genes(ev, batch):
@@ -23,7 +26,7 @@ def _genes(ev, batch):
     return np.zeros((batch, n))
 
 
-@pytest.mark.parametrize("name,cfg", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("name,cfg", CASES, ids=[f"{c[0]}-{c[1].controller.sensors}" for c in CASES])
 def test_an_abort_stops_a_running_batch_and_rearm_runs_the_next(name, cfg):
     require(name)
     with Evaluator(name, cfg, threads=1) as ev, Evaluator(name, cfg, threads=1) as fresh:
