@@ -146,9 +146,9 @@ class Evaluator:
 
     def abort(self) -> None:
         """Abandon a batch in progress (an interrupt, from another thread): worker processes
-        are killed (ParallelRollout); an in-process stepped or closed-loop batch stops at its
-        next control step (``sim.abandon``; the ODE shim's batch and MuJoCo's open-loop one are
-        single native calls and end on their own)."""
+        are killed (ParallelRollout); an in-process batch stops where its engine next looks at
+        ``sim.abandon`` (a control step; MuJoCo's next rollout call; the ODE shim's next episode)
+        and raises backends.base.Abandoned."""
         if isinstance(self.sim, ParallelRollout):
             self.sim.abort()
         abandon = getattr(self.sim, "abandon", None)  # a ParallelRollout's own: a batch of one runs here
