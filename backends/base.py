@@ -25,6 +25,13 @@ class Abandoned(BackendError):
     """A batch given up part-way because its evaluation was aborted (an interrupt)."""
 
 
+def check_abandon(flag) -> None:
+    """Raise Abandoned when ``flag`` (a Simulation's ``abandon``) is set: where a batch loop
+    can stop between control steps, episodes or native calls."""
+    if flag.is_set():
+        raise Abandoned("batch abandoned")
+
+
 class BackendUnavailable(BackendError):
     """The engine's Python package or library is not installed."""
 
@@ -224,6 +231,9 @@ class Simulation(Protocol):
 
     joint_names: tuple
     dt: float
+    # set (from another thread: Evaluator.abort) to stop the batch in progress part-way with
+    # Abandoned; a threading.Event, or anything with set, clear and is_set
+    abandon: object
 
     def model_info(self) -> ModelInfo: ...
 

@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from .base import (
-    Abandoned,
     ActuatorSpec,
     BackendError,
     BackendUnavailable,
@@ -39,6 +38,7 @@ from .base import (
     Termination,
     Trajectory,
     WorldSpec,
+    check_abandon,
 )
 from robots.canonical import engine_urdf
 
@@ -228,8 +228,7 @@ class MujocoSimulation:
                 current[b], sensors0[b] = self._standing_state(posed[b])
         active, ended = np.arange(B), np.full(B, T)
         for start in range(0, S, CHUNK):
-            if self.abandon.is_set():
-                raise Abandoned("batch abandoned")
+            check_abandon(self.abandon)
             stop = min(S, start + CHUNK)
             control = np.repeat(cmd[active][:, np.minimum(np.arange(start, stop), T - 1)], k, axis=1)
             s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=(stop - start) * k,
@@ -260,8 +259,7 @@ class MujocoSimulation:
         current = np.repeat(self._initial_state[None, :], B, axis=0)
         active, ended = np.arange(B), np.full(B, T)
         for t in range(T):
-            if self.abandon.is_set():
-                raise Abandoned("batch abandoned")
+            check_abandon(self.abandon)
             cmd = np.asarray(policy(active, t, self._sample(sensors[active, t])), dtype=np.float64)
             if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
                 raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")

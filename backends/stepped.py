@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import Abandoned, ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec
+from .base import ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon
 from .common import ABSURD, check_commands, check_forces, check_initial, hold_after, is_down, joint_torque, load_robot, velocity_gains
 
 
@@ -61,8 +61,7 @@ def episodes(sim, B: int, T: int, record_links: bool, termination, command, forc
                 break
             if t == T:
                 break
-            if sim.abandon.is_set():
-                raise Abandoned("batch abandoned")
+            check_abandon(sim.abandon)
             sim._control_step(command(b, t, lambda: Sample(pos[b, t][None], quat[b, t][None], com[b, t][None],
                                                             q[b, t][None], links[b, t][None], quats[b, t][None])),
                               None if forces is None or not forces[b, t].any() else forces[b, t])

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base import (Abandoned, ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation,
-                    Policy, Sample, Termination, Trajectory, WorldSpec)
+                    Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon)
 from ..common import (ABSURD, check_commands, check_forces, check_initial, hold_after, initial_lift, is_down, load_robot,
                       quat_from_matrices, quat_to_matrix, velocity_gains)
 from robots.rigid import GEOM_KINDS, body_poses
@@ -266,8 +266,7 @@ class OdeSimulation:
                     active = active[~down]
                 if t == T or not len(active):
                     break
-                if self.abandon.is_set():
-                    raise Abandoned("batch abandoned")
+                check_abandon(self.abandon)
                 cmd = np.ascontiguousarray(policy(active, t, Sample(pos[active, t], quat[active, t], com[active, t],
                                                                     q[active, t], links[active, t],
                                                                     lquat[active, t])), dtype=np.float64)

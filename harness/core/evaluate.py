@@ -151,15 +151,11 @@ class Evaluator:
         and raises backends.base.Abandoned."""
         if isinstance(self.sim, ParallelRollout):
             self.sim.abort()
-        abandon = getattr(self.sim, "abandon", None)  # a ParallelRollout's own: a batch of one runs here
-        if abandon is not None:
-            abandon.set()
+        self.sim.abandon.set()  # a ParallelRollout's is its own simulation's: a batch of one runs here
 
     def rearm(self) -> None:
         """Undo an ``abort`` that came when no batch was running (the next batch runs)."""
-        abandon = getattr(self.sim, "abandon", None)
-        if abandon is not None:
-            abandon.clear()
+        self.sim.abandon.clear()
 
     def close(self) -> None:
         self.sim.close()
