@@ -5,7 +5,9 @@
   URDF_USE_SELF_COLLISION); fixed base for the planar world (root link 'world').
 - Hidden defaults set explicitly: time step (the physics step), linear and angular
   damping 0, joint damping 0, joint velocity clamp 100 rad/s, lateral friction on every
-  link and the plane, restitution 0; the default velocity motors are released (force 0).
+  link and the floor, restitution 0; the default velocity motors are released (force 0).
+- The floor is a welded 100 x 100 x 1 m box with its top at z = 0 (as DART's), not a
+  GEOM_PLANE: Bullet's plane contact misses an edge pivot at touchdown (conformance 'landing').
 - Actuators: TORQUE_CONTROL at every physics step with the harness's torque law
   (backends.common.joint_torque) from that step's joint angles and rates.
 - Quaternions come as x, y, z, w and are returned as w, x, y, z.
@@ -22,7 +24,7 @@ import numpy as np
 from robots.canonical import engine_urdf, inertial_frame
 
 from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
-from .common import initial_lift, quat_from_matrices, quat_to_matrix
+from .common import FLOOR_SIZE, initial_lift, quat_from_matrices, quat_to_matrix
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 
@@ -80,10 +82,15 @@ class BulletSimulation(SteppedRollout):
         p.setPhysicsEngineParameter(fixedTimeStep=self.world_spec.physics_dt, numSubSteps=0, numSolverIterations=50,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
         p.setGravity(*self.world_spec.gravity_vector(), physicsClientId=c)
-        plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        # The floor is a welded box, top face at z = 0 (as DART's), not Bullet's plane shape: its
+        # convex-against-plane contact missed the edge pivot of an oblique landing (conformance
+        # 'landing': a tall box turned 61 % past the rigid solution in 0.1 s; on the box, 4 %).
+        half = [v / 2 for v in FLOOR_SIZE]
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        floor = p.createMultiBody(0, shape, basePosition=[0.0, 0.0, -half[2]], physicsClientId=c)
         # Bullet multiplies the two bodies' coefficients (measured: mu 0.3 on both slid as mu 0.09):
-        # the plane's 1.0 leaves the contact at world.friction, set on the robot's links below.
-        p.changeDynamics(plane, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=c)
+        # the floor's 1.0 leaves the contact at world.friction, set on the robot's links below.
+        p.changeDynamics(floor, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=c)
         fixed = self.robot.fixed_to_world or self.world_spec.world == "fixed"
         try:
             lift = initial_lift(self.robot, self.rigid, self.world_spec, angles)

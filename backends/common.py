@@ -16,6 +16,7 @@ from robots.rigid import RigidModel, joint_inertia, pose_lift, rigid_model
 
 from .base import ActuatorSpec, BackendError, Termination, WorldSpec
 
+FLOOR_SIZE = (100.0, 100.0, 1.0)  # m: the floor box of the engines that get one (DART, Bullet), top face at z = 0
 ABSURD = 1e6  # m: a read-out beyond this ends a stepped episode as diverged
 
 

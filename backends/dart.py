@@ -23,7 +23,7 @@ import numpy as np
 from robots.canonical import engine_urdf
 
 from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, WorldSpec
-from .common import initial_lift
+from .common import FLOOR_SIZE, initial_lift
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
 
@@ -136,12 +136,12 @@ class DartSimulation(SteppedRollout):
         dart = self.dart
         ground = dart.dynamics.Skeleton("ground")
         _, body = ground.createWeldJointAndBodyNodePair()
-        shape = dart.dynamics.BoxShape([100.0, 100.0, 1.0])
+        shape = dart.dynamics.BoxShape(list(FLOOR_SIZE))
         node = body.createShapeNode(shape)
         node.createCollisionAspect()
         node.createDynamicsAspect()
         T = dart.math.Isometry3()
-        T.set_translation([0, 0, -0.5])
+        T.set_translation([0, 0, -FLOOR_SIZE[2] / 2])
         node.setRelativeTransform(T)
         self._surface(body, mu)
         return ground

@@ -234,7 +234,7 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
 
 
 CHECKS = ("parity", "servo", "free-fall", "hanging", "hanging-spring", "limits", "standing", "rest", "sliding",
-          "static-friction", "determinism")
+          "static-friction", "landing", "determinism")
 
 
 def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:

@@ -9,6 +9,13 @@
   biped cannot stand facing uphill: its centre of mass (0.60 m up) projects 0.105 m
   behind the ankles, its heels reach 0.07 m, and the ankle range cannot lean it forward;
   every engine lets it tip over backwards, which is balance, not friction.
+- landing: a tall box (``probe.TALL``) dropped from the start clearance onto a 20 degree
+  slope with mu 1 lands flat, cannot stop dead (friction's moment would need the normal
+  impulse 0.036 m ahead of its centre, outside the 0.025 m half-width), so it pivots about
+  its downhill edge: the angular momentum about that edge is kept through the touchdown
+  and then it falls as a rigid body hinged at the edge. Its rotation 0.1 s in against that
+  solution. A heel strike is this event; Bullet's plane contact turned the box 61 % too
+  far (its floor is now a box, as DART's).
 """
 from __future__ import annotations
 
@@ -39,6 +46,12 @@ SLIDING_SLOPE, SLIDING_MU = 30.0, 0.3
 # Static friction: displacement over 2 s at rest on a 10 degree slope with mu 1. 1 mm:
 # contact and servo compliance; a sliding foot moves tens of millimetres.
 STATIC_SLIDE = 1e-3
+# Landing: relative error of the rotation at LANDING_T against the rigid pivot solution. The
+# solution moves 4.3 % per 2 ms that the pivot starts early or late; a soft contact spreads the
+# touchdown over its time constant (MuJoCo's: 4 ms, up to 8.6 %): 10 %. No kick at touchdown
+# would read -26 %.
+LANDING_REL = 0.10
+LANDING_SLOPE, LANDING_T = 20.0, 0.1
 
 
 def _box_rollout(engine, box: Path, world: WorldSpec, steps: int):
@@ -98,6 +111,40 @@ def static_friction(engines, box: Path) -> list[dict]:
     return rows
 
 
+def pivot_rotation(size: tuple, mass: float, slope_deg: float, gap: float, t_end: float, h: float = 1e-6) -> float:
+    """The rigid solution of the landing check (rad turned by ``t_end``): a box of ``size``
+    (x, y, z) standing on a slope, starting ``gap`` above it, falls along the tilted gravity,
+    lands flat, keeps its angular momentum about the downhill edge through the touchdown and
+    then pivots there: I phi'' = m g r sin(phi), phi the edge-to-centre line from vertical."""
+    w, _, z = size
+    s = math.radians(slope_deg)
+    r, inertia = math.hypot(w, z) / 2, mass * (w * w + z * z) / 3
+    t = math.sqrt(2 * gap / (G * math.cos(s)))  # touchdown
+    v = G * t
+    omega = mass * v * (math.sin(s) * z / 2 - math.cos(s) * w / 2) / inertia
+    phi0 = s - math.atan2(w, z)
+    phi = phi0
+    for _ in range(int(round((t_end - t) / h))):  # semi-implicit Euler at 1 us
+        omega += h * mass * G * r / inertia * math.sin(phi)
+        phi += h * omega
+    return phi - phi0
+
+
+def landing(engines, tall: Path) -> list[dict]:
+    world = WorldSpec(world="3d", slope_deg=LANDING_SLOPE, dt=1e-3, substeps=1)  # the default 1 ms physics step
+    steps = int(round(LANDING_T / world.dt))
+    rows = []
+    for e in engines:
+        tr = _box_rollout(e, tall, world, steps)
+        w, x, y, z = tr.base_quat[0, -1]
+        turned = abs(math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))))  # pitch: the edge is along y
+        expected = pivot_rotation(probe.TALL, probe.MASS, LANDING_SLOPE, tr.base_pos[0, 0, 2] - probe.TALL[2] / 2,
+                                  LANDING_T)
+        rows.append(row(f"landing: tall box onto {LANDING_SLOPE:g} deg, mu 1, rotation at {LANDING_T:g} s "
+                        f"against the rigid pivot, |err| / rigid", e, abs(turned - expected) / expected, LANDING_REL))
+    return rows
+
+
 def checks(engines, names) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -108,4 +155,6 @@ def checks(engines, names) -> list[dict]:
             rows += sliding(engines, box)
         if "static-friction" in names:
             rows += static_friction(engines, box)
+        if "landing" in names:
+            rows += landing(engines, probe.write(Path(tmp), probe.TALL))
     return rows

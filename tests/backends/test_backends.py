@@ -175,7 +175,7 @@ def test_the_torque_law_is_the_documented_one():
                                                eff, kv), [3.0, 40.0])
 
 
-@pytest.mark.parametrize("check", ["rest", "sliding", "static-friction"])
+@pytest.mark.parametrize("check", ["rest", "sliding", "static-friction", "landing"])
 def test_contacts_hold(engine, check):
     from harness.studies import contacts
 
