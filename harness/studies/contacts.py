@@ -24,12 +24,14 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from scipy import integrate
 
 import backends
 from backends.base import ActuatorSpec, WorldSpec
 from robots import probe
 from robots.biped import urdf_path
 
+from ..core.sensors import pitch_of
 from .checks import row
 
 G = 9.81
@@ -111,7 +113,7 @@ def static_friction(engines, box: Path) -> list[dict]:
     return rows
 
 
-def pivot_rotation(size: tuple, mass: float, slope_deg: float, gap: float, t_end: float, h: float = 1e-6) -> float:
+def pivot_rotation(size: tuple, mass: float, slope_deg: float, gap: float, t_end: float) -> float:
     """The rigid solution of the landing check (rad turned by ``t_end``): a box of ``size``
     (x, y, z) standing on a slope, starting ``gap`` above it, falls along the tilted gravity,
     lands flat, keeps its angular momentum about the downhill edge through the touchdown and
@@ -119,15 +121,14 @@ def pivot_rotation(size: tuple, mass: float, slope_deg: float, gap: float, t_end
     w, _, z = size
     s = math.radians(slope_deg)
     r, inertia = math.hypot(w, z) / 2, mass * (w * w + z * z) / 3
-    t = math.sqrt(2 * gap / (G * math.cos(s)))  # touchdown
-    v = G * t
+    touchdown = math.sqrt(2 * gap / (G * math.cos(s)))
+    v = G * touchdown
     omega = mass * v * (math.sin(s) * z / 2 - math.cos(s) * w / 2) / inertia
     phi0 = s - math.atan2(w, z)
-    phi = phi0
-    for _ in range(int(round((t_end - t) / h))):  # semi-implicit Euler at 1 us
-        omega += h * mass * G * r / inertia * math.sin(phi)
-        phi += h * omega
-    return phi - phi0
+    k = mass * G * r / inertia
+    sol = integrate.solve_ivp(lambda _, y: (y[1], k * math.sin(y[0])), (touchdown, t_end), (phi0, omega),
+                              rtol=1e-10, atol=1e-12)
+    return float(sol.y[0, -1] - phi0)
 
 
 def landing(engines, tall: Path) -> list[dict]:
@@ -136,8 +137,7 @@ def landing(engines, tall: Path) -> list[dict]:
     rows = []
     for e in engines:
         tr = _box_rollout(e, tall, world, steps)
-        w, x, y, z = tr.base_quat[0, -1]
-        turned = abs(math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))))  # pitch: the edge is along y
+        turned = abs(float(pitch_of(tr.base_quat[0, -1])))  # the edge is along y
         expected = pivot_rotation(probe.TALL, probe.MASS, LANDING_SLOPE, tr.base_pos[0, 0, 2] - probe.TALL[2] / 2,
                                   LANDING_T)
         rows.append(row(f"landing: tall box onto {LANDING_SLOPE:g} deg, mu 1, rotation at {LANDING_T:g} s "
