@@ -14,7 +14,7 @@
   impulse 0.036 m ahead of its centre, outside the 0.025 m half-width), so it pivots about
   its downhill edge: the angular momentum about that edge is kept through the touchdown
   and then it falls as a rigid body hinged at the edge. Its rotation 0.1 s in against that
-  solution. A heel strike is this event; Bullet's plane contact turned the box 61 % too
+  solution. A heel strike is an event of this kind; Bullet's plane contact turned the box 61 % too
   far (its floor is now a box, as DART's).
 """
 from __future__ import annotations
