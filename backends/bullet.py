@@ -8,6 +8,8 @@
   link and the floor, restitution 0; the default velocity motors are released (force 0).
 - The floor is a welded 100 x 100 x 1 m box with its top at z = 0 (as DART's), not a
   GEOM_PLANE: Bullet's plane contact misses an edge pivot at touchdown (conformance 'landing').
+- Joint stops: erp (the Baumgarte factor of Bullet's non-contact constraints, here only the
+  stops; contacts have contactERP) 0.2 -> STOP_ERP.
 - Actuators: TORQUE_CONTROL at every physics step with the harness's torque law
   (backends.common.joint_torque) from that step's joint angles and rates.
 - Quaternions come as x, y, z, w and are returned as w, x, y, z.
@@ -27,6 +29,14 @@ from .base import ActuatorSpec, BackendError, BackendUnavailable, JointInfo, Mod
 from .common import FLOOR_SIZE, initial_lift, quat_from_matrices, quat_to_matrix
 from .parallel import ParallelRollout
 from .stepped import SteppedRollout
+
+# Bullet corrects a stop's overshoot (up to one step's travel) with a velocity, erp x overshoot /
+# dt, so a joint bounces off its stop by about erp x its approach speed: 14-19 % at the default
+# 0.2 (conformance 'stop-impact': 5 % allowed, stops are inelastic). Less erp also corrects less
+# of what 50 PGS iterations leave unconverged under a steady load: the biped standing facing
+# 10 degrees downhill slid 0.30 / 0.56 / 0.81 / 1.96 mm at 0.2 / 0.05 / 0.03 / 0.01 (1 mm
+# allowed; 200 iterations would halve the sag and double Bullet's cost). 0.03: a 2 % bounce.
+STOP_ERP = 0.03
 
 
 def _import():
@@ -80,7 +90,7 @@ class BulletSimulation(SteppedRollout):
         p, c = self.p, self.client
         p.resetSimulation(physicsClientId=c)
         p.setPhysicsEngineParameter(fixedTimeStep=self.world_spec.physics_dt, numSubSteps=0, numSolverIterations=50,
-                                    deterministicOverlappingPairs=1, physicsClientId=c)
+                                    deterministicOverlappingPairs=1, erp=STOP_ERP, physicsClientId=c)
         p.setGravity(*self.world_spec.gravity_vector(), physicsClientId=c)
         # The floor is a welded box, top face at z = 0 (as DART's), not Bullet's plane shape: its
         # convex-against-plane contact missed the edge pivot of an oblique landing (conformance

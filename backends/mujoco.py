@@ -50,7 +50,14 @@ CHUNK = 100  # control steps per rollout call
 # advises a time constant of at least 2 physics steps (2 ms at the default 1 ms).
 # Joint limits: the default let a joint driven at 2 rad/s into its stop overshoot 0.043
 # rad (conformance allows 0.02), and the ankles sank 1.5 mrad into their stops standing.
-LIMIT_SOLREF = (0.002, 1.0)
+# Damping ratio 3, not 1: at 1 a joint swinging into its stop bounced off at 18-25 % of its
+# approach speed (conformance 'stop-impact', 5 % allowed: stops are inelastic); at 3, 2-3 %.
+# Overdamping softens the stop (stiffness 1 / (timeconst dampratio)^2): with the default
+# impedance (0.9, 0.95) the ankles sagged 2.1 mrad past their stops standing and the biped
+# facing 10 degrees downhill slid 2.3 mm (1 mm allowed); impedance 0.999 makes the stop
+# nearly hard again: 0.01 mrad, 0.36 mm (DART, ODE: 0, 0.25 mm).
+LIMIT_SOLREF = (0.002, 3.0)
+LIMIT_SOLIMP = (0.999, 0.999, 0.001, 0.5, 2.0)
 # Contacts: with the default, the biped standing 2 s facing 10 degrees downhill slid 8.4 mm
 # (its feet 5.9 mm); with this and the no-slip solver, 0.7 mm (feet 0.2 mm), as the others.
 CONTACT_SOLREF = (0.004, 1.0)
@@ -97,8 +104,9 @@ class MujocoSimulation:
         # (measured: 206 m apart after 8 s); without it they are bit-identical, and ~20 % faster here.
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_WARMSTART
         spec.option.gravity = world.gravity_vector()
-        for joint in spec.joints:  # joint limits: MuJoCo's soft constraint, stiffer than its default (0.02, 1)
+        for joint in spec.joints:  # joint limits: MuJoCo's soft constraint, stiffer and more damped than its default
             joint.solref_limit = list(LIMIT_SOLREF)
+            joint.solimp_limit = list(LIMIT_SOLIMP)
         base = spec.body(self.robot.base)
         if world.world == "3d":
             base.add_freejoint()

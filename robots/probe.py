@@ -1,7 +1,9 @@
 """The contact probes: one box (0.2 x 0.2 x 0.1 m, 2 kg) that cannot tip over, for the
 conformance contact checks (rest, sliding, static friction), and a tall one (0.05 x 0.2 x
 0.2 m, 2 kg) that topples, for the landing check. A 10 g tab on a revolute joint inside
-each gives the network a motor, so that it is a robot like any other."""
+each gives the network a motor, so that it is a robot like any other. And a pendulum (a
+0.4 m, 1 kg rod hinged to a welded base) that swings from horizontal into a joint stop, for
+the stop-impact check."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,14 +13,19 @@ TALL = (0.05, 0.2, 0.2)  # x, y, z: tips about an edge parallel to y once tilted
 MASS = 2.0
 
 
-def urdf_text(size: tuple = SIZE) -> str:
+def _box(mass: float, size: tuple, at: str = "") -> str:
+    """A solid box's inertial and collision elements, centred at ``at`` (an origin element)."""
     sx, sy, sz = size
-    ixx, iyy, izz = (MASS / 12 * (b * b + c * c) for b, c in ((sy, sz), (sx, sz), (sx, sy)))
+    ixx, iyy, izz = (mass / 12 * (b * b + c * c) for b, c in ((sy, sz), (sx, sz), (sx, sy)))
+    return (f'<inertial>{at}<mass value="{mass}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" '
+            f'izz="{izz!r}"/></inertial>\n    <collision>{at}<geometry><box size="{sx} {sy} {sz}"/></geometry></collision>')
+
+
+def urdf_text(size: tuple = SIZE) -> str:
     return f"""<?xml version="1.0"?>
 <robot name="gaitbench_contact_probe">
   <link name="box">
-    <inertial><mass value="{MASS}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>
-    <collision><geometry><box size="{sx} {sy} {sz}"/></geometry></collision>
+    {_box(MASS, size)}
   </link>
   <link name="tab">
     <inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
@@ -32,4 +39,31 @@ def urdf_text(size: tuple = SIZE) -> str:
 def write(folder: Path, size: tuple = SIZE) -> Path:
     path = Path(folder) / ("contact_probe.urdf" if size == SIZE else "contact_probe_%gx%gx%g.urdf" % size)
     path.write_text(urdf_text(size))
+    return path
+
+
+ROD = (0.04, 0.04, 0.4)  # x, y, z (m): hangs along -z from the hinge at the base's centre
+ROD_MASS = 1.0
+STOP = 0.3  # rad: the hinge's lower limit, short of hanging straight down (0), so gravity holds it there
+START = 1.5707963267948966  # rad: horizontal, at rest
+
+
+def pendulum_text() -> str:
+    return f"""<?xml version="1.0"?>
+<robot name="gaitbench_stop_probe">
+  <link name="base">
+    {_box(1.0, (0.1, 0.1, 0.1))}
+  </link>
+  <link name="rod">
+    {_box(ROD_MASS, ROD, f'<origin xyz="0 0 {-ROD[2] / 2}"/>')}
+  </link>
+  <joint name="hinge" type="revolute"><parent link="base"/><child link="rod"/><axis xyz="0 1 0"/>
+    <limit lower="{STOP}" upper="2.0" effort="1" velocity="100"/></joint>
+</robot>
+"""
+
+
+def write_pendulum(folder: Path) -> Path:
+    path = Path(folder) / "stop_probe.urdf"
+    path.write_text(pendulum_text())
     return path

@@ -11,6 +11,7 @@
   command is held for world.substeps physics steps.
 - Contacts: floor plane, ``dContactApprox1`` friction pyramid with mu = friction,
   restitution 0, world ERP 0.2 and CFM 1e-6, robot geoms against the floor only.
+- Joint stops: dParamStopERP 0.2 -> STOP_ERP, dParamFudgeFactor 1 -> 0.
 """
 from __future__ import annotations
 
@@ -22,8 +23,8 @@ import numpy as np
 
 from ..base import (Abandoned, ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation,
                     Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon)
-from ..common import (ABSURD, check_commands, check_forces, check_initial, hold_after, initial_lift, is_down, load_robot,
-                      quat_from_matrices, quat_to_matrix, velocity_gains)
+from ..common import (ABSURD, check_commands, check_forces, check_initial, hold_after, initial_lift, is_down,
+                      load_robot, quat_from_matrices, quat_to_matrix, velocity_gains)
 from robots.rigid import GEOM_KINDS, body_poses
 
 from ..parallel import ParallelRollout
@@ -33,6 +34,10 @@ HERE = Path(__file__).resolve().parent
 INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
            "(pip install -e . builds backends/ode/_shim)")
 
+# dParamStopERP: ODE's default, the world's 0.2, corrects a stop's overshoot with a velocity that
+# bounces the joint off it at 14 % of its approach speed (conformance 'stop-impact', 5 % allowed);
+# at 0.01, 0.7 %. ODE's direct solver holds a loaded stop exactly either way (no sag).
+STOP_ERP = 0.01
 FUDGE = 0.0  # dParamFudgeFactor: ODE's default 1 makes a joint resting on a stop jump (see README)
 D = ctypes.POINTER(ctypes.c_double)
 I = ctypes.POINTER(ctypes.c_int)
@@ -48,7 +53,7 @@ class _Model(ctypes.Structure):
         ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
         ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("substeps", ctypes.c_int), ("motor_gain", D),
         ("gravity", ctypes.c_double * 3),
-        ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("weld_base", ctypes.c_int),
+        ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("stop_erp", ctypes.c_double), ("weld_base", ctypes.c_int),
         ("bare", ctypes.c_int), ("terminate", ctypes.c_int), ("com_fraction", ctypes.c_double),
         ("cos_tilt", ctypes.c_double), ("abandon", ctypes.c_int),
     ]
@@ -161,6 +166,7 @@ class OdeSimulation:
         m.gravity[:] = list(world.gravity_vector())
         m.model = 0 if actuator.model == "velocity" else 1
         m.fudge = FUDGE
+        m.stop_erp = STOP_ERP
         m.weld_base = 1 if world.world == "fixed" else 0
         code = self._lib.gb_check(ctypes.byref(m))
         if code:

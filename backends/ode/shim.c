@@ -53,6 +53,7 @@ typedef struct {
     double gravity[3];
     int model;   /* 0 velocity, 1 spring */
     double fudge; /* dParamFudgeFactor of the hinges */
+    double stop_erp; /* dParamStopERP of the hinges' stops */
     int weld_base; /* 1: the base body is fixed to the world where it starts */
     int bare;      /* 1: read joint angles only (the speed baseline of the benchmark) */
     int terminate; /* 1: end an episode at the first sample that is down (com_fraction, cos_tilt) */
@@ -257,6 +258,7 @@ static gb_episode *build(const gb_model *m, gb_episode *e) {
             if (m->joint_limited[j]) {
                 dJointSetHingeParam(jt, dParamLoStop, m->joint_lower[j]);
                 dJointSetHingeParam(jt, dParamHiStop, m->joint_upper[j]);
+                dJointSetHingeParam(jt, dParamStopERP, m->stop_erp);
             }
             dJointSetHingeParam(jt, dParamFMax, 0.0); /* motors off: torques are applied */
             /* At a stop, a motor driving away from it gets too much force for one step

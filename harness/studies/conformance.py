@@ -17,6 +17,7 @@ import numpy as np
 
 import backends
 from backends.base import ActuatorSpec, WorldSpec
+from robots import probe
 from robots.biped import urdf_path
 from backends.common import SERVO_STABILITY, servo_stability
 from robots.model import read
@@ -49,6 +50,17 @@ HANGING_LIMIT = 0.05
 # Limits: overshoot past the URDF range while driven at 2 rad/s into the stops.
 # 0.02 rad: a 2 rad/s approach integrated over one 0.01 s step (soft constraints).
 LIMIT_OVERSHOOT = 0.02
+# Stop impact: a free pendulum (robots.probe) swings from horizontal into its joint stop at
+# 8.4 rad/s; a stop is a contact in joint space, and restitution is 0 everywhere, so the rigid
+# answer is that it stays there (gravity holds it against the stop). Its rebound rate within
+# 0.1 s over the impact rate: 0.05 removes 95 % of the approach speed (0.25 % of the energy
+# left). A stop that corrects its overshoot with a velocity (Baumgarte) bounces by about that
+# correction's factor: measured 0.19-0.25 on a knee with the defaults, 0.001 on DART's.
+STOP_RESTITUTION = 0.05
+# ... and its rate one step before the stop against energy conservation: the step's mean rate
+# lags the rate at the stop by (angular acceleration) dt / 2, 0.1 %; 1 % allows that and the
+# integrator's energy drift over the 0.2 s swing, not a different pendulum.
+STOP_APPROACH_REL = 0.01
 # Standing: zero spring targets for 2 s; the base may sink by at most 0.01 m on the biped,
 # whose pelvis stands BIPED_BASE_HEIGHT m high: the 1 mm start clearance (robots.rigid),
 # contact penetration and servo sag. On another robot the part beyond the clearance scales
@@ -185,6 +197,31 @@ def limits(engines, urdf3d: Path):
     return rows
 
 
+def stop_impact(engines) -> list[dict]:
+    """The stop probe released at rest (no torque, 1 ms samples): rebound rate / impact rate."""
+    lc = probe.ROD[2] / 2
+    inertia = probe.ROD_MASS * (probe.ROD[0] ** 2 + probe.ROD[2] ** 2) / 12 + probe.ROD_MASS * lc * lc
+    impact = np.sqrt(2 * probe.ROD_MASS * G * lc * (np.cos(probe.STOP) - np.cos(probe.START)) / inertia)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        urdf = probe.write_pendulum(Path(tmp))
+        world = WorldSpec(world="fixed", drop=1.0, dt=1e-3, substeps=1)
+        for name in engines:
+            sim = backends.get(name).load(urdf, world, ActuatorSpec(kp=0.0, kd=0.0), threads=1)
+            try:
+                q = sim.rollout(np.zeros((1, 400, 1)), initial=np.array([[probe.START]])).joint_pos[0, :, 0]
+            finally:
+                sim.close()
+            hit = int(np.argmax(q <= probe.STOP + 1e-3))  # the first sample at the stop
+            approach = (q[hit - 2] - q[hit - 1]) / world.dt  # the last full step before it
+            rebound = max(float(np.max(np.diff(q[hit:hit + 101]))) / world.dt, 0.0)  # away from the stop: +
+            rows.append(row(f"stop impact: approach rate against energy conservation ({impact:.2f} rad/s), "
+                            f"|err| / rate", name, abs(approach - impact) / impact, STOP_APPROACH_REL))
+            rows.append(row(f"stop impact: pendulum into its stop at {impact:.2f} rad/s, rebound rate / impact "
+                            f"rate", name, rebound / impact, STOP_RESTITUTION))
+    return rows
+
+
 def standing(engines, urdf: Path, world: str = "planar", robot_scaled: bool = False):
     """Zero spring targets (the zero pose) for 2 s: the base's sink, against STANDING_SINK
     scaled by the base's standing height."""
@@ -233,7 +270,7 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
     return rows
 
 
-CHECKS = ("parity", "servo", "free-fall", "hanging", "hanging-spring", "limits", "standing", "rest", "sliding",
+CHECKS = ("parity", "servo", "free-fall", "hanging", "hanging-spring", "limits", "stop-impact", "standing", "rest", "sliding",
           "static-friction", "landing", "determinism")
 
 
@@ -255,6 +292,8 @@ def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
         rows += hanging(engines, urdf3d, "spring")[0]
     if "limits" in names:
         rows += limits(engines, urdf3d)
+    if "stop-impact" in names:
+        rows += stop_impact(engines)
     if "standing" in names:
         rows += standing(engines, planar) if robot is None else standing(engines, urdf3d, "3d", robot_scaled=True)
     rows += contacts.checks(engines, names)

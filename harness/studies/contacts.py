@@ -57,7 +57,10 @@ LANDING_SLOPE, LANDING_T = 20.0, 0.1
 
 
 def _box_rollout(engine, box: Path, world: WorldSpec, steps: int):
-    sim = backends.get(engine).load(box, world, ActuatorSpec(), threads=1)
+    """The probe with its tab unactuated: the default spring (200 N m / rad) on the tab's
+    1e-6 kg m^2 is far past the explicit law's stability bound (conformance 'servo'), so it
+    would bang between its stops every step and shake the box by however stiff they are."""
+    sim = backends.get(engine).load(box, world, ActuatorSpec(kp=0.0, kd=0.0), threads=1)
     try:
         return sim.rollout(np.zeros((1, steps, 1)))
     finally:

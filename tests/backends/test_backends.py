@@ -59,6 +59,13 @@ def test_limits(engine):
     assert row["passed"], row
 
 
+def test_a_joint_stop_is_inelastic(engine):
+    """A free pendulum swung into its stop arrives at the rate energy conservation gives and
+    stays there (restitution 0): rebound within 5 % of that rate."""
+    rows = C.stop_impact([engine])
+    assert len(rows) == 2 and all(r["passed"] for r in rows), rows
+
+
 @pytest.fixture(scope="module", params=["velocity", "spring"])
 def hanging_rows(request):
     for e in ENGINES:
