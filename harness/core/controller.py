@@ -56,7 +56,17 @@ class Networks:
     @classmethod
     def of_genome(cls, genome) -> "Networks":
         """A batch of one: the decoded network of a Genome (harness.core.genome)."""
-        return cls(genome.weights[None], genome.biases[None], genome.taus[None], genome.bias_mode, genome.coef)
+        return cls.of_genomes([genome])
+
+    @classmethod
+    def of_genomes(cls, genomes) -> "Networks":
+        """One batch of the decoded networks of Genomes that share a bias mode and coef (Eq. 3)."""
+        kinds = {(g.bias_mode, g.coef) for g in genomes}
+        if len(kinds) != 1:
+            raise ValueError(f"one batch needs one bias mode and coef; got {sorted(kinds)}")
+        (mode, coef), = kinds
+        return cls(np.stack([g.weights for g in genomes]), np.stack([g.biases for g in genomes]),
+                   np.stack([g.taus for g in genomes]), mode, coef)
 
     @property
     def batch(self) -> int:

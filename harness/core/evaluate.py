@@ -134,15 +134,20 @@ class Evaluator:
         return self.evaluate_networks(self.networks(net, strategy, coef), sensor_weights=v)
 
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
-        if genome.weights.shape[0] != self.n_joints:
-            raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
-                                        f"{self.n_joints} actuated joints")
-        if tuple(genome.sensors) != self.sensor_names:
-            raise backends.BackendError(
-                f"genome senses {list(genome.sensors) or 'nothing (open loop)'} but the evaluation's sensors "
-                f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}")
-        v = None if genome.sensor_weights is None else genome.sensor_weights[None]
-        return self.evaluate_networks(Networks.of_genome(genome), record_links=record_links, sensor_weights=v)
+        return self.evaluate_genomes([genome], record_links)
+
+    def evaluate_genomes(self, genomes: list, record_links: bool = False) -> Evaluation:
+        """Genomes (of one bias mode and coef) as one batch: row b of the scores is genomes[b]."""
+        for genome in genomes:
+            if genome.weights.shape[0] != self.n_joints:
+                raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
+                                            f"{self.n_joints} actuated joints")
+            if tuple(genome.sensors) != self.sensor_names:
+                raise backends.BackendError(
+                    f"genome senses {list(genome.sensors) or 'nothing (open loop)'} but the evaluation's sensors "
+                    f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}")
+        v = None if genomes[0].sensor_weights is None else np.stack([g.sensor_weights for g in genomes])
+        return self.evaluate_networks(Networks.of_genomes(genomes), record_links=record_links, sensor_weights=v)
 
     def abort(self) -> None:
         """Abandon a batch in progress (an interrupt, from another thread): worker processes

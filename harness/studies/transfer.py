@@ -32,8 +32,7 @@ def matrix(engines, n_runs: int, generations: int, population: int, strategy: st
         champions[src] = [genome_mod.load(r.champion) for r in runs]
     judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in own_engines[s]]))
     with Judges(ev) as judge:
-        scores = {(src, tgt): [judge.walk(stages[src][-1], tgt, g) for g in champions[src]]
-                  for tgt in judges for src in sources}
+        scores = {(src, tgt): judge.walk(stages[src][-1], tgt, champions[src]) for tgt in judges for src in sources}
 
     def own(src, k):
         return float(np.mean([scores[src, e][k]["fitness"] for e in own_engines[src]]))

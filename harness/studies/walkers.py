@@ -121,12 +121,13 @@ class Judges:
     def __init__(self, ev: EvalConfig):
         self.ev, self._open = ev, {}
 
-    def walk(self, stage: Stage, engine: str, genome) -> dict:
-        """The score row of ``genome`` on ``engine`` (nominal conditions) under the settings of
-        ``stage``, the last of the genome's curriculum."""
+    def walk(self, stage: Stage, engine: str, genomes: list) -> list[dict]:
+        """The score rows of ``genomes`` on ``engine`` (nominal conditions, one batch) under the
+        settings of ``stage``, the last of the genomes' curriculum."""
         if (engine, stage.settings) not in self._open:
             self._open[engine, stage.settings] = Evaluator(engine, stage.eval_config(self.ev))
-        return self._open[engine, stage.settings].evaluate_genome(genome).scores.row(0)
+        scores = self._open[engine, stage.settings].evaluate_genomes(genomes).scores
+        return [scores.row(b) for b in range(len(genomes))]
 
     def __enter__(self):
         return self
@@ -174,8 +175,9 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
                 runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
                                                   stage_generations or generations, population, ev, store, out_dir,
                                                   combine, progress, symmetry, where)
-                walked = [{j: judge.walk(stages[-1], j, g) for j in judges}
-                          for g in (genome_mod.load(s.champion) for s in runs)]
+                champions = [genome_mod.load(s.champion) for s in runs]
+                rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
+                walked = [{j: rows[j][k] for j in judges} for k in range(len(runs))]
                 table.append({**_row(cell_name_of(stages), own, strategy, runs, walked, judges),
                               **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
                               "sensors": ev.controller.sensors, "settings": [d for d in differences(ev, EvalConfig())

@@ -64,3 +64,19 @@ def test_sensing_changes_the_gait_and_a_genome_keeps_its_sensors(tmp_path):
         assert np.isfinite(ev.evaluate_genome(g).scores.fitness[0])
     with Evaluator("mujoco", EvalConfig()) as ev, pytest.raises(Exception, match="senses"):
         ev.evaluate_genome(g)
+
+
+@pytest.mark.parametrize("name", ["mujoco", "ode"])
+def test_genomes_walked_as_one_batch_score_as_each_alone(name):
+    """Evaluator.evaluate_genomes (the census's and transfer's judges): row b is genome b's walk."""
+    require(name)
+    from harness.core.genome import genome_from_genes
+
+    with Evaluator(name, _closed(), threads=2) as ev:
+        genes = np.concatenate([GENES[:3], np.random.default_rng(6).uniform(-1, 1, (3, ev.sensor_map.count * 6))], 1)
+        genomes = [genome_from_genes(g, 6, "adaptive", 0.005, ev.cfg.controller.network_dt, sensors=ev.sensor_names)
+                   for g in genes]
+        batch = ev.evaluate_genomes(genomes).scores.fitness
+        alone = [ev.evaluate_genome(g).scores.fitness[0] for g in genomes]
+    np.testing.assert_array_equal(batch, alone)
+    assert len(set(alone)) == 3  # three different walks, not one repeated
