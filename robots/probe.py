@@ -18,7 +18,8 @@ def _box(mass: float, size: tuple, at: str = "") -> str:
     sx, sy, sz = size
     ixx, iyy, izz = (mass / 12 * (b * b + c * c) for b, c in ((sy, sz), (sx, sz), (sx, sy)))
     return (f'<inertial>{at}<mass value="{mass}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" '
-            f'izz="{izz!r}"/></inertial>\n    <collision>{at}<geometry><box size="{sx} {sy} {sz}"/></geometry></collision>')
+            f'izz="{izz!r}"/></inertial>\n'
+            f'    <collision>{at}<geometry><box size="{sx} {sy} {sz}"/></geometry></collision>')
 
 
 def urdf_text(size: tuple = SIZE) -> str:

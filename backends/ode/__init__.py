@@ -53,7 +53,8 @@ class _Model(ctypes.Structure):
         ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
         ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("substeps", ctypes.c_int), ("motor_gain", D),
         ("gravity", ctypes.c_double * 3),
-        ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("stop_erp", ctypes.c_double), ("weld_base", ctypes.c_int),
+        ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("stop_erp", ctypes.c_double),
+        ("weld_base", ctypes.c_int),
         ("bare", ctypes.c_int), ("terminate", ctypes.c_int), ("com_fraction", ctypes.c_double),
         ("cos_tilt", ctypes.c_double), ("abandon", ctypes.c_int),
     ]

@@ -198,7 +198,8 @@ def limits(engines, urdf3d: Path):
 
 
 def stop_impact(engines) -> list[dict]:
-    """The stop probe released at rest (no torque, 1 ms samples): rebound rate / impact rate."""
+    """The stop probe released at rest (no torque, 1 ms samples): its rate arriving at the stop
+    against energy conservation, and its rebound rate over that rate."""
     lc = probe.ROD[2] / 2
     inertia = probe.ROD_MASS * (probe.ROD[0] ** 2 + probe.ROD[2] ** 2) / 12 + probe.ROD_MASS * lc * lc
     impact = np.sqrt(2 * probe.ROD_MASS * G * lc * (np.cos(probe.STOP) - np.cos(probe.START)) / inertia)
@@ -270,8 +271,8 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
     return rows
 
 
-CHECKS = ("parity", "servo", "free-fall", "hanging", "hanging-spring", "limits", "stop-impact", "standing", "rest", "sliding",
-          "static-friction", "landing", "determinism")
+CHECKS = ("parity", "servo", "free-fall", "hanging", "hanging-spring", "limits", "stop-impact", "standing", "rest",
+          "sliding", "static-friction", "landing", "determinism")
 
 
 def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
