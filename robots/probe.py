@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .biped import box_inertia
+
 SIZE = (0.2, 0.2, 0.1)
 TALL = (0.05, 0.2, 0.2)  # x, y, z: tips about an edge parallel to y once tilted past atan(0.25) = 14 degrees
 MASS = 2.0
@@ -16,7 +18,7 @@ MASS = 2.0
 def _box(mass: float, size: tuple, at: str = "") -> str:
     """A solid box's inertial and collision elements, centred at ``at`` (an origin element)."""
     sx, sy, sz = size
-    ixx, iyy, izz = (mass / 12 * (b * b + c * c) for b, c in ((sy, sz), (sx, sz), (sx, sy)))
+    ixx, iyy, izz = box_inertia(mass, size)
     return (f'<inertial>{at}<mass value="{mass}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" '
             f'izz="{izz!r}"/></inertial>\n'
             f'    <collision>{at}<geometry><box size="{sx} {sy} {sz}"/></geometry></collision>')

@@ -18,7 +18,7 @@ import numpy as np
 import backends
 from backends.base import ActuatorSpec, WorldSpec
 from robots import probe
-from robots.biped import urdf_path
+from robots.biped import box_inertia, urdf_path
 from backends.common import SERVO_STABILITY, servo_stability
 from robots.model import read
 from robots.rigid import rigid_model
@@ -201,7 +201,7 @@ def stop_impact(engines) -> list[dict]:
     """The stop probe released at rest (no torque, 1 ms samples): its rate arriving at the stop
     against energy conservation, and its rebound rate over that rate."""
     lc = probe.ROD[2] / 2
-    inertia = probe.ROD_MASS * (probe.ROD[0] ** 2 + probe.ROD[2] ** 2) / 12 + probe.ROD_MASS * lc * lc
+    inertia = box_inertia(probe.ROD_MASS, probe.ROD)[1] + probe.ROD_MASS * lc * lc  # about the hinge (y)
     impact = np.sqrt(2 * probe.ROD_MASS * G * lc * (np.cos(probe.STOP) - np.cos(probe.START)) / inertia)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
