@@ -42,6 +42,10 @@ class ControllerConfig:
     initial_state: y at the start of the warm-up, one value per neuron (() = all 0, the
       paper's). A left-right symmetric network (ga.symmetry) started symmetric stays
       symmetric, legs in phase: e.g. (1, 1, 1, -1, -1, -1) starts the legs apart.
+    soft_start: seconds over which the commands rise linearly from the one that holds the
+      standing posture (all joints 0) to the network's (0 = at once, the paper's): the network's
+      first command otherwise lands on a robot standing still as a step, and the opening hop or
+      leg swing it sets off is where the engines part most.
     """
 
     warmup: int = 100
@@ -52,6 +56,7 @@ class ControllerConfig:
     sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
     initial_state: tuple = ()
     invert_outputs: tuple = ()  # joints driven by 1 - o (a mirrored network's legs in anti-phase)
+    soft_start: float = 0.0  # s (0: the network's commands from the first control step, the paper's)
 
     def __post_init__(self):
         if not all(isinstance(v, str) for v in self.invert_outputs):
@@ -72,6 +77,8 @@ class ControllerConfig:
             raise ConfigError(f"controller.reach_time must be > 0, got {self.reach_time}")
         if not self.spring_band > 0:
             raise ConfigError(f"controller.spring_band must be > 0, got {self.spring_band}")
+        if not (isinstance(self.soft_start, (int, float)) and 0 <= self.soft_start <= 60):
+            raise ConfigError(f"controller.soft_start must be in [0, 60] s, got {self.soft_start!r}")
 
 
 @dataclass(frozen=True)

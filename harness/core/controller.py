@@ -15,14 +15,19 @@ from .ctrnn import euler_step, simulate
 
 @dataclass(frozen=True)
 class MotorMap:
-    """Output o in (0, 1) -> command, per joint: command = offset + scale * o."""
+    """Output o in (0, 1) -> command, per joint: command = offset + scale * o; over the first
+    ``ramp`` control steps (ControllerConfig.soft_start) the command at step t is
+    rest + (t / ramp) (command - rest), rest the command that holds every joint at 0 (standing)."""
 
     offset: np.ndarray  # (J,)
     scale: np.ndarray  # (J,)
+    rest: np.ndarray | None = None  # (J,): the spring's target 0 (inside its band), the velocity's 0
+    ramp: int = 0  # control steps
 
     @classmethod
-    def build(cls, model: str, limits, cfg: ControllerConfig, names=()) -> "MotorMap":
-        """``names``: the joints' (for ControllerConfig.invert_outputs: those joints take 1 - o)."""
+    def build(cls, model: str, limits, cfg: ControllerConfig, names=(), dt: float | None = None) -> "MotorMap":
+        """``names``: the joints' (for ControllerConfig.invert_outputs: those joints take 1 - o);
+        ``dt``: the control step (s), needed for a soft start."""
         lower = np.array([l[0] for l in limits])
         upper = np.array([l[1] for l in limits])
         if model == "velocity":
@@ -37,10 +42,24 @@ class MotorMap:
             raise ConfigError(f"controller.invert_outputs: {', '.join(unknown)} not actuated joints "
                               f"(actuated: {', '.join(names) or 'none given'})")
         flip = np.array([n in cfg.invert_outputs for n in names], dtype=bool) if len(names) else False
-        return cls(np.where(flip, offset + scale, offset), np.where(flip, -scale, scale))  # offset + scale (1 - o)
+        rest = np.zeros_like(offset) if model == "velocity" else np.clip(0.0, offset, offset + scale)
+        if cfg.soft_start and dt is None:
+            raise ValueError("MotorMap.build: a soft start needs the control step dt")
+        ramp = int(round(cfg.soft_start / dt)) if cfg.soft_start else 0
+        return cls(np.where(flip, offset + scale, offset), np.where(flip, -scale, scale),  # offset + scale (1 - o)
+                   rest, ramp)
 
     def __call__(self, outputs: np.ndarray) -> np.ndarray:
         return self.offset + self.scale * outputs
+
+    def at(self, outputs: np.ndarray, t) -> np.ndarray:
+        """The commands of control step(s) t (an int, or (T,) broadcast against outputs' axis -2 when
+        outputs is (B, T, J)): the motor map, softened toward ``rest`` while t < ramp."""
+        commands = self(outputs)
+        if not self.ramp:
+            return commands
+        share = np.minimum(1.0, np.asarray(t, dtype=np.float64) / self.ramp)[..., None]
+        return self.rest + share * (commands - self.rest)
 
 
 @dataclass(frozen=True)
@@ -98,7 +117,7 @@ def command_sequences(nets: Networks, cfg: ControllerConfig, motor: MotorMap, ph
     traj = network_outputs(nets, cfg, physics_steps)
     idx = cfg.warmup + 1 + np.arange(physics_steps) // cfg.physics_per_network_step
     outputs = traj.outputs[idx]  # (T, B, N)
-    commands = motor(np.transpose(outputs, (1, 0, 2)))
+    commands = motor.at(np.transpose(outputs, (1, 0, 2)), np.arange(physics_steps))
     return np.ascontiguousarray(commands), outputs
 
 
@@ -130,7 +149,7 @@ class ClosedLoopPolicy:
             self.y[i], self.theta[i], self.o[i] = euler_step(self.w[i], self.y[i], self.theta[i], self.o[i],
                                                              self.rate[i], ext, self.coef)
         self.outputs[t, i] = self.o[i]
-        return self.motor(self.o[i])
+        return self.motor.at(self.o[i], t)
 
     def subset(self, indices) -> "ClosedLoopPolicy":
         i = np.asarray(indices)

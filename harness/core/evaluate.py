@@ -40,7 +40,8 @@ class Evaluator:
         self.urdf = cfg.robot_path()
         self.robot = read(self.urdf)  # validated: one clear error before any engine sees the file
         self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
-        self.motor = MotorMap.build(cfg.actuator.model, self.robot.limits, cfg.controller, self.robot.actuated)
+        self.motor = MotorMap.build(cfg.actuator.model, self.robot.limits, cfg.controller, self.robot.actuated,
+                                    dt=cfg.world.dt)
         names = list(self.robot.actuated)
         self.feet = tuple(self.robot.merged[f][0] if f in self.robot.merged else f
                           for f in cfg.fitness.foot_links) or default_feet(self.robot)

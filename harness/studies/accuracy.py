@@ -41,7 +41,7 @@ def _episodes(genome=None, genome_cfg: EvalConfig | None = None) -> dict:
     if genome is not None:  # its commands: the network does not depend on the engine
         cfg = genome_cfg or EvalConfig()
         robot = read(cfg.robot_path())
-        motor = MotorMap.build(cfg.actuator.model, robot.limits, cfg.controller, robot.actuated)
+        motor = MotorMap.build(cfg.actuator.model, robot.limits, cfg.controller, robot.actuated, dt=cfg.world.dt)
         eps["genome"] = (cfg.robot_path(), cfg.world, cfg.actuator,
                          command_sequences(Networks.of_genome(genome), cfg.controller, motor, cfg.physics_steps)[0])
     return eps

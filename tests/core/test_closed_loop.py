@@ -80,3 +80,21 @@ def test_genomes_walked_as_one_batch_score_as_each_alone(name):
         alone = [ev.evaluate_genome(g).scores.fitness[0] for g in genomes]
     np.testing.assert_array_equal(batch, alone)
     assert len(set(alone)) == 3  # three different walks, not one repeated
+
+
+@pytest.mark.parametrize("name", ["mujoco", "bullet"])  # the lockstep path and the stepping loop
+def test_a_soft_start_is_the_same_in_the_open_and_the_closed_loop(name):
+    require(name)
+    soft = dataclasses.replace(EvalConfig().controller, soft_start=1.0)
+    cfg = dataclasses.replace(EvalConfig(), controller=soft)
+    closed = dataclasses.replace(cfg, controller=dataclasses.replace(soft, sensors="proprio+contact"))
+    with Evaluator(name, cfg) as open_loop, Evaluator(name, closed) as closed_loop, \
+            Evaluator(name, EvalConfig()) as hard:
+        a = open_loop.evaluate_genes(GENES, "adaptive", 0.005)
+        zeros = np.zeros((4, closed_loop.sensor_map.count * 6))
+        b = closed_loop.evaluate_genes(np.concatenate([GENES, zeros], axis=1), "adaptive", 0.005)
+        c = hard.evaluate_genes(GENES, "adaptive", 0.005)
+    np.testing.assert_array_equal(a.trajectory.joint_pos, b.trajectory.joint_pos)
+    # The first control step holds the standing posture (the robot stands still under it); without
+    # the soft start the network's first command has moved the joints by then.
+    assert np.abs(a.trajectory.joint_pos[:, 1]).max() < 1e-6 < 1e-2 < np.abs(c.trajectory.joint_pos[:, 1]).max()

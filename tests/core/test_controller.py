@@ -29,3 +29,27 @@ def test_inverting_an_unknown_joint_is_refused():
         MotorMap.build("spring", LIMITS, dataclasses.replace(ControllerConfig(), invert_outputs=("right_knee",)), NAMES)
     with pytest.raises(ConfigError, match="joint names"):
         ControllerConfig(invert_outputs=(1,))
+
+
+@pytest.mark.parametrize("model", ["spring", "velocity"])
+def test_a_soft_start_rises_linearly_from_the_standing_command(model):
+    cfg = ControllerConfig(soft_start=0.5)
+    plain = MotorMap.build(model, LIMITS, ControllerConfig(), NAMES)
+    soft = MotorMap.build(model, LIMITS, cfg, NAMES, dt=0.01)
+    assert soft.ramp == 50
+    o = np.random.default_rng(1).uniform(0, 1, (3, 80, 2))  # (B, T, J)
+    cmd = soft.at(o, np.arange(80))
+    np.testing.assert_array_equal(cmd[:, 0], np.broadcast_to(soft.rest, (3, 2)))  # standing, whatever the output
+    assert list(soft.rest) == [0.0, 0.0]  # the spring's target angle 0, the velocity's 0
+    np.testing.assert_allclose(cmd[:, 25], 0.5 * plain(o[:, 25]), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(cmd[:, 50:], plain(o[:, 50:]))
+    np.testing.assert_array_equal(soft.at(o[:, 25], 25), cmd[:, 25])  # one step at a time, as the closed loop
+    np.testing.assert_array_equal(plain.at(o, np.arange(80)), plain(o))  # no soft start: the map itself
+
+
+def test_a_soft_start_needs_the_control_step_and_a_sane_length():
+    with pytest.raises(ValueError, match="control step"):
+        MotorMap.build("spring", LIMITS, ControllerConfig(soft_start=1.0), NAMES)
+    for bad in (-1.0, 61.0, "1"):
+        with pytest.raises(ConfigError, match="controller.soft_start"):
+            ControllerConfig(soft_start=bad)
