@@ -28,8 +28,10 @@ from .fitness import Scores, concat_scores
 
 COMBINES = ("min", "mean", "blend")
 # name -> (allowed range, unit): friction is the Coulomb coefficient itself, mass a factor
-# drawn for each link independently, slope degrees uphill along +x.
-RANDOMIZABLE = {"friction": ((0.05, 5.0), ""), "mass": ((0.1, 10.0), "x per link"), "slope": ((-20.0, 20.0), "deg")}
+# drawn for each link independently, slope degrees uphill along +x, soft_start the seconds over
+# which the commands rise from standing (ControllerConfig.soft_start: the start itself randomised).
+RANDOMIZABLE = {"friction": ((0.05, 5.0), ""), "mass": ((0.1, 10.0), "x per link"), "slope": ((-20.0, 20.0), "deg"),
+                "soft_start": ((0.0, 60.0), "s")}
 
 
 def parse_randomize(text: str) -> tuple:
@@ -152,10 +154,12 @@ class Ensemble:
         cfg = self.cfg
         world = dataclasses.replace(cfg.world, friction=condition.get("friction", cfg.world.friction),
                                     slope_deg=condition.get("slope", cfg.world.slope_deg))
+        controller = dataclasses.replace(cfg.controller,
+                                         soft_start=condition.get("soft_start", cfg.controller.soft_start))
         robot = cfg.robot
         if "mass" in condition:
             robot = str(with_masses(cfg.robot_path(), condition["mass"], self._tmp))
-        return dataclasses.replace(cfg, world=world, robot=robot)
+        return dataclasses.replace(cfg, world=world, robot=robot, controller=controller)
 
     def _evaluators(self, generation: int | None):
         """[(engine, condition index, Evaluator)] for a generation (None: nominal conditions)."""

@@ -1,4 +1,5 @@
 """Evolution across engines and conditions: the combination, the draws, the store, resume."""
+import dataclasses
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -35,6 +36,20 @@ def test_draws_depend_on_seed_and_generation_only():
     assert a != draw_conditions(r, 3, seed=6, generation=7, links=("a", "b"))
     assert all(0.6 <= c["friction"] <= 1.2 and all(0.9 <= v <= 1.1 for v in c["mass"].values()) for c in a)
     assert len({c["mass"]["a"] for c in a} | {c["mass"]["b"] for c in a}) == 6  # each link drawn on its own
+
+
+def test_a_randomised_start_is_the_evaluation_with_that_soft_start():
+    r = parse_randomize("soft_start=0:0.2")
+    with Ensemble(["mujoco"], EvalConfig(), randomize=r, seed=3) as ens:
+        (condition,) = ens.conditions(5)
+        assert 0 <= condition["soft_start"] <= 0.2 and set(condition) == {"soft_start"}
+        a = ens.evaluate_genes(GENES, "adaptive", 0.005, generation=5).parts[0][2]
+        nominal = ens.evaluate_genes(GENES, "adaptive", 0.005).parts[0][2]
+    soft = dataclasses.replace(EvalConfig().controller, soft_start=condition["soft_start"])
+    with Evaluator("mujoco", dataclasses.replace(EvalConfig(), controller=soft)) as ev:
+        b = ev.evaluate_genes(GENES, "adaptive", 0.005).scores
+    np.testing.assert_array_equal(a.fitness, b.fitness)
+    assert not np.array_equal(a.distance, nominal.distance)  # the start matters to these networks
 
 
 def test_combine():
