@@ -86,8 +86,10 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
         duty = ", ".join(f"{k} {v['duty_factor']:.2f}" for k, v in r["feet"].items())
         slip = ", ".join("-" if v["stance_slip"] is None else f"{v['stance_slip']:.2f}" for v in r["feet"].values())
         period = "-" if r["period"] is None else f"{r['period']:.2f} s"
+        stride_period = "-" if r["stride_period"] is None else f"{r['stride_period']:.2f} s"
         stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
-        lines.append(f"{r['backend']:<7} period {period:<8} speed {r['speed']:6.3f} m/s  stride {stride:<7} "
+        lines.append(f"{r['backend']:<7} stride period {stride_period:<8} hip period {period:<8} speed "
+                     f"{r['speed']:6.3f} m/s  stride {stride:<7} "
                      f"duty {duty}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
     emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
 

@@ -3,8 +3,13 @@
 Stance and slip are the walker rule's (harness.core.walker): the lowest point of the
 foot's collision shapes within contact_height of the floor; slip, the median horizontal
 speed of that point between stance samples (a planted foot has ~0; a gliding one does
-not). Duty factor: the fraction of the episode in stance, per foot. Step period: rhythm.hip_period of the hip angles.
-Stride length: speed x period. Poses are sampled every ``every`` steps for drawing.
+not). Duty factor: the fraction of the episode in stance, per foot. Stride period: the mean time
+between one foot's successive touchdowns (a touchdown: the foot back in stance after rising above
+the rule's step clearance, the walker rule's step), averaged over the feet; stride length: speed x
+stride period (a biomechanist's stride, one cycle of one foot). Hip period (``period``):
+rhythm.hip_period of the alternation signal, two of its sign changes (with one leg held ahead the
+signal crosses zero only on some steps, and this period reads long). Poses are sampled every
+``every`` steps for drawing.
 """
 from __future__ import annotations
 
@@ -26,6 +31,19 @@ def phases(stance: np.ndarray, dt: float) -> list[dict]:
     return out
 
 
+def touchdowns(z: np.ndarray, rule: WalkerRule) -> np.ndarray:
+    """Sample indices where a foot's ground point height z (T,) comes back below contact_height
+    after having risen above step_clearance since its last stance (the walker rule's step)."""
+    out, lifted = [], False
+    for k, h in enumerate(z):
+        if h > rule.step_clearance:
+            lifted = True
+        elif h < rule.contact_height and lifted:
+            out.append(k)
+            lifted = False
+    return np.array(out, dtype=int)
+
+
 def analyse(evaluation, evaluator, *, every=5) -> dict:
     """evaluation: an Evaluation recorded with link frames; evaluator: the Evaluator that made it."""
     joint_names, hip_index, robot = evaluator.robot.actuated, evaluator.hip_index, evaluator.robot
@@ -37,20 +55,27 @@ def analyse(evaluation, evaluator, *, every=5) -> dict:
     links = tr.link_pos[0]  # (T+1, L, 3)
     ground = evaluator.ground_points(tr)[0]  # (T+1, F, 3)
     result = {"feet": {}}
+    strides = []
     for f, name in enumerate(evaluator.feet):
         stance = ground[:, f, 2] < rule.contact_height
         slip = sc.stance_slip[0, f]
+        down = touchdowns(ground[:, f, 2], rule)
+        stride = float(np.mean(np.diff(down)) * dt) if len(down) >= 2 else None
+        if stride is not None:
+            strides.append(stride)
         result["feet"][name] = {"duty_factor": float(stance.mean()), "phases": phases(stance, dt),
                                 "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])), "steps": int(sc.steps[0, f]),
-                                "stance_slip": float(slip) if np.isfinite(slip) else None}
+                                "stance_slip": float(slip) if np.isfinite(slip) else None, "stride_period": stride}
     period = hip_period(evaluator.alternation(tr.joint_pos[0]), dt)
+    stride_period = float(np.mean(strides)) if strides else None
     duration = float(sc.fall_time[0])
     speed = float(sc.distance[0] / duration) if duration > 0 else 0.0
     outs = evaluation.outputs[:, 0]  # (T, N)
     traces = {n: outs[::every, k].round(4).tolist() for k, n in enumerate(joint_names)
               if "hip" in n.lower() or "knee" in n.lower() or k in hip_index}  # the legs' hips by structure too
     result.update({
-        "period": period, "speed": speed, "stride_length": None if period is None else speed * period,
+        "period": period, "stride_period": stride_period, "speed": speed,
+        "stride_length": None if stride_period is None else speed * stride_period,
         "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
         "walker_failures": sc.row(0)["walker_failures"], "hip_range": sc.row(0)["hip_range"],
         "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,

@@ -87,8 +87,21 @@ def test_gait_duty_factor_standing_and_hanging(world, duty):
     for foot in r["feet"].values():
         assert foot["duty_factor"] == pytest.approx(duty, abs=0.02)
         assert foot["stance_slip"] is None if duty == 0 else foot["stance_slip"] < 0.01  # planted feet
-    assert r["period"] is None and abs(r["speed"]) < 0.01
+    assert r["period"] is None and r["stride_period"] is None and abs(r["speed"]) < 0.01
     assert np.array(r["poses"]).shape[1:] == (7, 2)
+
+
+def test_touchdowns_are_the_walker_rules_steps_and_give_the_stride_period():
+    from harness.core.walker import WalkerRule
+    from harness.studies.gait import touchdowns
+
+    rule = WalkerRule()
+    t = np.arange(800) * 0.01
+    z = np.maximum(0.0, 0.05 * np.sin(2 * np.pi * t / 0.8))  # lifts 5 cm every 0.8 s, in stance half the time
+    down = touchdowns(z, rule)
+    assert len(down) == 10 and np.allclose(np.diff(down) * 0.01, 0.8)
+    buzz = np.where(np.arange(800) % 2, 0.5 * (rule.contact_height + rule.step_clearance), 0.0)  # never clears
+    assert len(touchdowns(buzz, rule)) == 0
 
 
 def test_transfer_matrix_diagonal_is_each_champions_stored_fitness(tmp_path):
