@@ -61,6 +61,9 @@ PERTURBATIONS = {p.name: p for p in (
     Perturbation("pose", "rad (standard deviation)", (0.0, 0.02, 0.05, 0.1, 0.2, 0.3), 0.0, True,
                  "every actuated joint starts at a Gaussian angle of this standard deviation, kept inside its "
                  "limits (at rest, lifted to stand 1 mm above the floor)"),
+    Perturbation("soft_start", "s", (0.0, 0.05, 0.1, 0.2, 0.3, 0.5), 0.0, False,
+                 "the commands rise from the standing command over this many seconds (controller.soft_start): "
+                 "whether the gait needs the network's first command as a step to get going"),
     Perturbation("push", "N s (+: forward)", (-30.0, -20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0, 30.0), 0.0, True,
                  "a horizontal impulse on the pelvis: level / 0.1 s along x for 0.1 s, starting at a time "
                  "drawn uniformly in [1, 7] s (a random phase of the gait)"),
@@ -95,6 +98,8 @@ def _level_config(p: Perturbation, level: float, cfg: EvalConfig, tmp: str, mass
         return dataclasses.replace(cfg, robot=str(with_masses(cfg.robot_path(), {}, tmp, effort_scale=level)))
     if p.name == "mass":
         return dataclasses.replace(cfg, robot=str(with_masses(cfg.robot_path(), masses, tmp)))
+    if p.name == "soft_start":
+        return dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, soft_start=level))
     return cfg
 
 

@@ -47,7 +47,8 @@ def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch)
     tmp, path = champion
     g, ev = load(path), EvalConfig()
     with Store(tmp / "db.sqlite") as store:
-        r = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose"], ev, 3, 1, store)
+        r = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose", "soft_start"], ev, 3, 1,
+                           store)
         out = subprocess.run([sys.executable, "-m", "harness.cli", "eval", path, "--backend", "all", "--json"],
                              capture_output=True, text=True, timeout=300)
         evals = {x["backend"]: x for x in json.loads(out.stdout)}
@@ -57,8 +58,10 @@ def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch)
             if row["perturbation"] in ("motor_noise", "push", "pose") and row["level"] == 0.0:  # nominal, every trial
                 none = next(x for x in r["rows"] if x["perturbation"] == "none" and x["backend"] == row["backend"])
                 assert row["trials"] == 3 and row["fitness"] == none["fitness"] * 3
-            if row["perturbation"] == "friction":
+            if row["perturbation"] in ("friction", "soft_start"):
                 assert row["trials"] == 1  # deterministic: one episode per level
+            if row["perturbation"] == "soft_start" and row["level"] == 0.0:  # no soft start: eval itself
+                assert row["fitness"] == [evals[row["backend"]]["fitness"]]
         noisy = [x for x in r["rows"] if x["perturbation"] == "motor_noise" and x["level"] == 0.2]
         assert any(len(set(x["fitness"])) > 1 for x in noisy)  # trials differ (a robot standing still scores 0.2 in each)
         pushed = [x for x in r["rows"] if x["perturbation"] == "push" and x["level"] == -30.0]
@@ -66,7 +69,8 @@ def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch)
         posed = [x for x in r["rows"] if x["perturbation"] == "pose" and x["level"] == 0.3]
         assert all(len(set(x["fitness"])) > 1 for x in posed)  # each trial starts from its own pose
         monkeypatch.setattr(robustness, "level_trials", lambda *a, **k: pytest.fail("recomputed"))
-        again = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose"], ev, 3, 1, store)
+        again = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose", "soft_start"],
+                               ev, 3, 1, store)
     assert json.loads(json.dumps(again)) == json.loads(json.dumps(r))
 
 
