@@ -77,7 +77,8 @@ class ControllerConfig:
             raise ConfigError(f"controller.reach_time must be > 0, got {self.reach_time}")
         if not self.spring_band > 0:
             raise ConfigError(f"controller.spring_band must be > 0, got {self.spring_band}")
-        if not (isinstance(self.soft_start, (int, float)) and 0 <= self.soft_start <= 60):
+        if not (isinstance(self.soft_start, (int, float)) and not isinstance(self.soft_start, bool)
+                and 0 <= self.soft_start <= 60):
             raise ConfigError(f"controller.soft_start must be in [0, 60] s, got {self.soft_start!r}")
 
 

@@ -50,6 +50,6 @@ def test_a_soft_start_rises_linearly_from_the_standing_command(model):
 def test_a_soft_start_needs_the_control_step_and_a_sane_length():
     with pytest.raises(ValueError, match="control step"):
         MotorMap.build("spring", LIMITS, ControllerConfig(soft_start=1.0), NAMES)
-    for bad in (-1.0, 61.0, "1"):
+    for bad in (-1.0, 61.0, "1", True, float("nan")):
         with pytest.raises(ConfigError, match="controller.soft_start"):
             ControllerConfig(soft_start=bad)
