@@ -6,6 +6,7 @@ x, y, z, w is converted in its adapter.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -119,6 +120,21 @@ def check_forces(forces, batch: int, steps: int):
     if arr.shape != (batch, steps, 3) or not np.all(np.isfinite(arr)):
         raise ValueError(f"forces must be finite, of shape ({batch}, {steps}, 3), got {arr.shape}")
     return arr
+
+
+_ASIN, _ACOS = np.frompyfunc(math.asin, 1, 1), np.frompyfunc(math.acos, 1, 1)
+
+
+def arcsin(x) -> np.ndarray:
+    """np.arcsin from the C library's asin, element by element: numpy's float64 arcsin and arccos
+    are SIMD-dispatched, and on an AVX-512 CPU they give other last bits than on an AVX2 one
+    (evolution grows them into other runs); libm's are numpy's AVX2 results exactly (tested)."""
+    return np.asarray(_ASIN(np.asarray(x, dtype=np.float64)), dtype=np.float64)
+
+
+def arccos(x) -> np.ndarray:
+    """np.arccos from the C library's acos, as ``arcsin``."""
+    return np.asarray(_ACOS(np.asarray(x, dtype=np.float64)), dtype=np.float64)
 
 
 def upright_cosine(quat: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from backends.base import Termination, Trajectory
-from backends.common import is_down, upright_cosine
+from backends.common import arccos, is_down, upright_cosine
 
 from .config import FitnessConfig
 from .walker import TERMS, WalkerRule, foot_stats, failures, sign_changes
@@ -25,7 +25,7 @@ WORST_FITNESS = -1.0  # a diverged individual: below anything a finite episode c
 
 def tilt(quat: np.ndarray) -> np.ndarray:
     """Angle (rad) between the base's z axis and the world's z axis; quat (..., 4) w,x,y,z."""
-    return np.arccos(np.clip(upright_cosine(quat), -1.0, 1.0))
+    return arccos(np.clip(upright_cosine(quat), -1.0, 1.0))
 
 
 @dataclass

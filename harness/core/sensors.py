@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from backends.common import arcsin
+
 from .walker import WalkerRule, ground_points
 
 SENSOR_SETS = ("none", "proprio", "proprio+contact")
@@ -24,7 +26,7 @@ PITCH_RATE_SCALE = 5.0  # rad/s
 def pitch_of(quat: np.ndarray) -> np.ndarray:
     """(..., 4) w, x, y, z -> the rotation about y (rad)."""
     w, x, y, z = np.moveaxis(quat, -1, 0)
-    return np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    return arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
 
 
 @dataclass(frozen=True)
