@@ -125,16 +125,20 @@ def check_forces(forces, batch: int, steps: int):
 _ASIN, _ACOS = np.frompyfunc(math.asin, 1, 1), np.frompyfunc(math.acos, 1, 1)
 
 
+def _libm(ufunc, x) -> np.ndarray:
+    return np.asarray(ufunc(np.asarray(x, dtype=np.float64)), dtype=np.float64)
+
+
 def arcsin(x) -> np.ndarray:
     """np.arcsin from the C library's asin, element by element: numpy's float64 arcsin and arccos
     are SIMD-dispatched, and on an AVX-512 CPU they give other last bits than on an AVX2 one
     (evolution grows them into other runs); libm's are numpy's AVX2 results exactly (tested)."""
-    return np.asarray(_ASIN(np.asarray(x, dtype=np.float64)), dtype=np.float64)
+    return _libm(_ASIN, x)
 
 
 def arccos(x) -> np.ndarray:
     """np.arccos from the C library's acos, as ``arcsin``."""
-    return np.asarray(_ACOS(np.asarray(x, dtype=np.float64)), dtype=np.float64)
+    return _libm(_ACOS, x)
 
 
 def upright_cosine(quat: np.ndarray) -> np.ndarray:

@@ -17,14 +17,15 @@ import pytest
 
 from backends.common import arccos, arcsin
 
+# numpy's table of the CPU features it found and dispatches on (a private module: the one place it is kept)
+from numpy._core._multiarray_umath import __cpu_features__ as CPU_FEATURES
+
 ABOVE_AVX2 = ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512F", "AVX512_SKX")
 
 
 def _run(code: str, disable: tuple[str, ...]) -> dict:
     env = dict(os.environ)
-    from numpy._core._multiarray_umath import __cpu_features__ as features
-
-    present = [f for f in disable if features.get(f)]
+    present = [f for f in disable if CPU_FEATURES.get(f)]
     env.pop("NPY_DISABLE_CPU_FEATURES", None)
     if present:
         env["NPY_DISABLE_CPU_FEATURES"] = " ".join(present)
@@ -48,9 +49,7 @@ def test_the_pitch_sensor_and_the_tilt_are_the_same_at_every_dispatch_level():
     results = [_run(SENSORS, level) for level in levels]
     for key in ("pitch", "tilt"):
         assert all(r[key] == results[0][key] for r in results[1:]), key
-    from numpy._core._multiarray_umath import __cpu_features__ as features
-
-    if features.get("X86_V3"):  # the switch takes effect: numpy's own tanh has other last bits at baseline
+    if CPU_FEATURES.get("X86_V3"):  # the switch takes effect: numpy's own tanh has other last bits at baseline
         assert results[-1]["tanh"] != results[0]["tanh"]
 
 
