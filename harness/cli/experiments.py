@@ -31,6 +31,8 @@ def experiment():
               help="bilateral: mirrored joints share genes (a left-right symmetric network).")
 @click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True,
               help="One fitness from several engines and conditions.")
+@click.option("--conditions", type=click.IntRange(1, 100), default=1, show_default=True,
+              help="Randomised conditions drawn per generation in a cell's randomised stages (evolve --conditions).")
 @eval_options
 @sensors_option
 @click.option("--runs", "n_runs", type=click.IntRange(1, 10000), default=10, show_default=True,
@@ -44,8 +46,8 @@ def experiment():
 @executor_options("the runs go (ray: every run a task)")
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, slope, settings, sensors, n_runs, generations,
-                stage_generations, population, db, out, executor, address, allow_code_change, as_json):
+def walkers_cmd(cells, strategies, symmetry, combine, conditions, robot, world, actuator, slope, settings, sensors,
+                n_runs, generations, stage_generations, population, db, out, executor, address, allow_code_change, as_json):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
     ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
@@ -56,7 +58,7 @@ def walkers_cmd(cells, strategies, symmetry, combine, robot, world, actuator, sl
         table = walkers.run(cells, strategies or ("cc-seeded", "adaptive"), n_runs, generations, population, ev,
                             store, out, combine, progress=not as_json, symmetry=symmetry,
                             where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
-                            stage_generations=stage_generations)
+                            stage_generations=stage_generations, conditions=conditions)
     pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
     judges = list(table[0]["on"]) if table else []
     head = f"{'evolved on':<44}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges) + f"{'all four':>16}"

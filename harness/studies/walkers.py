@@ -9,6 +9,8 @@ A curriculum is stages joined by '>': 'mujoco>all' evolves seed S on MuJoCo, the
 on the four engines from that run's next population (evolve --init-from), every seed
 whatever its first stage gave; the champion judged is the last stage's, under the last
 stage's settings ('mujoco>mujoco{fitness.antiphase_target=0.75}': a curriculum in the fitness).
+``conditions`` (evolve --conditions) applies to every randomised stage: K draws per generation,
+combined by ``combine`` with the engines (a stage without '@' has only the nominal condition).
 A last stage may end in '~ENGINES': its champion is chosen by a walk on those engines
 (evolve --select-on; 'mujoco~all': evolved on MuJoCo, selected on the four, so the four no
 longer test transfer).
@@ -146,14 +148,15 @@ def later_generations(cells, generations: int, stage_generations: int | None) ->
 
 def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_generations: int, population: int,
                     ev: EvalConfig, store: Store, out_dir, combine: str, progress: bool, symmetry: str,
-                    where: dict | None) -> tuple[list, list]:
+                    where: dict | None, conditions: int = 1) -> tuple[list, list]:
     """Seeds 1..n_runs through every stage, each stage's run of seed S starting from the
     previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids)."""
     sources, ids = None, []
     for k, stage in enumerate(stages):
         runs = seeded_runs(stage.engines, strategy, n_runs, generations if k == 0 else stage_generations, population,
                            stage.eval_config(ev), store, out_dir, progress, symmetry=symmetry, combine=combine,
-                           randomize=stage.randomize, select_on=stage.select, sources=sources, **(where or {}))
+                           randomize=stage.randomize, conditions=conditions if stage.randomize else 1,
+                           select_on=stage.select, sources=sources, **(where or {}))
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
         ids.append([s.run_id for s in runs])
     return runs, ids
@@ -161,10 +164,11 @@ def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_gener
 
 def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
            combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
-           stage_generations: int | None = None) -> list[dict]:
+           stage_generations: int | None = None, conditions: int = 1) -> list[dict]:
     """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all.
     ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
-    ``stage_generations``: a curriculum's later stages' generations (default ``generations``)."""
+    ``stage_generations``: a curriculum's later stages' generations (default ``generations``);
+    ``conditions``: randomised draws per generation in a randomised stage."""
     judges = list(backends.known())
     table = []
     with Judges(ev) as judge:
@@ -174,16 +178,25 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
             for strategy in strategies:
                 runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
                                                   stage_generations or generations, population, ev, store, out_dir,
-                                                  combine, progress, symmetry, where)
+                                                  combine, progress, symmetry, where, conditions)
                 champions = [genome_mod.load(s.champion) for s in runs]
                 rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
                 walked = [{j: rows[j][k] for j in judges} for k in range(len(runs))]
                 table.append({**_row(cell_name_of(stages), own, strategy, runs, walked, judges),
                               **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
-                              "sensors": ev.controller.sensors, "settings": [d for d in differences(ev, EvalConfig())
-                                                                    if not d.startswith("controller.sensors=")]
-                                          + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])})
+                              "sensors": ev.controller.sensors,
+                              "settings": _run_settings(ev, symmetry, combine, conditions, stages)})
     return table
+
+
+def _run_settings(ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list) -> list[str]:
+    """What this row's runs changed from the defaults, besides the cell and sensors (in the report)."""
+    several = any(len(st.engines.split(",")) > 1 for st in stages)
+    randomised = any(st.randomize for st in stages)
+    return ([d for d in differences(ev, EvalConfig()) if not d.startswith("controller.sensors=")]
+            + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])
+            + ([f"combine={combine}"] if combine != "min" and (several or (randomised and conditions > 1)) else [])
+            + ([f"conditions={conditions}"] if randomised and conditions > 1 else []))
 
 
 def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) -> dict:
@@ -208,15 +221,17 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
 
 def run(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
         combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
-        stage_generations: int | None = None) -> list[dict]:
-    """The census, stored with its configuration."""
+        stage_generations: int | None = None, conditions: int = 1) -> list[dict]:
+    """The census, stored with its configuration (``conditions`` there only when above 1, so a
+    census stored before the option existed is found again)."""
     cells = [stages_name(c) for c in cells]
     later = later_generations(cells, generations, stage_generations)
     table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress, symmetry,
-                   where, later)
+                   where, later, conditions)
     store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
                                       "generations": generations, "population": population, "combine": combine,
                                       "eval": to_dict(ev), **({"symmetry": symmetry} if symmetry != "none" else {}),
-                                      **({"stage_generations": later} if later else {})},
+                                      **({"stage_generations": later} if later else {}),
+                                      **({"conditions": conditions} if conditions > 1 else {})},
                           {"cells": cells, "judges": list(backends.known()), "rows": table})
     return table

@@ -101,3 +101,27 @@ def test_a_curriculum_in_the_fitness_runs_each_stage_under_its_settings_and_judg
     with Evaluator("mujoco", judge) as e:  # judged under the last stage's fitness
         assert e.evaluate_genome(genome_mod.load(champion["champion"])).scores.row(0)["fitness"] == \
             champion["scores"]["mujoco"]["fitness"]
+
+
+def test_conditions_reach_the_randomised_stage_and_a_run_evolved_alone_is_reused(tmp_path):
+    """--conditions K is the evolve run's conditions in a randomised stage only (a plain stage
+    keeps 1), the row says so, and a run evolved before with the same command is found, not redone."""
+    from harness.core.config import GAConfig, RunConfig
+    from harness.run.evolve import evolve
+
+    ev = EvalConfig()
+    alone = RunConfig(backend="mujoco", seed=1, eval=ev, combine="mean", randomize="soft_start=0:0.2", conditions=2,
+                      ga=GAConfig(strategy="center-crossing", generations=2, population=6))
+    with Store(tmp_path / "db.sqlite") as store:
+        before = evolve(alone, store, tmp_path, progress=False)
+        rows = walkers.run(["mujoco@soft_start=0:0.2", "mujoco>mujoco@soft_start=0:0.2"], ("center-crossing",), 1, 2,
+                           6, ev, store, tmp_path, combine="mean", progress=False, stage_generations=2, conditions=2)
+        runs = {r["id"]: store.run(r["id"])["config"] for r in store.runs()}
+        stored = store.experiment("walkers", {"cells": ["mujoco@soft_start=0:0.2", "mujoco>mujoco@soft_start=0:0.2"],
+                                              "strategies": ["center-crossing"], "runs": 1, "generations": 2,
+                                              "population": 6, "combine": "mean", "eval": to_dict(ev),
+                                              "conditions": 2})
+    assert rows[0]["run_ids"] == [before.run_id] and stored is not None
+    (first,), (last,) = rows[1]["stage_run_ids"]
+    assert runs[first]["conditions"] == 1 and runs[last]["conditions"] == 2 == runs[before.run_id]["conditions"]
+    assert len(runs) == 3 and all(r["settings"] == ["combine=mean", "conditions=2"] for r in rows)
