@@ -61,10 +61,13 @@ def walkers_cmd(cells, strategies, symmetry, combine, conditions, robot, world, 
                             stage_generations=stage_generations, conditions=conditions)
     pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
     judges = list(table[0]["on"]) if table else []
-    head = f"{'evolved on':<44}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges) + f"{'all four':>16}"
-    lines = [head] + [f"{r['cell']:<44}{r['strategy']:<16}{pct(r['own'], r['runs'], r['own_ci']):>16}"
+    w = max([44] + [len(r["cell"]) + 2 for r in table])  # a curriculum's name is long: the columns stay aligned
+    head = (f"{'evolved on':<{w}}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges)
+            + f"{'all four':>16}  settings")
+    lines = [head] + [f"{r['cell']:<{w}}{r['strategy']:<16}{pct(r['own'], r['runs'], r['own_ci']):>16}"
                       + "".join(f"{pct(r['on'][j], r['runs'], r['on_ci'][j]):>16}" for j in judges)
-                      + f"{pct(r['all'], r['runs'], r['all_ci']):>16}" for r in table]
+                      + f"{pct(r['all'], r['runs'], r['all_ci']):>16}  {', '.join(r['settings']) or '-'}"
+                      for r in table]
     emit(table, as_json, "\n".join(lines))
 
 

@@ -238,3 +238,17 @@ def test_file_system_refusals_are_one_line(tmp_path, evolved):
     _one_error_line(r, str(blocker))
     r = gaitbench("evolve", "--db", str(blocker / "db.sqlite"), "--generations", "1")
     _one_error_line(r, str(blocker))
+
+
+def test_walker_table_says_how_each_row_was_scored(tmp_path):
+    """The text table names a row's settings (how its runs were combined and drawn; a stage's own
+    are in the cell's name) after its columns, which stay aligned under a long cell name."""
+    cell = "mujoco@soft_start=0:0.2>mujoco@soft_start=0:0.2{fitness.antiphase_target=0.5}"
+    r = gaitbench("experiment", "walkers", "--cell", cell, "--strategy", "center-crossing", "--combine", "mean",
+                  "--conditions", "2", "--runs", "1", "--generations", "1", "--population", "4",
+                  "--db", str(tmp_path / "db.sqlite"), "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    head, row = r.stdout.strip().splitlines()[-2:]
+    assert row.startswith(cell + " ") and row.endswith("  combine=mean, conditions=2")
+    assert head.index("settings") == row.index("combine=mean")
+    assert head.index("all four") + len("all four") == row.index(" %)", head.index("all four") - 8) + 3
