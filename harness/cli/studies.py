@@ -91,6 +91,11 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
         lines.append(f"{r['backend']:<7} stride period {stride_period:<8} hip period {period:<8} speed "
                      f"{r['speed']:6.3f} m/s  stride {stride:<7} "
                      f"duty {duty}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
+    if len(out) > 1:  # each pair once, in the engines' order
+        pairs = [(a["backend"], b["backend"], a["parted_from"][b["backend"]]) for i, a in enumerate(out)
+                 for b in out[i + 1:]]
+        lines.append(f"parted (a joint {out[0]['part_tolerance']} rad apart): " + ", ".join(
+            f"{a}-{b} {'never' if t is None else f'{t:.2f} s'}" for a, b, t in pairs))
     emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
 
 

@@ -9,7 +9,9 @@ the rule's step clearance, the walker rule's step), averaged over the feet; stri
 stride period (a biomechanist's stride, one cycle of one foot). Hip period (``period``):
 rhythm.hip_period of the alternation signal, two of its sign changes (with one leg held ahead the
 signal crosses zero only on some steps, and this period reads long). Poses are sampled every
-``every`` steps for drawing.
+``every`` steps for drawing. On several engines, ``parted_from``: when each pair of engines' walks
+first differ by more than PART_TOLERANCE rad at some actuated joint (parting_time), the time the
+engines agree on one gait.
 """
 from __future__ import annotations
 
@@ -19,6 +21,16 @@ from ..core.config import ConfigError
 from ..core.evaluate import Evaluator
 from ..core.walker import WalkerRule
 from .rhythm import hip_period
+
+PART_TOLERANCE = 0.1  # rad: a tenth of the hips' range in a walk (0.5-1.1 rad), 5x the engines' hanging agreement
+
+
+def parting_time(a: np.ndarray, b: np.ndarray, dt: float, tol: float = PART_TOLERANCE) -> float | None:
+    """The first time (s) at which two walks' joint angles, (T+1, J) each, differ by more than
+    ``tol`` rad at any joint (a non-finite angle counts as apart); None if they never do. Symmetric."""
+    n = min(len(a), len(b))
+    apart = ~(np.abs(a[:n] - b[:n]) <= tol).all(axis=1)
+    return float(np.argmax(apart) * dt) if apart.any() else None
 
 
 def phases(stance: np.ndarray, dt: float) -> list[dict]:
@@ -100,12 +112,20 @@ def parse_terrain(terrain: str) -> float:
 
 
 def run(genome, genome_file: str, engines, cfg, terrain: str, store) -> list[dict]:
-    """The gait of ``genome`` on each engine under ``cfg`` (its slope set from ``terrain``), stored."""
-    out = []
+    """The gait of ``genome`` on each engine under ``cfg`` (its slope set from ``terrain``), with
+    when it parts from each other engine's walk of it, stored."""
+    out, angles = [], {}
     for name in engines:
         with Evaluator(name, cfg) as ev:
-            r = analyse(ev.evaluate_genome(genome, record_links=True), ev)
+            evaluation = ev.evaluate_genome(genome, record_links=True)
+            r = analyse(evaluation, ev)
+        angles[name] = np.asarray(evaluation.trajectory.joint_pos[0], dtype=float)
         r["backend"], r["terrain"] = name, terrain
-        store.save_experiment("gait", {"genome": genome_file, "backend": name, "terrain": terrain}, r)
         out.append(r)
+    for r in out:
+        if len(engines) > 1:
+            r["parted_from"] = {o: parting_time(angles[r["backend"]], angles[o], r["dt"]) for o in engines
+                                if o != r["backend"]}
+            r["part_tolerance"] = PART_TOLERANCE
+        store.save_experiment("gait", {"genome": genome_file, "backend": r["backend"], "terrain": terrain}, r)
     return out

@@ -104,6 +104,40 @@ def test_touchdowns_are_the_walker_rules_steps_and_give_the_stride_period():
     assert len(touchdowns(buzz, rule)) == 0
 
 
+def test_parting_time_is_the_first_sample_a_joint_is_further_apart_than_the_tolerance():
+    from harness.studies.gait import parting_time
+
+    a = np.zeros((801, 6))
+    b = a.copy()
+    b[:, 2] = 0.01 * np.arange(801)  # one joint drifting 0.01 rad per sample: 0.1 rad apart at 10, beyond at 11
+    assert parting_time(a, a, 0.01) is None
+    assert parting_time(a, b, 0.01) == parting_time(b, a, 0.01) == pytest.approx(0.11)
+    b[:5, 2], b[5, 4] = 0.0, np.nan  # a non-finite angle counts as apart
+    assert parting_time(a, b, 0.01) == pytest.approx(0.05)
+    assert parting_time(a, b[:3], 0.01) is None  # compared over the shorter walk
+
+
+def test_gait_on_two_engines_says_when_they_part(tmp_path):
+    """Each engine's record names when the other's walk of the same genome parts from it, the
+    same time both ways, read from the recorded joint angles."""
+    from conftest import require
+
+    from harness.studies import gait
+
+    require("ode")
+    cfg = EvalConfig()
+    genes = np.random.default_rng(4).uniform(-1, 1, n_genes(6, "cc-seeded"))
+    g = genome_from_genes(genes, 6, "cc-seeded", 0.0, 0.1, robot="", world="planar", evaluation=to_dict(cfg))
+    with Store(tmp_path / "db.sqlite") as store:
+        mu, od = gait.run(g, "g.json", ["mujoco", "ode"], cfg, "flat", store)
+    assert mu["parted_from"] == {"ode": od["parted_from"]["mujoco"]} and mu["part_tolerance"] == 0.1
+    t = mu["parted_from"]["ode"]  # this genome: 1.29 s here, both up for the whole 8 s
+    assert t is None or 0 < t <= cfg.duration
+    with Evaluator("mujoco", cfg) as a, Evaluator("ode", cfg) as b:
+        qa, qb = (e.evaluate_genome(g, record_links=True).trajectory.joint_pos[0] for e in (a, b))
+    assert t == gait.parting_time(qa, qb, cfg.world.dt)
+
+
 def test_transfer_matrix_diagonal_is_each_champions_stored_fitness(tmp_path):
     from conftest import ENGINES, require
 
