@@ -122,10 +122,11 @@ def run(genome, genome_file: str, engines, cfg, terrain: str, store) -> list[dic
         angles[name] = np.asarray(evaluation.trajectory.joint_pos[0], dtype=float)
         r["backend"], r["terrain"] = name, terrain
         out.append(r)
+    parted = {frozenset((a, b)): parting_time(angles[a], angles[b], cfg.world.dt)  # symmetric: once per pair
+              for i, a in enumerate(engines) for b in engines[i + 1:]}
     for r in out:
         if len(engines) > 1:
-            r["parted_from"] = {o: parting_time(angles[r["backend"]], angles[o], r["dt"]) for o in engines
-                                if o != r["backend"]}
+            r["parted_from"] = {o: parted[frozenset((r["backend"], o))] for o in engines if o != r["backend"]}
             r["part_tolerance"] = PART_TOLERANCE
         store.save_experiment("gait", {"genome": genome_file, "backend": r["backend"], "terrain": terrain}, r)
     return out
