@@ -13,7 +13,7 @@ from ..core.ensemble import COMBINES, parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.genome import STRATEGIES, GenomeError
 from ..run import evolve as evolve_mod
-from ..run.select import walker_counts
+from ..run.select import SELECT_BY, walker_counts
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
@@ -59,6 +59,9 @@ def _absolute_store(init_from: str) -> str:
 @click.option("--select-on", default="", metavar="ENGINES",
               help="The champion is the candidate (the last generation, each generation's best) that a walk on "
                    "these engines ranks first by --combine, not the best fitness evolved (README: Walkers).")
+@click.option("--select-by", type=click.Choice(SELECT_BY), default="fitness", show_default=True,
+              help="With --select-on: rank by the combined fitness, or walkers first (the most engines a walker "
+                   "on, then the fitness).")
 @db_option(None)
 @out_option("Folder for champion genome files.")
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
@@ -70,7 +73,7 @@ def _absolute_store(init_from: str) -> str:
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
 def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
            generations,
-           population, seed, coef, symmetry, mutation_probability, init_from, select_on, db, out, threads, executor,
+           population, seed, coef, symmetry, mutation_probability, init_from, select_on, select_by, db, out, threads, executor,
            address, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
@@ -80,6 +83,7 @@ def evolve(backend, combine, randomize, conditions, strategy, robot, world, actu
                     randomize=randomize_text(parse_randomize(randomize)), conditions=conditions,
                     init_from=_absolute_store(init_from),
                     select_on=",".join(check_engine_list(select_on, "--select-on")) if select_on else "",
+                    select_by=select_by,
                     eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors))
     read_robot(cfg.eval.robot_path())  # the robot, the engines and --out are checked before the store is created
     if cfg.init_from:
@@ -146,19 +150,22 @@ def resume(run_id, db, out, as_json, quiet, allow_code_change, executor, address
 @click.argument("run_id", type=int)
 @click.option("--on", "engines", default="all", show_default=True, metavar="ENGINES",
               help="The engines whose walk chooses (several joined by ',', or all).")
+@click.option("--by", type=click.Choice(SELECT_BY), default="fitness", show_default=True,
+              help="Rank by the combined fitness there, or walkers first (the most engines a walker on, then "
+                   "the fitness): OUT/run-N/champion-on-ENGINES-walkers.json.")
 @db_option(None)
 @out_option()
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
               help="Engine worker threads (default: all cores).")
 @click.option("--json", "as_json", is_flag=True)
-def select(run_id, engines, db, out, threads, as_json):
+def select(run_id, engines, by, db, out, threads, as_json):
     """Choose a stored run's champion again by a walk on other engines (evolve --select-on, after
     the fact): OUT/run-N/champion-on-ENGINES.json beside its own; the run is not changed."""
     names = check_engine_list(engines, "--on")
     check_writable_dir(out)
     with Store(db, create=False) as store:
         try:
-            path, scores = evolve_mod.reselect(store, run_id, names, out, threads)
+            path, scores = evolve_mod.reselect(store, run_id, names, out, threads, by=by)
         except KeyboardInterrupt:
             fail(f"interrupted; run {run_id} is unchanged: run select again (the walk is redone)")
         counts = walker_counts(store, run_id, ",".join(names))
@@ -166,7 +173,7 @@ def select(run_id, engines, db, out, threads, as_json):
     lines = [champion_line(e, f"  on {e['backend']}") for e in scores["engines"]]
     per = ", ".join(f"{e} {n}" for e, n in counts["walkers"].items())
     emit(c, as_json, "\n".join([f"run {run_id}: selected on {','.join(names)}, combined fitness "
-                                f"{scores['fitness']:.3f}, walker on all: {scores['walker']}", *lines,
+                                f"{scores['fitness']:.3f}{' (walkers first)' if by == 'walkers' else ''}, walker on all: {scores['walker']}", *lines,
                                 f"candidates {counts['candidates']}: walkers {per}; on all "
                                 f"{counts['walkers_on_all']}", f"champion: {Path(path).resolve()}"]))
 

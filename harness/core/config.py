@@ -253,12 +253,17 @@ class RunConfig:
     conditions: int = 1
     init_from: str = ""  # 'STORE.sqlite:RUN': start from that run's next population (a curriculum)
     select_on: str = ""  # engines 'a,b': the champion is chosen by a walk there (harness.run.select)
+    select_by: str = "fitness"  # ... ranked by its fitness there, or 'walkers': walkers first (harness.run.select)
 
     def __post_init__(self):
         if not (isinstance(self.seed, int) and 0 <= self.seed < 2**63):
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
         if self.init_from and not re.fullmatch(r".+:\d+", self.init_from):
             raise ConfigError(f"--init-from must be STORE.sqlite:RUN_ID, got {self.init_from!r}")
+        if self.select_by not in ("fitness", "walkers"):
+            raise ConfigError(f"--select-by must be fitness or walkers, got {self.select_by!r}")
+        if self.select_by != "fitness" and not self.select_on:
+            raise ConfigError("--select-by walkers ranks a walk on other engines: give them with --select-on")
 
     @property
     def engines(self) -> tuple:

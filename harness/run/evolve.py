@@ -271,13 +271,16 @@ def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensembl
     return path, scores
 
 
-def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: int | None = None):
-    """A stored run's champion chosen again by a walk on ``engines`` (harness.run.select),
-    written beside its own as OUT/run-N/champion-on-ENGINES.json; the run is not changed."""
-    cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines))
+def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: int | None = None,
+             by: str = "fitness"):
+    """A stored run's champion chosen again by a walk on ``engines`` (harness.run.select), ranked
+    ``by`` fitness or walkers first, written beside its own as OUT/run-N/champion-on-ENGINES.json
+    (ENGINES-walkers.json for walkers first); the run is not changed."""
+    cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines),
+                              select_by=by)
+    name = f"champion-on-{'+'.join(engines)}{'-walkers' if by == 'walkers' else ''}.json"
     with Ensemble(**ensemble_args(cfg), threads=threads) as evaluator:
-        return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir,
-                              f"champion-on-{'+'.join(engines)}.json", finish=False)
+        return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir, name, finish=False)
 
 
 def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None,

@@ -8,7 +8,11 @@
 - Selected on other engines (``RunConfig.select_on``): the candidates, every individual of
   the last generation and each generation's best, are walked on those engines under the
   nominal conditions (one batch per engine) and the champion is the best by the run's
-  combine rule over them (earliest on ties). The fitness alone chooses, not the walker rule.
+  combine rule over them (earliest on ties). By default the fitness alone chooses; with
+  ``RunConfig.select_by = 'walkers'`` the walker rule ranks first (the candidate that is a
+  walker on the most of those engines, then the best fitness among them): a combined fitness
+  (a mean over engines) can rank a four-engine walker below a fitter non-walker (README:
+  Walkers, session 19), and the census counts walkers.
   A population evolved on one engine holds gaits that walk on all four which its own fitness
   ranks low (README: Walkers, session 9); this picks among what evolution found, so the
   engines it selects on no longer test transfer: the census names such a cell 'mujoco~all'.
@@ -46,12 +50,26 @@ def walk_on(engines, cfg: RunConfig, genes: np.ndarray, threads: int | None = No
         return judge.evaluate_parts(genes, cfg.ga.strategy, cfg.ga.coef)
 
 
+SELECT_BY = ("fitness", "walkers")
+
+
+def first(fitness: np.ndarray, walkers: np.ndarray, by: str = "fitness") -> int:
+    """Index of the candidate ranked first: by ``fitness`` (n,) alone, or by ``walkers``: the
+    count of rows of ``walkers`` (walks, n) it is a walker in, then fitness. Earliest on ties;
+    a non-finite fitness ranks last."""
+    if by not in SELECT_BY:
+        raise ValueError(f"select by {by!r}: one of {', '.join(SELECT_BY)}")
+    fit = np.where(np.isfinite(fitness), fitness, -np.inf)
+    count = np.asarray(walkers, bool).sum(axis=0) if by == "walkers" else np.zeros(len(fit))
+    return int(np.lexsort((np.arange(len(fit)), -fit, -count))[0])
+
+
 def select_on(cfg: RunConfig, store: Store, run_id: int, engines, threads: int | None = None) -> tuple[dict, dict]:
-    """The candidate of run ``run_id`` that ``engines`` rank first, and its scores there."""
+    """The candidate of run ``run_id`` that ``engines`` rank first (``cfg.select_by``), and its scores there."""
     pool = candidates(store, run_id)
     scores = walk_on(engines, cfg, np.stack([c["genes"] for c in pool]), threads)
     store.save_selection(run_id, ",".join(engines), pool, scores.parts)  # every candidate's walk, to read later
-    k = int(np.argmax(scores.fitness))
+    k = first(scores.fitness, np.stack([p[2].walker for p in scores.parts]), cfg.select_by)
     chosen = pool[k]
     stored = store.individual(run_id, chosen["generation"], chosen["idx"])
     return {**stored, "candidates": len(pool)}, scores.row(k)
@@ -63,7 +81,8 @@ def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
     was selected or None for the default)."""
     if cfg.select_on:
         best, scores = select_on(cfg, store, run_id, cfg.select_on.split(","), threads)
-        return best, scores, (f"walk on {cfg.select_on} ({cfg.combine}) of the last generation and each "
+        rule = cfg.combine if cfg.select_by == "fitness" else f"walkers first, then {cfg.combine}"
+        return best, scores, (f"walk on {cfg.select_on} ({rule}) of the last generation and each "
                               f"generation's best ({best['candidates']} candidates)")
     bests = _bests(store, run_id)
     if not cfg.randomize:  # the best stored fitness (earliest on ties)

@@ -11,7 +11,7 @@ import pytest
 from harness.core.config import GAConfig, RunConfig
 from harness.core.ensemble import Ensemble
 from harness.run.evolve import evolve, reselect
-from harness.run.select import candidates
+from harness.run.select import candidates, first
 from harness.run.store import Store
 
 from conftest import require
@@ -94,3 +94,40 @@ def test_an_unknown_selecting_engine_is_named(run):
                               "--out", str(tmp / "x")], capture_output=True, text=True)
         assert out.returncode == 2 and "havok" in out.stderr and "--" in out.stderr, out.stderr
         assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_walkers_first_without_engines_to_walk_on_is_refused(run):
+    tmp, _ = run
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--select-by", "walkers", "--generations", "1",
+                          "--db", str(tmp / "refused.sqlite"), "--out", str(tmp / "x")], capture_output=True, text=True)
+    assert out.returncode == 2 and "--select-on" in out.stderr, out.stderr
+    assert not (tmp / "refused.sqlite").exists()
+
+
+def test_walkers_first_ranks_the_most_engines_walked_on_then_fitness_earliest_on_ties():
+    """The fitness alone takes its maximum; walkers first takes a walker on more engines over
+    any fitness, the fitness among equal counts, the earliest of equals, a NaN fitness last."""
+    fitness = np.array([5.0, 1.0, 2.0, 2.0, np.nan, 9.0])
+    walkers = np.array([[0, 1, 1, 1, 1, 0],   # engine a
+                        [0, 0, 1, 1, 1, 0]])  # engine b
+    assert first(fitness, walkers) == 5
+    assert first(fitness, walkers, "walkers") == 2  # two engines, fitness 2 (3 ties it: later)
+    assert first(fitness, walkers[:1], "walkers") == 2  # one engine: 1, 2, 3, 4 walk; 2 is fitter than 1
+    assert first(fitness, np.zeros_like(walkers), "walkers") == first(fitness, walkers) == 5
+    assert first(np.array([np.nan, 0.0]), np.zeros((1, 2))) == 1
+    with pytest.raises(ValueError, match="luck"):
+        first(fitness, walkers, "luck")
+
+
+def test_selection_walkers_first_names_its_rule_and_file(run):
+    """With no walker among the candidates (four generations of eight), walkers first is the
+    fitness's choice; it is written under its own name and says how it chose."""
+    tmp, summary = run
+    with Store(tmp / "s.sqlite") as store:
+        path, scores = reselect(store, summary.run_id, ["mujoco"], tmp / "w", by="walkers")
+        walks = store.selection_walks(summary.run_id, "mujoco")
+    assert not any(w["walker"] for w in walks)
+    doc = json.loads(path.read_text())
+    assert path.name == "champion-on-mujoco-walkers.json"
+    assert doc["provenance"]["selected_by"].startswith("walk on mujoco (walkers first, then min)")
+    assert scores["fitness"] == summary.best_fitness == max(w["fitness"] for w in walks)
