@@ -7,6 +7,7 @@ import click
 from ..core.config import EvalConfig, GAConfig
 from ..core.ensemble import COMBINES
 from ..core.genome import STRATEGIES
+from ..run.select import SELECT_BY
 from ..run.store import Store
 from ..studies import robust_census, robustness, transfer, walkers
 from ..studies import strategies as strategies_study
@@ -33,6 +34,8 @@ def experiment():
               help="One fitness from several engines and conditions.")
 @click.option("--conditions", type=click.IntRange(1, 100), default=1, show_default=True,
               help="Randomised conditions drawn per generation in a cell's randomised stages (evolve --conditions).")
+@click.option("--select-by", type=click.Choice(SELECT_BY), default="fitness", show_default=True,
+              help="How a '~ENGINES' cell's champion is ranked there (evolve --select-by): fitness, or walkers first.")
 @eval_options
 @sensors_option
 @click.option("--runs", "n_runs", type=click.IntRange(1, 10000), default=10, show_default=True,
@@ -46,7 +49,7 @@ def experiment():
 @executor_options("the runs go (ray: every run a task)")
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, symmetry, combine, conditions, robot, world, actuator, slope, settings, sensors,
+def walkers_cmd(cells, strategies, symmetry, combine, conditions, select_by, robot, world, actuator, slope, settings, sensors,
                 n_runs, generations, stage_generations, population, db, out, executor, address, allow_code_change, as_json):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
@@ -54,11 +57,12 @@ def walkers_cmd(cells, strategies, symmetry, combine, conditions, robot, world, 
     cells = cells or walkers.DEFAULT_CELLS
     for c in cells:
         walkers.parse_stages(c)  # every cell checked before the first run starts
+    walkers.check_selection(cells, select_by)
     with Store(db) as store:
         table = walkers.run(cells, strategies or ("cc-seeded", "adaptive"), n_runs, generations, population, ev,
                             store, out, combine, progress=not as_json, symmetry=symmetry,
                             where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
-                            stage_generations=stage_generations, conditions=conditions)
+                            stage_generations=stage_generations, conditions=conditions, select_by=select_by)
     pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
     judges = list(table[0]["on"]) if table else []
     w = max([44] + [len(r["cell"]) + 2 for r in table])  # a curriculum's name is long: the columns stay aligned

@@ -148,15 +148,17 @@ def later_generations(cells, generations: int, stage_generations: int | None) ->
 
 def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_generations: int, population: int,
                     ev: EvalConfig, store: Store, out_dir, combine: str, progress: bool, symmetry: str,
-                    where: dict | None, conditions: int = 1) -> tuple[list, list]:
+                    where: dict | None, conditions: int = 1, select_by: str = "fitness") -> tuple[list, list]:
     """Seeds 1..n_runs through every stage, each stage's run of seed S starting from the
-    previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids)."""
+    previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids).
+    ``select_by`` ranks a '~ENGINES' stage's selection (evolve --select-by)."""
     sources, ids = None, []
     for k, stage in enumerate(stages):
         runs = seeded_runs(stage.engines, strategy, n_runs, generations if k == 0 else stage_generations, population,
                            stage.eval_config(ev), store, out_dir, progress, symmetry=symmetry, combine=combine,
                            randomize=stage.randomize, conditions=conditions if stage.randomize else 1,
-                           select_on=stage.select, sources=sources, **(where or {}))
+                           select_on=stage.select, select_by=select_by if stage.select else "fitness",
+                           sources=sources, **(where or {}))
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
         ids.append([s.run_id for s in runs])
     return runs, ids
@@ -164,11 +166,12 @@ def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_gener
 
 def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
            combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
-           stage_generations: int | None = None, conditions: int = 1) -> list[dict]:
+           stage_generations: int | None = None, conditions: int = 1, select_by: str = "fitness") -> list[dict]:
     """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all.
     ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
     ``stage_generations``: a curriculum's later stages' generations (default ``generations``);
-    ``conditions``: randomised draws per generation in a randomised stage."""
+    ``conditions``: randomised draws per generation in a randomised stage; ``select_by``: how a
+    '~ENGINES' cell's champion is ranked there (fitness, or walkers first)."""
     judges = list(backends.known())
     table = []
     with Judges(ev) as judge:
@@ -178,25 +181,27 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
             for strategy in strategies:
                 runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
                                                   stage_generations or generations, population, ev, store, out_dir,
-                                                  combine, progress, symmetry, where, conditions)
+                                                  combine, progress, symmetry, where, conditions, select_by)
                 champions = [genome_mod.load(s.champion) for s in runs]
                 rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
                 walked = [{j: rows[j][k] for j in judges} for k in range(len(runs))]
                 table.append({**_row(cell_name_of(stages), own, strategy, runs, walked, judges),
                               **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
                               "sensors": ev.controller.sensors,
-                              "settings": _run_settings(ev, symmetry, combine, conditions, stages)})
+                              "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by)})
     return table
 
 
-def _run_settings(ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list) -> list[str]:
+def _run_settings(ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list,
+                  select_by: str = "fitness") -> list[str]:
     """What this row's runs changed from the defaults, besides the cell and sensors (in the report)."""
     several = any(len(st.engines.split(",")) > 1 for st in stages)
     randomised = any(st.randomize for st in stages)
     return ([d for d in differences(ev, EvalConfig()) if not d.startswith("controller.sensors=")]
             + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])
             + ([f"combine={combine}"] if combine != "min" and (several or (randomised and conditions > 1)) else [])
-            + ([f"conditions={conditions}"] if randomised and conditions > 1 else []))
+            + ([f"conditions={conditions}"] if randomised and conditions > 1 else [])
+            + ([f"select_by={select_by}"] if select_by != "fitness" and stages[-1].select else []))
 
 
 def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) -> dict:
@@ -219,19 +224,27 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
                                       for j in judges}} for s, w in zip(runs, walked)]}
 
 
+def check_selection(cells, select_by: str) -> None:
+    """A ranking other than fitness needs a cell that selects ('~ENGINES')."""
+    if select_by != "fitness" and not any(parse_stages(c)[-1].select for c in cells):
+        raise ConfigError(f"--select-by {select_by} ranks a selection: no --cell ends in '~ENGINES'")
+
+
 def run(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
         combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
-        stage_generations: int | None = None, conditions: int = 1) -> list[dict]:
-    """The census, stored with its configuration (``conditions`` there only when above 1, so a
-    census stored before the option existed is found again)."""
+        stage_generations: int | None = None, conditions: int = 1, select_by: str = "fitness") -> list[dict]:
+    """The census, stored with its configuration (``conditions`` there only when above 1,
+    ``select_by`` only when not fitness, so a census stored before the option existed is found again)."""
     cells = [stages_name(c) for c in cells]
+    check_selection(cells, select_by)
     later = later_generations(cells, generations, stage_generations)
     table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress, symmetry,
-                   where, later, conditions)
+                   where, later, conditions, select_by)
     store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
                                       "generations": generations, "population": population, "combine": combine,
                                       "eval": to_dict(ev), **({"symmetry": symmetry} if symmetry != "none" else {}),
                                       **({"stage_generations": later} if later else {}),
-                                      **({"conditions": conditions} if conditions > 1 else {})},
+                                      **({"conditions": conditions} if conditions > 1 else {}),
+                                      **({"select_by": select_by} if select_by != "fitness" else {})},
                           {"cells": cells, "judges": list(backends.known()), "rows": table})
     return table

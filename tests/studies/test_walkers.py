@@ -1,6 +1,8 @@
 """The walker census over (evolved on) cells: parsing, and a small census checked against eval."""
 import json
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -125,3 +127,25 @@ def test_conditions_reach_the_randomised_stage_and_a_run_evolved_alone_is_reused
     (first,), (last,) = rows[1]["stage_run_ids"]
     assert runs[first]["conditions"] == 1 and runs[last]["conditions"] == 2 == runs[before.run_id]["conditions"]
     assert len(runs) == 3 and all(r["settings"] == ["combine=mean", "conditions=2"] for r in rows)
+
+
+def test_select_by_walkers_ranks_a_selecting_cell_and_is_refused_without_one(tmp_path):
+    """--select-by walkers reaches the run of a '~ENGINES' cell (its config and its champion's
+    provenance) and the row's settings; a census with no selecting cell is refused before a store."""
+    ev = EvalConfig()
+    with Store(tmp_path / "db.sqlite") as store:
+        row, = walkers.run(["mujoco~mujoco"], ("center-crossing",), 1, 2, 6, ev, store, tmp_path, progress=False,
+                           select_by="walkers")
+        cfg = store.run(row["run_ids"][0])["config"]
+    doc = json.loads(open(row["champions"][0]["champion"]).read())
+    assert (cfg["select_on"], cfg["select_by"]) == ("mujoco", "walkers")
+    assert doc["provenance"]["selected_by"].startswith("walk on mujoco (walkers first, then min)")
+    assert row["settings"] == ["select_by=walkers"]
+    walkers.check_selection(["mujoco", "mujoco>ode~all"], "walkers")
+    with pytest.raises(ConfigError, match="no --cell ends in '~ENGINES'"):
+        walkers.check_selection(["mujoco", "mujoco>ode"], "walkers")
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "experiment", "walkers", "--cell", "mujoco",
+                          "--select-by", "walkers", "--db", str(tmp_path / "no.sqlite"), "--out", str(tmp_path)],
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "--select-by walkers" in out.stderr and len(out.stderr.splitlines()) == 1
+    assert not (tmp_path / "no.sqlite").exists()
