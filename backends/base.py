@@ -251,11 +251,12 @@ class Simulation(Protocol):
         None is exactly the zero pose."""
         ...
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int,
-                    termination: Termination | None = None) -> Trajectory:
-        """``batch`` episodes of ``steps`` control steps from the standing pose, the command of
-        each control step asked of ``policy`` from that step's Sample; link frames recorded.
-        A policy that replays fixed commands gives exactly ``rollout`` of them (tested)."""
+    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
+                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
+        """``batch`` episodes of ``steps`` control steps from the standing pose (or ``initial``'s,
+        as ``rollout``), the command of each control step asked of ``policy`` from that step's
+        Sample, ``forces`` pushing the base as ``rollout``'s; link frames recorded. A policy that
+        replays fixed commands gives exactly ``rollout`` of them, pushes and poses too (tested)."""
         ...
 
     def bare_rollout(self, commands: np.ndarray) -> None:

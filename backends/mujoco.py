@@ -252,27 +252,38 @@ class MujocoSimulation:
                 break
         return self._finish(sensors, state, ended, record_links, sensors0)
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int,
-                    termination: Termination | None = None) -> Trajectory:
+    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
+                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
         """The batch in lockstep: per control step, the policy reads every running episode's
         sample and ``mujoco.rollout`` advances them all one control step in native code
         (substeps + 1 physics steps, the last one only to read the sensors after the
-        substeps, as ``rollout`` reads them: its state is discarded). Raises Abandoned at the
-        next control step once ``abandon`` is set (from another thread: an interrupt)."""
+        substeps, as ``rollout`` reads them: its state is discarded); ``forces`` and
+        ``initial`` as ``rollout``'s. Raises Abandoned at the next control step once
+        ``abandon`` is set (from another thread: an interrupt)."""
         B, T, k, J = batch, steps, self.substeps, len(self.joint_names)
         S = T + 1
+        push = check_forces(forces, B, T)
+        posed = check_initial(initial, B, J)
+        spec = self._mj.mjtState.mjSTATE_CTRL | (0 if push is None else self._mj.mjtState.mjSTATE_XFRC_APPLIED)
         sensors = np.empty((B, S, self.model.nsensordata))
         state = np.empty((B, S, self._initial_state.size))
         sensors[:, 0] = self._sensors0
         current = np.repeat(self._initial_state[None, :], B, axis=0)
+        for b in range(B if posed is not None else 0):
+            current[b], sensors[b, 0] = self._standing_state(posed[b])
         active, ended = np.arange(B), np.full(B, T)
         for t in range(T):
             check_abandon(self.abandon)
             cmd = np.asarray(policy(active, t, self._sample(sensors[active, t])), dtype=np.float64)
             if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
                 raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
+            if push is not None:  # the base body's xfrc_applied beside ctrl, as rollout's
+                wrench = np.zeros((len(active), self.model.nbody, 6))
+                wrench[:, self.model.body(self.robot.base).id, :3] = push[active, t]
+                cmd = np.concatenate([cmd, wrench.reshape(len(active), -1)], axis=1)
             control = np.repeat(cmd[:, None, :], k + 1, axis=1)
-            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=k + 1)
+            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=k + 1,
+                                      control_spec=int(spec))
             current[active] = state[active, t] = s[:, k - 1]
             sensors[active, t + 1] = y[:, k]
             if termination is not None:
@@ -283,7 +294,7 @@ class MujocoSimulation:
             if not len(active):
                 break
         state[:, T] = state[:, T - 1] if T else self._initial_state
-        return self._finish(sensors, state, ended, True)
+        return self._finish(sensors, state, ended, True, sensors[:, 0].copy())
 
     def _sample(self, rows: np.ndarray) -> Sample:
         J, L = len(self.joint_names), len(self.robot.subtree)

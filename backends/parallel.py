@@ -77,8 +77,8 @@ def _rollout(args):
 
 
 def _closed(args):
-    policy, batch, steps, termination = args
-    return _SIM.closed_loop(policy, batch, steps, termination)
+    policy, batch, steps, termination, forces, initial = args
+    return _SIM.closed_loop(policy, batch, steps, termination, forces, initial)
 
 
 def _bare(commands):
@@ -129,13 +129,15 @@ class ParallelRollout:
         return _concat(self._pool_map(_rollout, [(c, record_links, termination, f, q) for c, f, q in
                                                  zip(chunks, split(forces), split(initial))]), record_links)
 
-    def closed_loop(self, policy, batch: int, steps: int, termination=None) -> Trajectory:
-        """Each worker steps its share of the batch with its share of the policy."""
+    def closed_loop(self, policy, batch: int, steps: int, termination=None, forces=None, initial=None) -> Trajectory:
+        """Each worker steps its share of the batch with its share of the policy (and of
+        ``forces`` and ``initial``)."""
         if batch < 2:
-            return self._inner.closed_loop(policy, batch, steps, termination)
+            return self._inner.closed_loop(policy, batch, steps, termination, forces, initial)
         shares = self._chunks(np.arange(batch))
-        return _concat(self._pool_map(_closed, [(policy.subset(i), len(i), steps, termination) for i in shares]),
-                       True)
+        part = lambda a, i: None if a is None else np.asarray(a, float)[i]  # noqa: E731
+        return _concat(self._pool_map(_closed, [(policy.subset(i), len(i), steps, termination, part(forces, i),
+                                                 part(initial, i)) for i in shares]), True)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         if commands.shape[0] < 2:

@@ -103,9 +103,11 @@ class SteppedRollout:
         return episodes(self, B, T, record_links, termination, lambda b, t, sample: cmd[b, t],
                         check_forces(forces, B, T), check_initial(initial, B, J))
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int,
-                    termination: Termination | None = None) -> Trajectory:
-        return episodes(self, batch, steps, True, termination, policy_command(policy, len(self.joint_names)))
+    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
+                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
+        J = len(self.joint_names)
+        return episodes(self, batch, steps, True, termination, policy_command(policy, J),
+                        check_forces(forces, batch, steps), check_initial(initial, batch, J))
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: the torque law, step, read joints, nothing else (speed baseline)."""

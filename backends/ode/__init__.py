@@ -105,6 +105,10 @@ def _lib():
         lib.gb_step.restype = ctypes.c_int
         lib.gb_last_error.restype = ctypes.c_char_p
         lib.gb_step.argtypes = [ctypes.c_void_p, D]
+        lib.gb_step_force.restype = ctypes.c_int
+        lib.gb_step_force.argtypes = [ctypes.c_void_p, D, D]
+        lib.gb_pose.restype = None
+        lib.gb_pose.argtypes = [ctypes.c_void_p, D, D]
         lib.gb_end.restype = None
         lib.gb_end.argtypes = [ctypes.c_void_p]
         lib.gb_check.restype = ctypes.c_int
@@ -197,11 +201,8 @@ class OdeSimulation:
         push = check_forces(forces, B, T)
         init_pos = init_quat = None
         posed = check_initial(initial, B, J)
-        if posed is not None:  # every body placed by the kinematics at the pose, in C before the first sample
-            poses = [body_poses(self.robot, self.rigid, dict(zip(self.joint_names, map(float, a))),
-                                initial_lift(self.robot, self.rigid, self.world, a)) for a in posed]
-            init_pos = np.ascontiguousarray([p for p, _ in poses])
-            init_quat = np.ascontiguousarray(quat_from_matrices(np.array([R for _, R in poses])))
+        if posed is not None:
+            init_pos, init_quat = self._poses(posed)
         pos = np.empty((B, T + 1, 3))
         quat = np.empty((B, T + 1, 4))
         com = np.empty((B, T + 1, 3))
@@ -235,12 +236,24 @@ class OdeSimulation:
         return Trajectory(self.dt, pos, quat, com, q, diverged, reasons,
                           self.robot.subtree if record_links else (), links, lquat, ended.astype(np.int64))
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int,
-                    termination: Termination | None = None) -> Trajectory:
+    def _poses(self, posed: np.ndarray) -> tuple:
+        """(B, nbody, 3) and (B, nbody, 4): every body placed by the kinematics at each pose,
+        lifted to stand on the floor (set in C before the first sample)."""
+        poses = [body_poses(self.robot, self.rigid, dict(zip(self.joint_names, map(float, a))),
+                            initial_lift(self.robot, self.rigid, self.world, a)) for a in posed]
+        return (np.ascontiguousarray([p for p, _ in poses]),
+                np.ascontiguousarray(quat_from_matrices(np.array([R for _, R in poses]))))
+
+    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
+                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
         """The batch in lockstep through the shim's stepping calls: per control step one
-        gb_read and one gb_step per running episode (a control step of world.substeps
-        physics steps in C), and one policy call for all of them."""
+        gb_read and one gb_step_force per running episode (a control step of world.substeps
+        physics steps in C, the push of ``forces`` on the base when not zero, as gb_rollout),
+        and one policy call for all of them; ``initial`` poses each episode by gb_pose."""
         B, T, J, L = batch, steps, len(self.joint_names), len(self.robot.subtree)
+        push = check_forces(forces, B, T)
+        posed = check_initial(initial, B, J)
+        init_pos, init_quat = self._poses(posed) if posed is not None else (None, None)
         nb = len(self.rigid.body_mass)
         pos, quat, com = np.full((B, T + 1, 3), np.nan), np.full((B, T + 1, 4), np.nan), np.full((B, T + 1, 3), np.nan)
         q = np.full((B, T + 1, J), np.nan)
@@ -251,6 +264,8 @@ class OdeSimulation:
         try:
             if not all(eps):
                 raise BackendError(f"ODE could not start an episode: {self._last_error()}")
+            for b in range(B if posed is not None else 0):
+                self._lib.gb_pose(eps[b], _ptr(init_pos[b]), _ptr(init_quat[b]))
             active = np.arange(B)
             for t in range(T + 1):
                 row = [np.empty((B, n)) for n in (3, 4, 3, J)]
@@ -280,7 +295,8 @@ class OdeSimulation:
                 if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
                     raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
                 for k, b in enumerate(active):
-                    self._lib.gb_step(eps[b], _ptr(cmd[k]))
+                    f = None if push is None or not push[b, t].any() else np.ascontiguousarray(push[b, t])
+                    self._lib.gb_step_force(eps[b], _ptr(cmd[k]), None if f is None else _ptr(f))
         finally:
             for e in eps:
                 if e:

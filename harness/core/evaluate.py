@@ -82,20 +82,23 @@ class Evaluator:
         return self.backend.version()
 
     def evaluate_networks(self, nets: Networks, record_links: bool = False,
-                          sensor_weights: np.ndarray | None = None) -> Evaluation:
+                          sensor_weights: np.ndarray | None = None, forces: np.ndarray | None = None,
+                          initial: np.ndarray | None = None) -> Evaluation:
         """Episodes end at the fall (the fitness reads nothing after it, so the scores are those
         of the full episodes: tested), unless ``self.early_termination`` is off or
         ``record_links`` asks for the whole episode (drawings). Link frames are always
         recorded: the walker rule reads the feet. With sensors (the closed loop),
-        ``sensor_weights`` (B, S, N) and the engine's closed-loop path."""
+        ``sensor_weights`` (B, S, N) and the engine's closed-loop path. ``forces`` and
+        ``initial``: pushes and posed starts (``evaluate_commands``), either loop."""
         if self.sensor_map.count:
             T = self.cfg.physics_steps
             policy = ClosedLoopPolicy(nets, sensor_weights, self.cfg.controller, self.motor, self.sensor_map,
                                       self.cfg.world.dt, T)
-            traj = self.sim.closed_loop(policy, nets.batch, T, termination=self._termination(record_links))
+            traj = self.sim.closed_loop(policy, nets.batch, T, termination=self._termination(record_links),
+                                        forces=forces, initial=initial)
             return Evaluation(self._score(traj), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
-        scores, traj = self.evaluate_commands(commands, full=record_links)
+        scores, traj = self.evaluate_commands(commands, full=record_links, forces=forces, initial=initial)
         return Evaluation(scores, traj, outputs)
 
     def evaluate_commands(self, commands: np.ndarray, full: bool = False, forces: np.ndarray | None = None,
@@ -137,8 +140,9 @@ class Evaluator:
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         return self.evaluate_genomes([genome], record_links)
 
-    def evaluate_genomes(self, genomes: list, record_links: bool = False) -> Evaluation:
-        """Genomes (of one bias mode and coef) as one batch: row b of the scores is genomes[b]."""
+    def evaluate_genomes(self, genomes: list, record_links: bool = False, **disturbances) -> Evaluation:
+        """Genomes (of one bias mode and coef) as one batch: row b of the scores is genomes[b];
+        ``disturbances``: evaluate_networks' forces and initial."""
         for genome in genomes:
             if genome.weights.shape[0] != self.n_joints:
                 raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
@@ -148,7 +152,8 @@ class Evaluator:
                     f"genome senses {list(genome.sensors) or 'nothing (open loop)'} but the evaluation's sensors "
                     f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}")
         v = None if genomes[0].sensor_weights is None else np.stack([g.sensor_weights for g in genomes])
-        return self.evaluate_networks(Networks.of_genomes(genomes), record_links=record_links, sensor_weights=v)
+        return self.evaluate_networks(Networks.of_genomes(genomes), record_links=record_links, sensor_weights=v,
+                                      **disturbances)
 
     def abort(self) -> None:
         """Abandon a batch in progress (an interrupt, from another thread): worker processes

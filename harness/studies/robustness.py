@@ -122,18 +122,18 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
     with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
         if p.name not in ("motor_noise", "push", "pose"):
             return [ev.evaluate_genome(genome).scores.row(0)]
-        if genome.sensors:
-            raise ConfigError(f"--perturb {p.name}: not built for closed-loop genomes yet (open-loop commands only)")
-        nets = Networks.of_genome(genome)
-        commands = command_sequences(nets, cfg.controller, ev.motor, cfg.physics_steps)[0]
-        commands = np.repeat(commands, trials, axis=0)
-        if p.name == "motor_noise":
+        if p.name == "pose":  # either loop: the engines' posed start
+            scores = ev.evaluate_genomes([genome] * trials, initial=initial_poses(level, trials, ev.robot, rng)).scores
+        elif p.name == "push":
+            scores = ev.evaluate_genomes([genome] * trials, forces=push_forces(level, trials, cfg, rng)).scores
+        else:
+            if genome.sensors:
+                raise ConfigError(f"--perturb {p.name}: not built for closed-loop genomes yet (noise on open-loop "
+                                  "commands only)")
+            nets = Networks.of_genome(genome)
+            commands = np.repeat(command_sequences(nets, cfg.controller, ev.motor, cfg.physics_steps)[0], trials, axis=0)
             commands = commands + rng.normal(0.0, 1.0, commands.shape) * level * np.abs(ev.motor.scale)
             scores, _ = ev.evaluate_commands(commands)
-        elif p.name == "pose":
-            scores, _ = ev.evaluate_commands(commands, initial=initial_poses(level, trials, ev.robot, rng))
-        else:
-            scores, _ = ev.evaluate_commands(commands, forces=push_forces(level, trials, cfg, rng))
         return [scores.row(i) for i in range(trials)]
 
 

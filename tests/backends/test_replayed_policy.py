@@ -52,3 +52,32 @@ def test_replayed_commands_are_rollout_bit_for_bit(name, threads):
             np.testing.assert_array_equal(t0[0], a.base_pos[0, 0])
     finally:
         sim.close()
+
+
+@pytest.mark.parametrize("name", ["mujoco", "bullet", "dart", "ode"])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_replayed_commands_with_pushes_and_poses_are_rollout_bit_for_bit(name, threads):
+    """The pushes and posed starts of the robustness study reach the closed loop as they reach
+    rollout: episode 0 pushed forward, 1 posed, 2 both (against a push backward)."""
+    require(name)
+    import backends
+
+    sim = backends.get(name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=threads)
+    try:
+        cmd = _commands()
+        B, T, J = cmd.shape
+        forces = np.zeros((B, T, 3))
+        forces[0, 40:50, 0], forces[2, 60:70, 0] = 150.0, -100.0
+        rng = np.random.default_rng(11)
+        initial = np.clip(rng.normal(0.0, 0.05, (B, J)), -0.3, 0.3)
+        initial[0] = 0.0
+        stop = Termination(0.7, 1.0)
+        a = sim.rollout(cmd, record_links=True, termination=stop, forces=forces, initial=initial)
+        b = sim.closed_loop(Replay(cmd), B, T, termination=stop, forces=forces, initial=initial)
+        plain = sim.rollout(cmd, record_links=True, termination=stop)
+        for field in ("base_pos", "base_quat", "com", "joint_pos", "link_pos", "link_quat", "ended", "diverged"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+        assert not np.array_equal(a.base_pos[0], plain.base_pos[0])  # the push moved episode 0
+        np.testing.assert_allclose(b.joint_pos[1, 0], initial[1], atol=1e-6)  # episode 1 starts at its pose
+    finally:
+        sim.close()

@@ -87,3 +87,35 @@ def test_mass_trials_are_the_same_in_parallel_and_alone(champion, monkeypatch):
         alone = robustness.level_trials(g, "mujoco", p, 1, EvalConfig(), 3, 7, d)
     assert [r["fitness"] for r in spread] == [r["fitness"] for r in alone]
     assert len({r["fitness"] for r in spread}) > 1 or len({r["distance"] for r in spread}) > 1  # trials differ
+
+
+def test_a_closed_loop_genome_is_pushed_and_posed_and_its_noise_refused(tmp_path):
+    """Pushes and posed starts reach the closed loop (level 0 is the nominal walk in every trial;
+    a pose changes the walk; a push early in the walk, before this champion falls, changes it);
+    motor noise on the closed loop's commands is refused by name."""
+    import tempfile
+
+    from harness.core.config import ControllerConfig
+    ev = EvalConfig(controller=ControllerConfig(sensors="proprio+contact"))
+    with Store(tmp_path / "db.sqlite") as store:
+        s = evolve(RunConfig(seed=3, eval=ev, ga=GAConfig(strategy="center-crossing", population=6, generations=1)),
+                   store, tmp_path, progress=False)
+    g = load(s.champion)
+    assert g.sensors
+    with tempfile.TemporaryDirectory() as d:
+        for name in ("push", "pose"):
+            p = PERTURBATIONS[name]
+            nominal = robustness.level_trials(g, "mujoco", p, p.levels.index(0.0), ev, 2, 1, d)
+            assert [r["fitness"] for r in nominal] == [s.best_fitness] * 2
+        p = PERTURBATIONS["pose"]
+        posed = robustness.level_trials(g, "mujoco", p, p.levels.index(0.3), ev, 2, 1, d)
+        assert len({r["distance"] for r in posed} | {s.best_fitness}) == 3  # each trial from its own pose
+        with pytest.raises(ConfigError, match="motor_noise.*closed-loop"):
+            robustness.level_trials(g, "mujoco", PERTURBATIONS["motor_noise"], 1, ev, 2, 1, d)
+    from harness.core.evaluate import Evaluator
+    forces = np.zeros((2, ev.physics_steps, 3))
+    forces[1, 10:20, 0] = 300.0  # 30 N s forward at 0.1 s
+    with Evaluator("mujoco", ev) as judge:
+        walks = judge.evaluate_genomes([g, g], forces=forces).trajectory
+    assert np.array_equal(walks.base_pos[0, :11], walks.base_pos[1, :11])  # the same walk until the push
+    assert walks.base_pos[1, 20, 0] > walks.base_pos[0, 20, 0] + 0.01  # then pushed forward
