@@ -127,10 +127,11 @@ class ClosedLoopPolicy:
     the networks take one Euler step (every ``physics_per_network_step`` control steps, as
     the open loop) and their outputs are the commands. The warm-up runs open loop, as in
     ``network_outputs``, so that with zero sensor weights the commands are the open loop's
-    exactly. ``outputs`` (T, B, N) holds what each network gave (in this process)."""
+    exactly. ``outputs`` (T, B, N) holds what each network gave (in this process). ``noise``
+    (B, T, J): added to each control step's commands (motor noise, as on the open loop's table)."""
 
     def __init__(self, nets: Networks, sensor_weights: np.ndarray, cfg: ControllerConfig, motor: MotorMap,
-                 sensors, dt: float, steps: int):
+                 sensors, dt: float, steps: int, noise: np.ndarray | None = None):
         n = nets.weights.shape[-1]
         warm = simulate(nets.weights, nets.biases, nets.taus, initial_state(cfg, n), cfg.warmup, dt=cfg.network_dt,
                         bias_mode=nets.bias_mode, coef=nets.coef)
@@ -140,6 +141,7 @@ class ClosedLoopPolicy:
         self.cfg, self.motor, self.sensors, self.dt = cfg, motor, sensors, dt
         self.pitch = np.full(nets.batch, np.nan)
         self.outputs = np.full((steps, nets.batch, n), np.nan)
+        self.noise = None if noise is None else np.asarray(noise, dtype=np.float64)
 
     def __call__(self, indices, t, sample):
         i = np.asarray(indices)
@@ -149,7 +151,8 @@ class ClosedLoopPolicy:
             self.y[i], self.theta[i], self.o[i] = euler_step(self.w[i], self.y[i], self.theta[i], self.o[i],
                                                              self.rate[i], ext, self.coef)
         self.outputs[t, i] = self.o[i]
-        return self.motor.at(self.o[i], t)
+        command = self.motor.at(self.o[i], t)
+        return command if self.noise is None else command + self.noise[i, t]
 
     def subset(self, indices) -> "ClosedLoopPolicy":
         i = np.asarray(indices)
@@ -158,4 +161,5 @@ class ClosedLoopPolicy:
         for name in ("w", "rate", "v", "y", "theta", "o", "pitch"):
             setattr(sub, name, getattr(self, name)[i].copy())
         sub.outputs = self.outputs[:, i].copy()
+        sub.noise = None if self.noise is None else self.noise[i].copy()
         return sub

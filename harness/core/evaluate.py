@@ -83,21 +83,24 @@ class Evaluator:
 
     def evaluate_networks(self, nets: Networks, record_links: bool = False,
                           sensor_weights: np.ndarray | None = None, forces: np.ndarray | None = None,
-                          initial: np.ndarray | None = None) -> Evaluation:
+                          initial: np.ndarray | None = None, noise: np.ndarray | None = None) -> Evaluation:
         """Episodes end at the fall (the fitness reads nothing after it, so the scores are those
         of the full episodes: tested), unless ``self.early_termination`` is off or
         ``record_links`` asks for the whole episode (drawings). Link frames are always
         recorded: the walker rule reads the feet. With sensors (the closed loop),
         ``sensor_weights`` (B, S, N) and the engine's closed-loop path. ``forces`` and
-        ``initial``: pushes and posed starts (``evaluate_commands``), either loop."""
+        ``initial``: pushes and posed starts (``evaluate_commands``); ``noise`` (B, T, J): added
+        to the commands of each control step; in either loop."""
         if self.sensor_map.count:
             T = self.cfg.physics_steps
             policy = ClosedLoopPolicy(nets, sensor_weights, self.cfg.controller, self.motor, self.sensor_map,
-                                      self.cfg.world.dt, T)
+                                      self.cfg.world.dt, T, noise=noise)
             traj = self.sim.closed_loop(policy, nets.batch, T, termination=self._termination(record_links),
                                         forces=forces, initial=initial)
             return Evaluation(self._score(traj), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
+        if noise is not None:
+            commands = commands + noise
         scores, traj = self.evaluate_commands(commands, full=record_links, forces=forces, initial=initial)
         return Evaluation(scores, traj, outputs)
 
@@ -132,17 +135,18 @@ class Evaluator:
         """(B, T, J) joint commands of the episode (the first half of evaluate_networks)."""
         return command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)[0]
 
-    def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float) -> Evaluation:
-        """(B, G) genes: the network's, then (closed loop) the sensor weights'."""
+    def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float, **disturbances) -> Evaluation:
+        """(B, G) genes: the network's, then (closed loop) the sensor weights'; ``disturbances``:
+        evaluate_networks' forces, initial and noise."""
         net, v = split_sensor_genes(genes, self.n_joints, strategy, self.sensor_map.count)
-        return self.evaluate_networks(self.networks(net, strategy, coef), sensor_weights=v)
+        return self.evaluate_networks(self.networks(net, strategy, coef), sensor_weights=v, **disturbances)
 
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         return self.evaluate_genomes([genome], record_links)
 
     def evaluate_genomes(self, genomes: list, record_links: bool = False, **disturbances) -> Evaluation:
         """Genomes (of one bias mode and coef) as one batch: row b of the scores is genomes[b];
-        ``disturbances``: evaluate_networks' forces and initial."""
+        ``disturbances``: evaluate_networks' forces, initial and noise."""
         for genome in genomes:
             if genome.weights.shape[0] != self.n_joints:
                 raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "

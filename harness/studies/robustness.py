@@ -30,7 +30,6 @@ from robots.model import read
 from robots.variants import with_masses
 
 from ..core.config import ConfigError, EvalConfig, to_dict
-from ..core.controller import Networks, command_sequences
 from ..core.evaluate import Evaluator
 from .stats import wilson_interval
 
@@ -122,18 +121,14 @@ def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConf
     with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
         if p.name not in ("motor_noise", "push", "pose"):
             return [ev.evaluate_genome(genome).scores.row(0)]
-        if p.name == "pose":  # either loop: the engines' posed start
-            scores = ev.evaluate_genomes([genome] * trials, initial=initial_poses(level, trials, ev.robot, rng)).scores
+        if p.name == "pose":  # the trials as one batch, either loop
+            disturbance = {"initial": initial_poses(level, trials, ev.robot, rng)}
         elif p.name == "push":
-            scores = ev.evaluate_genomes([genome] * trials, forces=push_forces(level, trials, cfg, rng)).scores
+            disturbance = {"forces": push_forces(level, trials, cfg, rng)}
         else:
-            if genome.sensors:
-                raise ConfigError(f"--perturb {p.name}: not built for closed-loop genomes yet (noise on open-loop "
-                                  "commands only)")
-            nets = Networks.of_genome(genome)
-            commands = np.repeat(command_sequences(nets, cfg.controller, ev.motor, cfg.physics_steps)[0], trials, axis=0)
-            commands = commands + rng.normal(0.0, 1.0, commands.shape) * level * np.abs(ev.motor.scale)
-            scores, _ = ev.evaluate_commands(commands)
+            shape = (trials, cfg.physics_steps, ev.n_joints)
+            disturbance = {"noise": rng.normal(0.0, 1.0, shape) * level * np.abs(ev.motor.scale)}
+        scores = ev.evaluate_genomes([genome] * trials, **disturbance).scores
         return [scores.row(i) for i in range(trials)]
 
 

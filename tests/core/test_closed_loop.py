@@ -33,6 +33,26 @@ def test_zero_sensor_weights_give_the_open_loop_scores(name):
     np.testing.assert_array_equal(a.trajectory.joint_pos, b.trajectory.joint_pos)
 
 
+@pytest.mark.parametrize("name", ["mujoco", "bullet", "dart", "ode"])
+def test_zero_sensor_weights_are_the_open_loop_under_pushes_poses_and_motor_noise(name):
+    """The robustness study's disturbances act on the closed loop as on the open loop."""
+    require(name)
+    rng = np.random.default_rng(8)
+    with Evaluator(name, EvalConfig()) as open_loop, Evaluator(name, _closed()) as closed:
+        T, J = open_loop.cfg.physics_steps, open_loop.n_joints
+        forces = np.zeros((4, T, 3))
+        forces[:2, 50:60, 0] = 200.0
+        disturbances = {"forces": forces, "initial": rng.normal(0.0, 0.05, (4, J)),
+                        "noise": rng.normal(0.0, 0.05, (4, T, J))}
+        a = open_loop.evaluate_genes(GENES, "adaptive", 0.005, **disturbances)
+        plain = open_loop.evaluate_genes(GENES, "adaptive", 0.005)
+        zeros = np.zeros((4, closed.sensor_map.count * 6))
+        b = closed.evaluate_genes(np.concatenate([GENES, zeros], axis=1), "adaptive", 0.005, **disturbances)
+    np.testing.assert_array_equal(a.scores.fitness, b.scores.fitness)
+    np.testing.assert_array_equal(a.trajectory.joint_pos, b.trajectory.joint_pos)
+    assert not np.array_equal(a.trajectory.joint_pos[:, :3], plain.trajectory.joint_pos[:, :3])  # they acted
+
+
 def test_standing_sensors_read_as_documented():
     with Evaluator("mujoco", _closed()) as ev:
         names = ev.sensor_names

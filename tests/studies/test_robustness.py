@@ -89,10 +89,10 @@ def test_mass_trials_are_the_same_in_parallel_and_alone(champion, monkeypatch):
     assert len({r["fitness"] for r in spread}) > 1 or len({r["distance"] for r in spread}) > 1  # trials differ
 
 
-def test_a_closed_loop_genome_is_pushed_and_posed_and_its_noise_refused(tmp_path):
-    """Pushes and posed starts reach the closed loop (level 0 is the nominal walk in every trial;
-    a pose changes the walk; a push early in the walk, before this champion falls, changes it);
-    motor noise on the closed loop's commands is refused by name."""
+def test_a_closed_loop_genome_is_pushed_posed_and_noised(tmp_path):
+    """Pushes, posed starts and motor noise reach the closed loop (level 0 is the nominal walk in
+    every trial; a pose or noise changes the walk, each trial's its own; a push early in the
+    walk, before this champion falls, changes it)."""
     import tempfile
 
     from harness.core.config import ControllerConfig
@@ -110,8 +110,10 @@ def test_a_closed_loop_genome_is_pushed_and_posed_and_its_noise_refused(tmp_path
         p = PERTURBATIONS["pose"]
         posed = robustness.level_trials(g, "mujoco", p, p.levels.index(0.3), ev, 2, 1, d)
         assert len({r["distance"] for r in posed} | {s.best_fitness}) == 3  # each trial from its own pose
-        with pytest.raises(ConfigError, match="motor_noise.*closed-loop"):
-            robustness.level_trials(g, "mujoco", PERTURBATIONS["motor_noise"], 1, ev, 2, 1, d)
+        p = PERTURBATIONS["motor_noise"]
+        assert [r["fitness"] for r in robustness.level_trials(g, "mujoco", p, 0, ev, 2, 1, d)] == [s.best_fitness] * 2
+        noisy = robustness.level_trials(g, "mujoco", p, p.levels.index(0.2), ev, 2, 1, d)
+        assert len({r["distance"] for r in noisy} | {s.best_fitness}) == 3  # each trial its own noise
     from harness.core.evaluate import Evaluator
     forces = np.zeros((2, ev.physics_steps, 3))
     forces[1, 10:20, 0] = 300.0  # 30 N s forward at 0.1 s
