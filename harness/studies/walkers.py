@@ -12,14 +12,17 @@ stage's settings ('mujoco>mujoco{fitness.antiphase_target=0.75}': a curriculum i
 ``conditions`` (evolve --conditions) applies to every randomised stage: K draws per generation,
 combined by ``combine`` with the engines (a stage without '@' has only the nominal condition).
 A last stage may end in '~ENGINES': its champion is chosen by a walk on those engines
-(evolve --select-on; 'mujoco~all': evolved on MuJoCo, selected on the four, so the four no
-longer test transfer).
+('mujoco~all': evolved on MuJoCo, selected on the four, so the four no longer test transfer).
+The evolution is the stage's without the '~' (the same runs, found in the store and reused:
+selection changes which individual is judged, not what evolved); each run's champion is then
+selected as ``gaitbench select`` does (OUT/run-N/champion-on-ENGINES[-walkers].json).
 For each cell: the fraction of runs whose champion walks on its own engine(s), on each of
 the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
 reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import NamedTuple
@@ -34,6 +37,7 @@ from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.walker import TERMS
 from ..run.campaign import seeded_runs
+from ..run.evolve import RunSummary, reselect
 from ..run.store import Store
 from .stats import wilson_interval
 
@@ -157,11 +161,18 @@ def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_gener
         runs = seeded_runs(stage.engines, strategy, n_runs, generations if k == 0 else stage_generations, population,
                            stage.eval_config(ev), store, out_dir, progress, symmetry=symmetry, combine=combine,
                            randomize=stage.randomize, conditions=conditions if stage.randomize else 1,
-                           select_on=stage.select, select_by=select_by if stage.select else "fitness",
                            sources=sources, **(where or {}))
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
         ids.append([s.run_id for s in runs])
+    if stages[-1].select:
+        runs = [selected(store, s, stages[-1].select.split(","), select_by, out_dir) for s in runs]
     return runs, ids
+
+
+def selected(store: Store, run: RunSummary, engines: list, by: str, out_dir) -> RunSummary:
+    """``run`` with its champion chosen again by a walk on ``engines`` ranked ``by`` (reselect)."""
+    path, scores = reselect(store, run.run_id, engines, Path(out_dir), by=by)
+    return dataclasses.replace(run, champion=str(path), champion_scores=scores, best_fitness=float(scores["fitness"]))
 
 
 def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,

@@ -129,18 +129,22 @@ def test_conditions_reach_the_randomised_stage_and_a_run_evolved_alone_is_reused
     assert len(runs) == 3 and all(r["settings"] == ["combine=mean", "conditions=2"] for r in rows)
 
 
-def test_select_by_walkers_ranks_a_selecting_cell_and_is_refused_without_one(tmp_path):
-    """--select-by walkers reaches the run of a '~ENGINES' cell (its config and its champion's
-    provenance) and the row's settings; a census with no selecting cell is refused before a store."""
+def test_a_selecting_cell_reuses_the_plain_cells_runs_and_ranks_walkers_first(tmp_path):
+    """A '~ENGINES' cell's runs are its plain stage's (evolved once, found again), each champion
+    selected as `gaitbench select --by walkers` writes it; the row's settings say so; a census
+    with no selecting cell is refused before a store is made."""
     ev = EvalConfig()
     with Store(tmp_path / "db.sqlite") as store:
-        row, = walkers.run(["mujoco~mujoco"], ("center-crossing",), 1, 2, 6, ev, store, tmp_path, progress=False,
-                           select_by="walkers")
-        cfg = store.run(row["run_ids"][0])["config"]
-    doc = json.loads(open(row["champions"][0]["champion"]).read())
-    assert (cfg["select_on"], cfg["select_by"]) == ("mujoco", "walkers")
-    assert doc["provenance"]["selected_by"].startswith("walk on mujoco (walkers first, then min)")
-    assert row["settings"] == ["select_by=walkers"]
+        plain, chosen = walkers.run(["mujoco", "mujoco~mujoco"], ("center-crossing",), 2, 2, 6, ev, store, tmp_path,
+                                    progress=False, select_by="walkers")
+        configs = [store.run(r["id"])["config"] for r in store.runs()]
+    assert chosen["run_ids"] == plain["run_ids"] and len(configs) == 2
+    assert all(c["select_on"] == "" for c in configs)
+    for c in chosen["champions"]:
+        doc = json.loads(open(c["champion"]).read())
+        assert c["champion"].endswith(f"run-{c['run_id']}/champion-on-mujoco-walkers.json")
+        assert doc["provenance"]["selected_by"].startswith("walk on mujoco (walkers first, then min)")
+    assert chosen["settings"] == ["select_by=walkers"] and plain["settings"] == []
     walkers.check_selection(["mujoco", "mujoco>ode~all"], "walkers")
     with pytest.raises(ConfigError, match="no --cell ends in '~ENGINES'"):
         walkers.check_selection(["mujoco", "mujoco>ode"], "walkers")
