@@ -295,7 +295,7 @@ class OdeSimulation:
                 if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
                     raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
                 for k, b in enumerate(active):
-                    f = None if push is None or not push[b, t].any() else np.ascontiguousarray(push[b, t])
+                    f = None if push is None or not push[b, t].any() else push[b, t]  # a row of a C-contiguous array
                     self._lib.gb_step_force(eps[b], _ptr(cmd[k]), None if f is None else _ptr(f))
         finally:
             for e in eps:

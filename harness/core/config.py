@@ -235,6 +235,9 @@ class GAConfig:
             raise ConfigError(f"ga.coef must be in [0, 1], got {self.coef}")
 
 
+SELECT_BY = ("fitness", "walkers")  # how a champion selected on other engines is ranked (harness.run.select)
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """One evolution. backend: one engine, or several joined by ',' (every individual is
@@ -260,7 +263,7 @@ class RunConfig:
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
         if self.init_from and not re.fullmatch(r".+:\d+", self.init_from):
             raise ConfigError(f"--init-from must be STORE.sqlite:RUN_ID, got {self.init_from!r}")
-        if self.select_by not in ("fitness", "walkers"):
+        if self.select_by not in SELECT_BY:
             raise ConfigError(f"--select-by must be fitness or walkers, got {self.select_by!r}")
         if self.select_by != "fitness" and not self.select_on:
             raise ConfigError("--select-by walkers ranks a walk on other engines: give them with --select-on")

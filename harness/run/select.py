@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.config import RunConfig
+from ..core.config import SELECT_BY, RunConfig
 from ..core.ensemble import Ensemble, EnsembleScores
 from .store import Store
 
@@ -48,9 +48,6 @@ def walk_on(engines, cfg: RunConfig, genes: np.ndarray, threads: int | None = No
     run's rule (one engine too: its row then lists that engine, as several would)."""
     with Ensemble(engines, cfg.eval, how=cfg.combine, threads=threads) as judge:
         return judge.evaluate_parts(genes, cfg.ga.strategy, cfg.ga.coef)
-
-
-SELECT_BY = ("fitness", "walkers")
 
 
 def first(fitness: np.ndarray, walkers: np.ndarray, by: str = "fitness") -> int:
