@@ -107,6 +107,9 @@ class FitnessConfig:
     * min(1, a / antiphase_target), a the hips' anti-phase share (fitness.antiphase: 0 for
     hips in phase or held apart, 1 for hips mirroring each other about equal angles), the
     rule's alternation made continuous, against bounding gaits (off by default: 0)
+    * min(1, b / duty_balance_target), b the smaller foot's duty factor over the larger's
+    (walker.FootStats.duty: 1 for feet in stance equally long, 0 for one foot never down),
+    against gaits that lean on one foot (off by default: 0)
     + alive_bonus * the fraction of the episode it was up (a gradient toward
     staying up while nobody walks yet).
     """
@@ -125,6 +128,7 @@ class FitnessConfig:
     step_target: int = 3
     hip_range_target: float = 0.25  # rad
     antiphase_target: float = 0.0  # hips' anti-phase share (fitness.antiphase) for full credit; 0 disables
+    duty_balance_target: float = 0.0  # smaller / larger foot duty factor for full credit; 0 disables
     hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
     foot_links: tuple = ()  # () = the links named '*foot*'
 
@@ -153,6 +157,8 @@ class FitnessConfig:
             raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
         if not 0 <= self.antiphase_target <= 1:
             raise ConfigError(f"fitness.antiphase_target must be in [0, 1], got {self.antiphase_target}")
+        if not 0 <= self.duty_balance_target <= 1:
+            raise ConfigError(f"fitness.duty_balance_target must be in [0, 1], got {self.duty_balance_target}")
         for key in ("hip_joints", "foot_links"):
             if not all(isinstance(v, str) for v in getattr(self, key)):
                 raise ConfigError(f"fitness.{key} must be a list of names, got {getattr(self, key)!r}")

@@ -50,6 +50,7 @@ class Scores:
     rule_version: int = 0
     max_tilt: np.ndarray | None = None  # (B,) rad, the pelvis's largest tilt up to the fall (not a rule term)
     antiphase: np.ndarray | None = None  # (B,) the hips' anti-phase share (fitness.antiphase; not a rule term)
+    duty: np.ndarray | None = None  # (B, F) each foot's fraction of the scored samples in stance (not a rule term)
 
     def row(self, i: int) -> dict:
         return {
@@ -65,6 +66,8 @@ class Scores:
             "steps": [int(v) for v in self.steps[i]], "hip_range": [float(v) for v in self.hip_range[i]],
             **({} if self.max_tilt is None else {"max_tilt": float(self.max_tilt[i])}),
             **({} if self.antiphase is None else {"antiphase": float(self.antiphase[i])}),
+            **({} if self.duty is None else {"duty_factor": [float(v) for v in self.duty[i]],
+                                             "duty_balance": float(duty_balance(self.duty[i:i + 1])[0])}),
         }
 
 
@@ -164,7 +167,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
                       hip_range=hip_range)
     return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
                   reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
-                  hip_range, rule.version, max_tilt, phase)
+                  hip_range, rule.version, max_tilt, phase, fs.duty)
 
 
 def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -189,13 +192,21 @@ def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -
     return np.divide(vd, total, out=np.zeros_like(vd), where=total > 1e-12)
 
 
+def duty_balance(duty: np.ndarray) -> np.ndarray:
+    """(B, F) duty factors -> (B,): the smallest over the largest, 1 for feet in stance equally
+    long (a symmetric walk or two planted feet), 0 when a foot is never down (or none is)."""
+    top = duty.max(axis=1)
+    return np.divide(duty.min(axis=1), top, out=np.zeros(len(duty)), where=top > 0)
+
+
 def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray) -> np.ndarray:
     """The factors against what the walker rule rejects (fitness version 3), each 1 where the
     rule is met: planted feet clip(2 - slip / slip_limit, 0, 1) on the worse foot; both legs
     stepping min(1, (1 + steps) / (1 + step_target)) on the foot with fewer steps; no prop
     leg min(1, range / hip_range_target) on the hip that moves less; hips alternating
-    min(1, phase / antiphase_target), phase the anti-phase share (off by default). 0 disables
-    a factor."""
+    min(1, phase / antiphase_target), phase the anti-phase share (off by default); feet sharing
+    the stance min(1, balance / duty_balance_target), balance the smaller duty factor over the
+    larger (off by default). 0 disables a factor."""
     out = np.ones(len(hip_range))
     if cfg.slip_limit > 0:
         out *= np.clip(2.0 - np.nan_to_num(fs.slip, nan=0.0).max(axis=1) / cfg.slip_limit, 0.0, 1.0)
@@ -205,4 +216,6 @@ def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray) -> n
         out *= np.minimum(1.0, hip_range.min(axis=1) / cfg.hip_range_target)
     if cfg.antiphase_target > 0:
         out *= np.minimum(1.0, phase / cfg.antiphase_target)
+    if cfg.duty_balance_target > 0:
+        out *= np.minimum(1.0, duty_balance(fs.duty) / cfg.duty_balance_target)
     return out

@@ -334,3 +334,27 @@ def test_antiphase_of_one_still_hip_is_a_half_and_the_factor_scales_in_phase_cre
     assert score(walk, FitnessConfig(antiphase_target=0.5), (0, 3)).fitness[0] == pytest.approx(1.6 + BONUS)
     with pytest.raises(Exception, match="antiphase_target"):
         FitnessConfig(antiphase_target=1.5)
+
+
+def _leaning_feet(left_stance: float, right_stance: float, steps: int = 8):
+    """Two feet stepping ``steps`` times each, in stance for the given fractions of each cycle."""
+    cycle = t / 8.0 * steps % 1
+    swing = np.stack([cycle >= left_stance, (cycle + 0.5) % 1 >= right_stance], axis=1)
+    z = np.where(swing, 0.03, 0.0)
+    return np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
+
+
+def test_duty_balance_is_the_smaller_duty_over_the_larger_and_scales_a_one_footed_gait():
+    walk = traj(0.2 * t, hips=ALTERNATE)
+    lean = _leaning_feet(0.75, 0.25)
+    off, on = (score(walk, FitnessConfig(duty_balance_target=b), (0, 3), lean) for b in (0.0, 0.6))
+    assert off.duty[0] == pytest.approx([0.75, 0.25], abs=0.01)
+    balance = off.row(0)["duty_balance"]
+    assert balance == pytest.approx(1 / 3, abs=0.02)
+    assert off.walker[0] and on.walker[0]  # not a rule term: the verdict is unchanged
+    assert on.fitness[0] - BONUS == pytest.approx((off.fitness[0] - BONUS) * balance / 0.6)
+    even = score(walk, FitnessConfig(duty_balance_target=0.6), (0, 3), _leaning_feet(0.6, 0.6))
+    assert even.row(0)["duty_balance"] == pytest.approx(1.0, abs=0.01)
+    assert even.fitness[0] == pytest.approx(1.6 + BONUS)  # balanced feet: full credit
+    with pytest.raises(Exception, match="duty_balance_target"):
+        FitnessConfig(duty_balance_target=-0.1)
