@@ -241,7 +241,10 @@ class GAConfig:
             raise ConfigError(f"ga.coef must be in [0, 1], got {self.coef}")
 
 
-SELECT_BY = ("fitness", "walkers")  # how a champion selected on other engines is ranked (harness.run.select)
+# How a champion selected on other engines is ranked (harness.run.select): rule -> (the words
+# its genome file's provenance says, with {combine} the run's rule; its file name's suffix).
+SELECT_RULES = {"fitness": ("{combine}", ""), "walkers": ("walkers first, then {combine}", "-walkers")}
+SELECT_BY = tuple(SELECT_RULES)
 
 
 @dataclass(frozen=True)
@@ -270,9 +273,9 @@ class RunConfig:
         if self.init_from and not re.fullmatch(r".+:\d+", self.init_from):
             raise ConfigError(f"--init-from must be STORE.sqlite:RUN_ID, got {self.init_from!r}")
         if self.select_by not in SELECT_BY:
-            raise ConfigError(f"--select-by must be fitness or walkers, got {self.select_by!r}")
+            raise ConfigError(f"--select-by must be {' or '.join(SELECT_BY)}, got {self.select_by!r}")
         if self.select_by != "fitness" and not self.select_on:
-            raise ConfigError("--select-by walkers ranks a walk on other engines: give them with --select-on")
+            raise ConfigError(f"--select-by {self.select_by} ranks a walk on other engines: give them with --select-on")
 
     @property
     def engines(self) -> tuple:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import ConfigError, RunConfig, from_dict, to_dict
+from ..core.config import SELECT_RULES, ConfigError, RunConfig, from_dict, to_dict
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import gene_index, genome_from_genes, mirror_of
@@ -278,7 +278,7 @@ def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: i
     (ENGINES-walkers.json for walkers first); the run is not changed."""
     cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines),
                               select_by=by)
-    name = f"champion-on-{'+'.join(engines)}{'-walkers' if by == 'walkers' else ''}.json"
+    name = f"champion-on-{'+'.join(engines)}{SELECT_RULES[by][1]}.json"
     with Ensemble(**ensemble_args(cfg), threads=threads) as evaluator:
         return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir, name, finish=False)
 
