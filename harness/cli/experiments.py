@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import click
 
-from ..core.config import EvalConfig, GAConfig
+from ..core.config import SELECT_BY, EvalConfig, GAConfig
 from ..core.ensemble import COMBINES
 from ..core.genome import STRATEGIES
-from ..run.select import SELECT_BY
 from ..run.store import Store
 from ..studies import robust_census, robustness, transfer, walkers
 from ..studies import strategies as strategies_study

@@ -8,12 +8,12 @@ import click
 import backends
 from robots.model import read as read_robot
 
-from ..core.config import ConfigError, EvalConfig, GAConfig, RunConfig
+from ..core.config import SELECT_BY, SELECT_RULES, ConfigError, EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import COMBINES, parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.genome import STRATEGIES, GenomeError
 from ..run import evolve as evolve_mod
-from ..run.select import SELECT_BY, SELECT_RULES, walker_counts
+from ..run.select import walker_counts
 from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
@@ -172,7 +172,7 @@ def select(run_id, engines, by, db, out, threads, as_json):
     c = {**scores, "champion": str(path), **counts}
     lines = [champion_line(e, f"  on {e['backend']}") for e in scores["engines"]]
     per = ", ".join(f"{e} {n}" for e, n in counts["walkers"].items())
-    ranked = SELECT_RULES[by][0].format(combine=scores["combine"])
+    ranked = SELECT_RULES[by].words.format(combine=scores["combine"])
     emit(c, as_json, "\n".join([f"run {run_id}: selected on {','.join(names)} ({ranked}), combined fitness "
                                 f"{scores['fitness']:.3f}, walker on all: {scores['walker']}", *lines,
                                 f"candidates {counts['candidates']}: walkers {per}; on all "

@@ -11,6 +11,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 from backends.base import ActuatorSpec, WorldSpec
 
@@ -241,9 +242,15 @@ class GAConfig:
             raise ConfigError(f"ga.coef must be in [0, 1], got {self.coef}")
 
 
-# How a champion selected on other engines is ranked (harness.run.select): rule -> (the words
-# its genome file's provenance says, with {combine} the run's rule; its file name's suffix).
-SELECT_RULES = {"fitness": ("{combine}", ""), "walkers": ("walkers first, then {combine}", "-walkers")}
+class SelectRule(NamedTuple):
+    """How a champion selected on other engines is ranked (harness.run.select), as it is named."""
+
+    words: str  # what its genome file's provenance says, {combine} the run's combine rule
+    suffix: str  # its genome file name's suffix (champion-on-ENGINES{suffix}.json)
+
+
+SELECT_RULES = {"fitness": SelectRule("{combine}", ""),
+                "walkers": SelectRule("walkers first, then {combine}", "-walkers")}
 SELECT_BY = tuple(SELECT_RULES)
 
 

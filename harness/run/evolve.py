@@ -278,7 +278,7 @@ def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: i
     (ENGINES-walkers.json for walkers first); the run is not changed."""
     cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines),
                               select_by=by)
-    name = f"champion-on-{'+'.join(engines)}{SELECT_RULES[by][1]}.json"
+    name = f"champion-on-{'+'.join(engines)}{SELECT_RULES[by].suffix}.json"
     with Ensemble(**ensemble_args(cfg), threads=threads) as evaluator:
         return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir, name, finish=False)
 

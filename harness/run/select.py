@@ -78,7 +78,7 @@ def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemb
     was selected or None for the default)."""
     if cfg.select_on:
         best, scores = select_on(cfg, store, run_id, cfg.select_on.split(","), threads)
-        rule = SELECT_RULES[cfg.select_by][0].format(combine=cfg.combine)
+        rule = SELECT_RULES[cfg.select_by].words.format(combine=cfg.combine)
         return best, scores, (f"walk on {cfg.select_on} ({rule}) of the last generation and each "
                               f"generation's best ({best['candidates']} candidates)")
     bests = _bests(store, run_id)
