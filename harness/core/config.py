@@ -111,6 +111,8 @@ class FitnessConfig:
     * min(1, b / duty_balance_target), b the smaller foot's duty factor over the larger's
     (walker.FootStats.duty: 1 for feet in stance equally long, 0 for one foot never down),
     against gaits that lean on one foot (off by default: 0)
+    * min(1, x / crossing_target), x the alternation signal's time share on its rarer side (fitness.crossing:
+    0 for one leg always ahead, 1 for half the time each way), against hobbles (off by default: 0)
     + alive_bonus * the fraction of the episode it was up (a gradient toward
     staying up while nobody walks yet).
     """
@@ -130,6 +132,7 @@ class FitnessConfig:
     hip_range_target: float = 0.25  # rad
     antiphase_target: float = 0.0  # hips' anti-phase share (fitness.antiphase) for full credit; 0 disables
     duty_balance_target: float = 0.0  # smaller / larger foot duty factor for full credit; 0 disables
+    crossing_target: float = 0.0  # the hips' crossing share (fitness.crossing) for full credit; 0 disables
     hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
     foot_links: tuple = ()  # () = the links named '*foot*'
 
@@ -156,10 +159,9 @@ class FitnessConfig:
             raise ConfigError(f"fitness.step_target must be an integer >= 0, got {self.step_target!r}")
         if not self.hip_range_target >= 0:
             raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
-        if not 0 <= self.antiphase_target <= 1:
-            raise ConfigError(f"fitness.antiphase_target must be in [0, 1], got {self.antiphase_target}")
-        if not 0 <= self.duty_balance_target <= 1:
-            raise ConfigError(f"fitness.duty_balance_target must be in [0, 1], got {self.duty_balance_target}")
+        for key in ("antiphase_target", "duty_balance_target", "crossing_target"):  # shares: targets in [0, 1]
+            if not 0 <= getattr(self, key) <= 1:
+                raise ConfigError(f"fitness.{key} must be in [0, 1], got {getattr(self, key)}")
         for key in ("hip_joints", "foot_links"):
             if not all(isinstance(v, str) for v in getattr(self, key)):
                 raise ConfigError(f"fitness.{key} must be a list of names, got {getattr(self, key)!r}")

@@ -51,6 +51,7 @@ class Scores:
     max_tilt: np.ndarray | None = None  # (B,) rad, the pelvis's largest tilt up to the fall (not a rule term)
     antiphase: np.ndarray | None = None  # (B,) the hips' anti-phase share (fitness.antiphase; not a rule term)
     duty: np.ndarray | None = None  # (B, F) each foot's fraction of the scored samples in stance (not a rule term)
+    crossing: np.ndarray | None = None  # (B,) the hips' crossing share (fitness.crossing; not a rule term)
 
     def row(self, i: int) -> dict:
         return {
@@ -68,6 +69,7 @@ class Scores:
             **({} if self.antiphase is None else {"antiphase": float(self.antiphase[i])}),
             **({} if self.duty is None else {"duty_factor": [float(v) for v in self.duty[i]],
                                              "duty_balance": float(duty_balance(self.duty[i:i + 1])[0])}),
+            **({} if self.crossing is None else {"crossing": float(self.crossing[i])}),
         }
 
 
@@ -157,7 +159,8 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     else:
         posture = 1.0
     phase = antiphase(hip_angles, scored, weights)
-    legs = _legs(cfg, fs, hip_range, phase)
+    cross = crossing(hips, scored, rule.hip_deadband)
+    legs = _legs(cfg, fs, hip_range, phase, cross)
     quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
     max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
@@ -167,7 +170,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
                       hip_range=hip_range)
     return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
                   reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
-                  hip_range, rule.version, max_tilt, phase, fs.duty)
+                  hip_range, rule.version, max_tilt, phase, fs.duty, cross)
 
 
 def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -192,6 +195,19 @@ def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -
     return np.divide(vd, total, out=np.zeros_like(vd), where=total > 1e-12)
 
 
+def crossing(signal: np.ndarray, scored: np.ndarray, deadband: float) -> np.ndarray:
+    """The alternation signal's time on its rarer side: 2 * min(share above +deadband, share below
+    -deadband) over the scored samples, (B, T+1) -> (B,). 1 for a signal spending half its time on
+    each side (a walk's hips swinging about equal angles), 0 for one that never leaves one side
+    (one leg always ahead: a hobble) or never leaves the dead band. Unlike the anti-phase share it
+    cannot be earned without the crossings the walker rule counts (alternation): a signal that is
+    ever on both sides has crossed; unlike their count it grows with every sample spent across."""
+    n = np.maximum(scored.sum(axis=1), 1)
+    above = ((signal > deadband) & scored).sum(axis=1) / n
+    below = ((signal < -deadband) & scored).sum(axis=1) / n
+    return 2.0 * np.minimum(above, below)
+
+
 def duty_balance(duty: np.ndarray) -> np.ndarray:
     """(B, F) duty factors -> (B,): the smallest over the largest, 1 for feet in stance equally
     long (a symmetric walk or two planted feet), 0 when a foot is never down (or none is)."""
@@ -199,14 +215,15 @@ def duty_balance(duty: np.ndarray) -> np.ndarray:
     return np.divide(duty.min(axis=1), top, out=np.zeros(len(duty)), where=top > 0)
 
 
-def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray) -> np.ndarray:
+def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray, cross: np.ndarray) -> np.ndarray:
     """The factors against what the walker rule rejects (fitness version 3), each 1 where the
     rule is met: planted feet clip(2 - slip / slip_limit, 0, 1) on the worse foot; both legs
     stepping min(1, (1 + steps) / (1 + step_target)) on the foot with fewer steps; no prop
     leg min(1, range / hip_range_target) on the hip that moves less; hips alternating
     min(1, phase / antiphase_target), phase the anti-phase share (off by default); feet sharing
     the stance min(1, balance / duty_balance_target), balance the smaller duty factor over the
-    larger (off by default). 0 disables a factor."""
+    larger (off by default); hips crossing min(1, cross / crossing_target), cross the alternation
+    signal's time share on its rarer side (off by default). 0 disables a factor."""
     out = np.ones(len(hip_range))
     if cfg.slip_limit > 0:
         out *= np.clip(2.0 - np.nan_to_num(fs.slip, nan=0.0).max(axis=1) / cfg.slip_limit, 0.0, 1.0)
@@ -218,4 +235,6 @@ def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray) -> n
         out *= np.minimum(1.0, phase / cfg.antiphase_target)
     if cfg.duty_balance_target > 0:
         out *= np.minimum(1.0, duty_balance(fs.duty) / cfg.duty_balance_target)
+    if cfg.crossing_target > 0:
+        out *= np.minimum(1.0, cross / cfg.crossing_target)
     return out

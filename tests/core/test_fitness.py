@@ -358,3 +358,28 @@ def test_duty_balance_is_the_smaller_duty_over_the_larger_and_scales_a_one_foote
     assert even.fitness[0] == pytest.approx(1.6 + BONUS)  # balanced feet: full credit
     with pytest.raises(Exception, match="duty_balance_target"):
         FitnessConfig(duty_balance_target=-0.1)
+
+
+def test_crossing_share_is_the_time_on_the_rarer_side_and_zero_for_one_leg_always_ahead():
+    """Mirrored hips swinging 0.3 rad about +-m: d = 2m + 0.6 sin(wt), above the dead band e
+    (the rule's) for 1/2 - asin((e - 2m) / 0.6) / pi of the time, below it for
+    1/2 - asin((e + 2m) / 0.6) / pi; the share is twice the smaller. A hobble (m = 0.4: d never
+    below zero, no crossing) gets 0 and the factor takes all its credit; a walk keeps it."""
+    e = WalkerRule().hip_deadband
+    grid = 2 * 16 / (T + 1)  # sampling: at most a sample at each of the 16 band edges on one side
+    for m in (0.0, 0.05, 0.1, 0.4):
+        tr = traj(0.2 * t)
+        tr.joint_pos[0, :, 0] = m + ALTERNATE
+        tr.joint_pos[0, :, 3] = -m - ALTERNATE
+        off, on = (score(tr, FitnessConfig(crossing_target=x), (0, 3)) for x in (0.0, 0.5))
+        side = [0.5 - np.arcsin(np.clip(a / 0.6, -1, 1)) / np.pi for a in (e - 2 * m, e + 2 * m)]
+        share = 2 * min(side)
+        assert off.crossing[0] == pytest.approx(share, abs=grid)
+        assert off.row(0)["crossing"] == off.crossing[0]
+        assert (off.hip_sign_changes[0] >= 4) == (share > 0)  # the share is never earned without crossing
+        factor = min(1.0, off.crossing[0] / 0.5)
+        assert on.fitness[0] - BONUS == pytest.approx((off.fitness[0] - BONUS) * factor)
+        assert on.walker[0] == off.walker[0]  # not a rule term: the verdict is unchanged
+    assert off.crossing[0] == 0 and on.fitness[0] == pytest.approx(BONUS)
+    with pytest.raises(Exception, match="crossing_target"):
+        FitnessConfig(crossing_target=1.5)
