@@ -90,7 +90,7 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
         stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
         lines.append(f"{r['backend']:<7} stride period {stride_period:<8} hip period {period:<8} speed "
                      f"{r['speed']:6.3f} m/s  stride {stride:<7} "
-                     f"duty {duty}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
+                     f"duty {duty}  flight {r['flight']:.2f}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
     if len(out) > 1:  # each pair once, in the engines' order
         pairs = [(a["backend"], b["backend"], a["parted_from"][b["backend"]]) for i, a in enumerate(out)
                  for b in out[i + 1:]]

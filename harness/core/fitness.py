@@ -52,6 +52,7 @@ class Scores:
     antiphase: np.ndarray | None = None  # (B,) the hips' anti-phase share (fitness.antiphase; not a rule term)
     duty: np.ndarray | None = None  # (B, F) each foot's fraction of the scored samples in stance (not a rule term)
     crossing: np.ndarray | None = None  # (B,) the hips' crossing share (fitness.crossing; not a rule term)
+    flight: np.ndarray | None = None  # (B,) share of the scored samples with no foot in stance (not a rule term)
 
     def row(self, i: int) -> dict:
         return {
@@ -70,6 +71,7 @@ class Scores:
             **({} if self.duty is None else {"duty_factor": [float(v) for v in self.duty[i]],
                                              "duty_balance": float(duty_balance(self.duty[i:i + 1])[0])}),
             **({} if self.crossing is None else {"crossing": float(self.crossing[i])}),
+            **({} if self.flight is None else {"flight": float(self.flight[i])}),
         }
 
 
@@ -170,7 +172,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
                       hip_range=hip_range)
     return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
                   reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
-                  hip_range, rule.version, max_tilt, phase, fs.duty, cross)
+                  hip_range, rule.version, max_tilt, phase, fs.duty, cross, fs.flight)
 
 
 def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -> np.ndarray:

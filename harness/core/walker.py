@@ -106,11 +106,14 @@ def ground_points(link_pos: np.ndarray, link_quat: np.ndarray, feet: list) -> np
 @dataclass
 class FootStats:
     """Per individual and foot, (B, F): median stance slip (m/s, NaN without two consecutive
-    stance samples), complete steps, and the fraction of the scored samples in stance."""
+    stance samples), complete steps, and the fraction of the scored samples in stance; flight
+    (B,): the fraction of the scored samples with no foot in stance (0 for a walk, which always
+    has a foot down; a run or a hop spends time in the air)."""
 
     slip: np.ndarray
     steps: np.ndarray
     duty: np.ndarray
+    flight: np.ndarray
 
 
 def foot_stats(points: np.ndarray, scored: np.ndarray, dt: float, rule: WalkerRule) -> FootStats:
@@ -127,8 +130,10 @@ def foot_stats(points: np.ndarray, scored: np.ndarray, dt: float, rule: WalkerRu
     last = np.maximum(scored.sum(axis=1) - 1, 0)
     held = np.where(scored[:, :, None], z, z[np.arange(len(z)), last][:, None, :])
     flips = sign_changes(np.moveaxis(held - mid, 1, -1), 0.5 * (rule.step_clearance - rule.contact_height))
-    duty = stance.sum(axis=1) / np.maximum(scored.sum(axis=1), 1)[:, None]
-    return FootStats(slip, flips // 2, duty)
+    n = np.maximum(scored.sum(axis=1), 1)
+    duty = stance.sum(axis=1) / n[:, None]
+    flight = (scored & ~stance.any(axis=2)).sum(axis=1) / n
+    return FootStats(slip, flips // 2, duty, flight)
 
 
 def failures(rule: WalkerRule, *, diverged, fell, height_error, distance, halves, hip_changes, feet: FootStats,

@@ -3,7 +3,8 @@
 Stance and slip are the walker rule's (harness.core.walker): the lowest point of the
 foot's collision shapes within contact_height of the floor; slip, the median horizontal
 speed of that point between stance samples (a planted foot has ~0; a gliding one does
-not). Duty factor: the fraction of the episode in stance, per foot. Stride period: the mean time
+not). Duty factor: the fraction of the episode in stance, per foot; flight: the fraction with no
+foot in stance (0 for a walk; a run or a hop leaves the ground). Stride period: the mean time
 between one foot's successive touchdowns (a touchdown: the foot back in stance after rising above
 the rule's step clearance, the walker rule's step), averaged over the feet; stride length: speed x
 stride period (a biomechanist's stride, one cycle of one foot). Hip period (``period``):
@@ -88,6 +89,7 @@ def analyse(evaluation, evaluator, *, every=5) -> dict:
     result.update({
         "period": period, "stride_period": stride_period, "speed": speed,
         "stride_length": None if stride_period is None else speed * stride_period,
+        "flight": float((ground[:, :, 2] >= rule.contact_height).all(axis=1).mean()),
         "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
         "walker_failures": sc.row(0)["walker_failures"], "hip_range": sc.row(0)["hip_range"],
         "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,

@@ -383,3 +383,13 @@ def test_crossing_share_is_the_time_on_the_rarer_side_and_zero_for_one_leg_alway
     assert off.crossing[0] == 0 and on.fitness[0] == pytest.approx(BONUS)
     with pytest.raises(Exception, match="crossing_target"):
         FitnessConfig(crossing_target=1.5)
+
+
+def test_flight_is_the_share_with_no_foot_down_zero_for_a_walk_and_a_half_for_a_hop():
+    walk = traj(0.2 * t, hips=ALTERNATE)
+    assert score(walk, FitnessConfig(), (0, 3)).flight[0] == 0  # feet(): one foot always down
+    up = (t * 2 % 1) >= 0.5  # both feet lift together, 16 hops: airborne half the time
+    z = np.where(up, 0.03, 0.0)[:, None].repeat(2, axis=1)
+    hop = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
+    s = score(walk, FitnessConfig(), (0, 3), hop)
+    assert s.row(0)["flight"] == pytest.approx(up.mean()) and up.mean() == pytest.approx(0.5, abs=0.01)

@@ -68,7 +68,8 @@ def test_coef_sweep_rows():
 
 @pytest.mark.parametrize("world,duty", [("planar", 1.0), ("fixed", 0.0)])
 def test_gait_duty_factor_standing_and_hanging(world, duty):
-    """Zero spring targets: standing feet are in stance all the time; hanging feet never."""
+    """Zero spring targets: standing feet are in stance all the time, never in flight; hanging feet
+    never in stance, always in flight."""
     import dataclasses
 
     from backends.base import WorldSpec
@@ -87,6 +88,7 @@ def test_gait_duty_factor_standing_and_hanging(world, duty):
     for foot in r["feet"].values():
         assert foot["duty_factor"] == pytest.approx(duty, abs=0.02)
         assert foot["stance_slip"] is None if duty == 0 else foot["stance_slip"] < 0.01  # planted feet
+    assert r["flight"] == pytest.approx(1.0 - duty, abs=0.02)
     assert r["period"] is None and r["stride_period"] is None and abs(r["speed"]) < 0.01
     assert np.array(r["poses"]).shape[1:] == (7, 2)
 
