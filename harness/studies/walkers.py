@@ -231,7 +231,8 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
             "champions": [{"seed": s.seed, "run_id": s.run_id, "champion": s.champion,
                            "scores": {j: {k: w[j].get(k) for k in ("fitness", "distance", "walker", "walker_failures",
                                                                    "stance_slip", "steps", "hip_sign_changes",
-                                                                   "max_tilt", "duty_factor", "duty_balance")}
+                                                                   "max_tilt", "duty_factor", "duty_balance",
+                                                                   "crossing", "flight")}
                                       for j in judges}} for s, w in zip(runs, walked)]}
 
 
