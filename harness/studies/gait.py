@@ -69,8 +69,9 @@ def analyse(evaluation, evaluator, *, every=5) -> dict:
     ground = evaluator.ground_points(tr)[0]  # (T+1, F, 3)
     result = {"feet": {}}
     strides = []
+    stances = ground[:, :, 2] < rule.contact_height  # (T+1, F)
     for f, name in enumerate(evaluator.feet):
-        stance = ground[:, f, 2] < rule.contact_height
+        stance = stances[:, f]
         slip = sc.stance_slip[0, f]
         down = touchdowns(ground[:, f, 2], rule)
         stride = float(np.mean(np.diff(down)) * dt) if len(down) >= 2 else None
@@ -89,7 +90,7 @@ def analyse(evaluation, evaluator, *, every=5) -> dict:
     result.update({
         "period": period, "stride_period": stride_period, "speed": speed,
         "stride_length": None if stride_period is None else speed * stride_period,
-        "flight": float((ground[:, :, 2] >= rule.contact_height).all(axis=1).mean()),
+        "flight": float((~stances.any(axis=1)).mean()),
         "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
         "walker_failures": sc.row(0)["walker_failures"], "hip_range": sc.row(0)["hip_range"],
         "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,
