@@ -102,17 +102,12 @@ class FitnessConfig:
     * the mean over the scored samples of clip(2 - e / end_height_tolerance, 0, 1), e =
     |base height - standing base height| (full credit within the tolerance, none beyond
     twice it; 0 disables it)
-    * the walker rule's foot and leg factors (version 3; see fitness._legs): planted feet
-    (median stance slip against slip_limit m/s), both feet stepping (against step_target
-    steps) and no prop leg (each hip's range against hip_range_target rad)
-    * min(1, a / antiphase_target), a the hips' anti-phase share (fitness.antiphase: 0 for
-    hips in phase or held apart, 1 for hips mirroring each other about equal angles), the
-    rule's alternation made continuous, against bounding gaits (off by default: 0)
-    * min(1, b / duty_balance_target), b the smaller foot's duty factor over the larger's
-    (walker.FootStats.duty: 1 for feet in stance equally long, 0 for one foot never down),
-    against gaits that lean on one foot (off by default: 0)
-    * min(1, x / crossing_target), x the alternation signal's time share on its rarer side (fitness.crossing:
-    0 for one leg always ahead, 1 for half the time each way), against hobbles (off by default: 0)
+    * the walker rule's foot and leg factors (version 3): planted feet (median stance slip against
+    slip_limit m/s), both feet stepping (against step_target steps), no prop leg (each hip's range
+    against hip_range_target rad); and the optional shape factors, each off by default (0): the hips'
+    anti-phase share (antiphase_target), the feet's duty balance (duty_balance_target), the hips'
+    crossing share (crossing_target, against hobbles), the share with no foot down (flight_limit,
+    against hops and runs). Each factor's law is in fitness._legs.
     + alive_bonus * the fraction of the episode it was up (a gradient toward
     staying up while nobody walks yet).
     """
@@ -133,6 +128,7 @@ class FitnessConfig:
     antiphase_target: float = 0.0  # hips' anti-phase share (fitness.antiphase) for full credit; 0 disables
     duty_balance_target: float = 0.0  # smaller / larger foot duty factor for full credit; 0 disables
     crossing_target: float = 0.0  # the hips' crossing share (fitness.crossing) for full credit; 0 disables
+    flight_limit: float = 0.0  # share with no foot down (walker.FootStats.flight) kept at full credit; 0 disables
     hip_joints: tuple = ()  # () = the first two actuated joints named '*hip*' (else the first two)
     foot_links: tuple = ()  # () = the links named '*foot*'
 
@@ -159,7 +155,7 @@ class FitnessConfig:
             raise ConfigError(f"fitness.step_target must be an integer >= 0, got {self.step_target!r}")
         if not self.hip_range_target >= 0:
             raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
-        for key in ("antiphase_target", "duty_balance_target", "crossing_target"):  # shares: targets in [0, 1]
+        for key in ("antiphase_target", "duty_balance_target", "crossing_target", "flight_limit"):  # shares: targets in [0, 1]
             if not 0 <= getattr(self, key) <= 1:
                 raise ConfigError(f"fitness.{key} must be in [0, 1], got {getattr(self, key)}")
         for key in ("hip_joints", "foot_links"):

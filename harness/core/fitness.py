@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -162,7 +163,7 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
         posture = 1.0
     phase = antiphase(hip_angles, scored, weights)
     cross = crossing(hips, scored, rule.hip_deadband)
-    legs = _legs(cfg, fs, hip_range, phase, cross)
+    legs = _legs(cfg, fs, HipStats(hip_range, phase, cross))
     quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
     max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
@@ -217,26 +218,38 @@ def duty_balance(duty: np.ndarray) -> np.ndarray:
     return np.divide(duty.min(axis=1), top, out=np.zeros(len(duty)), where=top > 0)
 
 
-def _legs(cfg: FitnessConfig, fs, hip_range: np.ndarray, phase: np.ndarray, cross: np.ndarray) -> np.ndarray:
-    """The factors against what the walker rule rejects (fitness version 3), each 1 where the
-    rule is met: planted feet clip(2 - slip / slip_limit, 0, 1) on the worse foot; both legs
-    stepping min(1, (1 + steps) / (1 + step_target)) on the foot with fewer steps; no prop
-    leg min(1, range / hip_range_target) on the hip that moves less; hips alternating
-    min(1, phase / antiphase_target), phase the anti-phase share (off by default); feet sharing
-    the stance min(1, balance / duty_balance_target), balance the smaller duty factor over the
-    larger (off by default); hips crossing min(1, cross / crossing_target), cross the alternation
-    signal's time share on its rarer side (off by default). 0 disables a factor."""
-    out = np.ones(len(hip_range))
+class HipStats(NamedTuple):
+    """The hips' measures the leg factors read, each (B,) or (B, 2)."""
+
+    range: np.ndarray  # (B, 2) rad, each hip's range of motion up to the fall
+    antiphase: np.ndarray  # (B,) anti-phase share (antiphase)
+    crossing: np.ndarray  # (B,) crossing share (crossing)
+
+
+def _legs(cfg: FitnessConfig, fs, hip: HipStats) -> np.ndarray:
+    """The factors against what the walker rule rejects (fitness version 3) and the optional shape
+    factors, each 1 where met and 0 disabling it: planted feet clip(2 - slip / slip_limit, 0, 1) on
+    the worse foot; both legs stepping min(1, (1 + steps) / (1 + step_target)) on the foot with
+    fewer steps; no prop leg min(1, range / hip_range_target) on the hip that moves less. Off by
+    default: hips alternating min(1, antiphase / antiphase_target); feet sharing the stance
+    min(1, balance / duty_balance_target), balance the smaller duty factor over the larger; hips
+    crossing min(1, crossing / crossing_target), the alternation signal's time share on its rarer
+    side; feet on the ground clip(2 - flight / flight_limit, 0, 1), flight the share with no foot
+    in stance (the slip factor's law: full credit up to the limit, none beyond twice it; a walk's
+    flight is 0, a hop's or a run's is not)."""
+    out = np.ones(len(hip.range))
     if cfg.slip_limit > 0:
         out *= np.clip(2.0 - np.nan_to_num(fs.slip, nan=0.0).max(axis=1) / cfg.slip_limit, 0.0, 1.0)
     if cfg.step_target > 0:
         out *= np.minimum(1.0, (1.0 + fs.steps.min(axis=1)) / (1.0 + cfg.step_target))
     if cfg.hip_range_target > 0:
-        out *= np.minimum(1.0, hip_range.min(axis=1) / cfg.hip_range_target)
+        out *= np.minimum(1.0, hip.range.min(axis=1) / cfg.hip_range_target)
     if cfg.antiphase_target > 0:
-        out *= np.minimum(1.0, phase / cfg.antiphase_target)
+        out *= np.minimum(1.0, hip.antiphase / cfg.antiphase_target)
     if cfg.duty_balance_target > 0:
         out *= np.minimum(1.0, duty_balance(fs.duty) / cfg.duty_balance_target)
     if cfg.crossing_target > 0:
-        out *= np.minimum(1.0, cross / cfg.crossing_target)
+        out *= np.minimum(1.0, hip.crossing / cfg.crossing_target)
+    if cfg.flight_limit > 0:
+        out *= np.clip(2.0 - fs.flight / cfg.flight_limit, 0.0, 1.0)
     return out

@@ -393,3 +393,22 @@ def test_flight_is_the_share_with_no_foot_down_zero_for_a_walk_and_a_half_for_a_
     hop = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
     s = score(walk, FitnessConfig(), (0, 3), hop)
     assert s.row(0)["flight"] == pytest.approx(up.mean()) and up.mean() == pytest.approx(0.5, abs=0.01)
+
+
+def test_flight_limit_charges_a_hop_by_the_slip_factor_law_and_leaves_a_walk_alone():
+    """clip(2 - flight / limit, 0, 1): the hop above (flight 1/2) keeps 2 - 0.5 / 0.4 = 3/4 of its
+    credit at limit 0.4 and none at 0.05 (beyond twice the limit); the walk (flight 0) all of it."""
+    walk = traj(0.2 * t, hips=ALTERNATE)
+    z = np.where((t * 2 % 1) >= 0.5, 0.03, 0.0)[:, None].repeat(2, axis=1)
+    hop = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
+    off = score(walk, FitnessConfig(), (0, 3), hop)
+    assert off.fitness[0] > BONUS + 1.0  # the hop earns its distance without the factor
+    for limit in (0.4, 0.05):
+        on = score(walk, FitnessConfig(flight_limit=limit), (0, 3), hop)
+        factor = float(np.clip(2 - off.flight[0] / limit, 0, 1))
+        assert on.fitness[0] - BONUS == pytest.approx((off.fitness[0] - BONUS) * factor)
+        assert on.walker[0] == off.walker[0]  # not a rule term: the verdict is unchanged
+    assert on.fitness[0] == pytest.approx(BONUS)
+    assert score(walk, FitnessConfig(flight_limit=0.05), (0, 3)).fitness[0] == pytest.approx(1.6 + BONUS)
+    with pytest.raises(Exception, match="flight_limit"):
+        FitnessConfig(flight_limit=1.5)
