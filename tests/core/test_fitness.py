@@ -38,9 +38,13 @@ def feet(steps=8, slip=0.0, lift=0.03, duration=8.0):
     (a swing lifts the point to ``lift``), every stance sliding forward at ``slip`` m/s."""
     phase = np.clip(t / duration, 0, 1) * steps
     swing = np.stack([(phase % 1 > 0.5) & (phase < steps), ((phase + 0.5) % 1 > 0.5) & (phase > 0.5)], axis=1)
-    z = np.where(swing, lift, 0.0)
-    x = np.where(swing, 0.0, slip * t[:, None])
-    return np.stack([x, np.zeros_like(x), z], axis=2)[None]
+    return points(np.where(swing, lift, 0.0), np.where(swing, 0.0, slip * t[:, None]))
+
+
+def points(z, x=None):
+    """(T+1, F) heights (and forward positions, default 0) -> (1, T+1, F, 3) ground points."""
+    x = np.zeros_like(z) if x is None else x
+    return np.stack([x, np.zeros_like(z), z], axis=2)[None]
 
 
 def score(tr, cfg, hips, ground=None, rule=WalkerRule()):
@@ -340,8 +344,7 @@ def _leaning_feet(left_stance: float, right_stance: float, steps: int = 8):
     """Two feet stepping ``steps`` times each, in stance for the given fractions of each cycle."""
     cycle = t / 8.0 * steps % 1
     swing = np.stack([cycle >= left_stance, (cycle + 0.5) % 1 >= right_stance], axis=1)
-    z = np.where(swing, 0.03, 0.0)
-    return np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
+    return points(np.where(swing, 0.03, 0.0))
 
 
 def test_duty_balance_is_the_smaller_duty_over_the_larger_and_scales_a_one_footed_gait():
@@ -385,26 +388,25 @@ def test_crossing_share_is_the_time_on_the_rarer_side_and_zero_for_one_leg_alway
         FitnessConfig(crossing_target=1.5)
 
 
+HOP_UP = (t * 2 % 1) >= 0.5  # both feet lift together, 16 hops: airborne half the time
+HOP = points(np.where(HOP_UP, 0.03, 0.0)[:, None].repeat(2, axis=1))
+
+
 def test_flight_is_the_share_with_no_foot_down_zero_for_a_walk_and_a_half_for_a_hop():
     walk = traj(0.2 * t, hips=ALTERNATE)
     assert score(walk, FitnessConfig(), (0, 3)).flight[0] == 0  # feet(): one foot always down
-    up = (t * 2 % 1) >= 0.5  # both feet lift together, 16 hops: airborne half the time
-    z = np.where(up, 0.03, 0.0)[:, None].repeat(2, axis=1)
-    hop = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
-    s = score(walk, FitnessConfig(), (0, 3), hop)
-    assert s.row(0)["flight"] == pytest.approx(up.mean()) and up.mean() == pytest.approx(0.5, abs=0.01)
+    s = score(walk, FitnessConfig(), (0, 3), HOP)
+    assert s.row(0)["flight"] == pytest.approx(HOP_UP.mean()) and HOP_UP.mean() == pytest.approx(0.5, abs=0.01)
 
 
 def test_flight_limit_charges_a_hop_by_the_slip_factor_law_and_leaves_a_walk_alone():
     """clip(2 - flight / limit, 0, 1): the hop above (flight 1/2) keeps 2 - 0.5 / 0.4 = 3/4 of its
     credit at limit 0.4 and none at 0.05 (beyond twice the limit); the walk (flight 0) all of it."""
     walk = traj(0.2 * t, hips=ALTERNATE)
-    z = np.where((t * 2 % 1) >= 0.5, 0.03, 0.0)[:, None].repeat(2, axis=1)
-    hop = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=2)[None]
-    off = score(walk, FitnessConfig(), (0, 3), hop)
+    off = score(walk, FitnessConfig(), (0, 3), HOP)
     assert off.fitness[0] > BONUS + 1.0  # the hop earns its distance without the factor
     for limit in (0.4, 0.05):
-        on = score(walk, FitnessConfig(flight_limit=limit), (0, 3), hop)
+        on = score(walk, FitnessConfig(flight_limit=limit), (0, 3), HOP)
         factor = float(np.clip(2 - off.flight[0] / limit, 0, 1))
         assert on.fitness[0] - BONUS == pytest.approx((off.fitness[0] - BONUS) * factor)
         assert on.walker[0] == off.walker[0]  # not a rule term: the verdict is unchanged
