@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import subprocess
 import sys
 import time
@@ -18,7 +19,7 @@ import numpy as np
 from ..core.config import SELECT_RULES, ConfigError, RunConfig, from_dict, to_dict
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
-from ..core.genome import gene_index, genome_from_genes, mirror_of
+from ..core.genome import GenomeError, gene_index, genome_from_genes, load, mirror_of
 from .executor import LocalExecutor, RayExecutor
 from .select import select_champion
 from .store import Store, StoreError
@@ -259,7 +260,7 @@ def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensembl
         best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
         sensors=evaluator.sensor_names, robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
         provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
-                    "generation": best["generation"], "fitness": best["fitness"], "scores": scores,
+                    "generation": best["generation"], "idx": best["idx"], "fitness": best["fitness"], "scores": scores,
                     "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,
                     "evolved_scores": again, "git_commit": git_commit(),
                     **({"selected_by": selected_by} if selected_by else {}),
@@ -279,8 +280,30 @@ def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: i
     cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines),
                               select_by=by)
     name = f"champion-on-{'+'.join(engines)}{SELECT_RULES[by].suffix}.json"
+    kept = kept_selection(store, run_id, cfg, Path(out_dir) / f"run-{run_id}" / name)
+    if kept is not None:
+        return kept
     with Ensemble(**ensemble_args(cfg), threads=threads) as evaluator:
         return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir, name, finish=False)
+
+
+def kept_selection(store: Store, run_id: int, cfg: RunConfig, path: Path):
+    """(path, recorded scores) of a selection already written to ``path`` by this commit from this
+    store's run ``run_id`` under ``cfg`` (its seed, evaluation and engines), so that a re-run census
+    or ``select`` reads it rather than walking every candidate again; else None (and it is walked)."""
+    commit = git_commit()
+    try:
+        genome = load(path) if path.is_file() and commit != "unknown" else None
+        stored = store.individual(run_id, genome.provenance["generation"], genome.provenance["idx"]) if genome else None
+    except (GenomeError, StoreError, KeyError, TypeError):
+        return None
+    if stored is None:
+        return None
+    p = genome.provenance
+    same = (p.get("run_id") == run_id and p.get("seed") == cfg.seed and p.get("git_commit") == commit
+            and p.get("selected_on") == cfg.select_on and p.get("fitness") == stored["fitness"]
+            and genome.evaluation == json.loads(json.dumps(to_dict(cfg.eval))) and isinstance(p.get("scores"), dict))
+    return (path, p["scores"]) if same else None
 
 
 def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None,

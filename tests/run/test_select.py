@@ -131,3 +131,24 @@ def test_selection_walkers_first_names_its_rule_and_file(run):
     assert path.name == "champion-on-mujoco-walkers.json"
     assert doc["provenance"]["selected_by"].startswith("walk on mujoco (walkers first, then min)")
     assert scores["fitness"] == summary.best_fitness == max(w["fitness"] for w in walks)
+
+
+def test_a_selection_already_written_is_read_back_and_one_that_does_not_match_is_walked_again(run):
+    """A second reselect of the same run, engines and rule reads the file the first wrote (its
+    scores, the file untouched); a file whose provenance names another seed is walked again and
+    rewritten. Reading back needs a git commit to key on: outside a checkout every call walks."""
+    from harness.run.evolve import git_commit
+    if git_commit() == "unknown":
+        pytest.skip("not a git checkout: selections are always walked (nothing to key a kept one on)")
+    tmp, summary = run
+    with Store(tmp / "s.sqlite") as store:
+        path, scores = reselect(store, summary.run_id, ["mujoco"], tmp / "kept")
+        stamp = path.stat().st_mtime_ns
+        assert reselect(store, summary.run_id, ["mujoco"], tmp / "kept") == (path, scores)
+        assert path.stat().st_mtime_ns == stamp
+        doc = json.loads(path.read_text())
+        doc["provenance"]["seed"] += 1
+        path.write_text(json.dumps(doc))
+        again, rescored = reselect(store, summary.run_id, ["mujoco"], tmp / "kept")
+    assert again == path and rescored == scores
+    assert json.loads(path.read_text())["provenance"]["seed"] == CFG.seed
