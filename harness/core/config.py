@@ -155,7 +155,7 @@ class FitnessConfig:
             raise ConfigError(f"fitness.step_target must be an integer >= 0, got {self.step_target!r}")
         if not self.hip_range_target >= 0:
             raise ConfigError(f"fitness.hip_range_target must be >= 0 rad, got {self.hip_range_target}")
-        for key in ("antiphase_target", "duty_balance_target", "crossing_target", "flight_limit"):  # shares: targets in [0, 1]
+        for key in ("antiphase_target", "duty_balance_target", "crossing_target", "flight_limit"):  # shares in [0, 1]
             if not 0 <= getattr(self, key) <= 1:
                 raise ConfigError(f"fitness.{key} must be in [0, 1], got {getattr(self, key)}")
         for key in ("hip_joints", "foot_links"):
