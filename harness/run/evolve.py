@@ -292,14 +292,14 @@ def kept_selection(store: Store, run_id: int, cfg: RunConfig, path: Path):
     store's run ``run_id`` under ``cfg`` (its seed, evaluation and engines), so that a re-run census
     or ``select`` reads it rather than walking every candidate again; else None (and it is walked)."""
     commit = git_commit()
+    if commit == "unknown" or not path.is_file():
+        return None
     try:
-        genome = load(path) if path.is_file() and commit != "unknown" else None
-        stored = store.individual(run_id, genome.provenance["generation"], genome.provenance["idx"]) if genome else None
+        genome = load(path)
+        p = genome.provenance
+        stored = store.individual(run_id, p["generation"], p["idx"])
     except (GenomeError, StoreError, KeyError, TypeError):
         return None
-    if stored is None:
-        return None
-    p = genome.provenance
     same = (p.get("run_id") == run_id and p.get("seed") == cfg.seed and p.get("git_commit") == commit
             and p.get("selected_on") == cfg.select_on and p.get("fitness") == stored["fitness"]
             and genome.evaluation == json.loads(json.dumps(to_dict(cfg.eval))) and isinstance(p.get("scores"), dict))
