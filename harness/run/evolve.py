@@ -27,13 +27,25 @@ from .store import Store, StoreError
 REPO = Path(__file__).resolve().parents[2]
 
 
-def git_commit() -> str:
+CODE = ("harness", "backends", "robots", "pyproject.toml")  # what a result depends on (not the README)
+
+
+def git_commit(repo: Path = REPO) -> str:
+    """HEAD's commit, with ``+dirty.`` and 12 hex digits of the sha256 of ``git diff HEAD`` over ``CODE`` when the
+    code has uncommitted edits, so that the resume check and a kept selection tell one edit from another;
+    "unknown" outside a git checkout."""
     try:
-        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=5)
-        return out.stdout.strip() or "unknown"
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=5).stdout.strip()
+        if not head:
+            return "unknown"
+        diff = subprocess.run(["git", "-C", str(repo), "diff", "HEAD", "--", *CODE], capture_output=True,
+                              timeout=30)
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+    if diff.returncode != 0:
+        return "unknown"
+    return f"{head}+dirty.{hashlib.sha256(diff.stdout).hexdigest()[:12]}" if diff.stdout else head
 
 
 def genotype(cfg: RunConfig, n: int, evaluator, extra: int):

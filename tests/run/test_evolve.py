@@ -187,3 +187,31 @@ def test_init_from_continues_another_runs_population_on_another_engine(tmp_path)
             evolve(RunConfig(init_from=init[:-1] + "9", ga=GAConfig(strategy="center-crossing", population=30,
                                                                    generations=1)), c, tmp_path / "c", progress=False)
         assert c.runs() == []
+
+
+def test_the_recorded_commit_names_uncommitted_code_edits_and_ignores_the_readme(tmp_path):
+    import subprocess
+
+    from harness.run.evolve import git_commit
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    assert git_commit(tmp_path) == "unknown"  # not a checkout: nothing to name
+    (tmp_path / "harness").mkdir()
+    (tmp_path / "harness" / "m.py").write_text("A = 1\n")
+    (tmp_path / "README.md").write_text("manual\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
+    head = git_commit(tmp_path)
+    assert len(head) == 40 and int(head, 16) >= 0
+    (tmp_path / "README.md").write_text("manual, edited\n")
+    assert git_commit(tmp_path) == head  # documentation does not change a result
+    (tmp_path / "harness" / "m.py").write_text("A = 2\n")
+    one = git_commit(tmp_path)
+    (tmp_path / "harness" / "m.py").write_text("A = 3\n")
+    other = git_commit(tmp_path)
+    assert one.startswith(head + "+dirty.") and other.startswith(head + "+dirty.") and one != other
+    (tmp_path / "harness" / "m.py").write_text("A = 2\n")
+    assert git_commit(tmp_path) == one  # the same edit, the same name
