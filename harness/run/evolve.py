@@ -31,21 +31,24 @@ CODE = ("harness", "backends", "robots", "pyproject.toml")  # what a result depe
 
 
 def git_commit(repo: Path = REPO) -> str:
-    """HEAD's commit, with ``+dirty.`` and 12 hex digits of the sha256 of ``git diff HEAD`` over ``CODE`` when the
-    code has uncommitted edits, so that the resume check and a kept selection tell one edit from another;
-    "unknown" outside a git checkout."""
+    """HEAD's commit, with ``+dirty.`` and 12 hex digits of a sha256 over ``git diff HEAD`` and the untracked
+    (not ignored) files under ``CODE`` when the code has uncommitted edits, so that the resume check and a kept
+    selection tell one edit from another; "unknown" outside a git checkout."""
+    def git(*args):
+        return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, timeout=30)
+
     try:
-        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=5).stdout.strip()
-        if not head:
+        head, diff = git("rev-parse", "HEAD"), git("diff", "HEAD", "--", *CODE)
+        new = git("ls-files", "--others", "--exclude-standard", "-z", "--", *CODE)
+        if head.returncode or diff.returncode or new.returncode:
             return "unknown"
-        diff = subprocess.run(["git", "-C", str(repo), "diff", "HEAD", "--", *CODE], capture_output=True,
-                              timeout=30)
-    except (OSError, subprocess.SubprocessError):
+        digest = hashlib.sha256(diff.stdout)
+        for name in sorted(filter(None, new.stdout.split(b"\0"))):
+            digest.update(b"\0" + name + b"\0" + (repo / name.decode()).read_bytes())
+    except (OSError, subprocess.SubprocessError, UnicodeDecodeError):
         return "unknown"
-    if diff.returncode != 0:
-        return "unknown"
-    return f"{head}+dirty.{hashlib.sha256(diff.stdout).hexdigest()[:12]}" if diff.stdout else head
+    commit = head.stdout.decode().strip()
+    return f"{commit}+dirty.{digest.hexdigest()[:12]}" if diff.stdout or new.stdout else commit
 
 
 def genotype(cfg: RunConfig, n: int, evaluator, extra: int):

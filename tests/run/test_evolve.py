@@ -215,3 +215,8 @@ def test_the_recorded_commit_names_uncommitted_code_edits_and_ignores_the_readme
     assert one.startswith(head + "+dirty.") and other.startswith(head + "+dirty.") and one != other
     (tmp_path / "harness" / "m.py").write_text("A = 2\n")
     assert git_commit(tmp_path) == one  # the same edit, the same name
+    (tmp_path / "harness" / "n.py").write_text("B = 1\n")  # a module not yet added counts too
+    assert git_commit(tmp_path) not in (head, one)
+    (tmp_path / "harness" / "n.py").unlink()
+    (tmp_path / "notes.txt").write_text("not code\n")
+    assert git_commit(tmp_path) == one
