@@ -6,7 +6,10 @@ Each generation is scored on every engine of the list under the generation's con
 (common random numbers). The draws come from the run's seed and the generation number
 alone (SeedSequence(seed, spawn_key=(1, generation))), so a resumed run draws exactly what
 the uninterrupted one did. The fitness combines the (engine, condition) scores: ``min``
-(the default: a gait must work everywhere), ``mean``, or ``blend`` (the mean of the two).
+(a gait must work everywhere), ``mean``, ``blend`` (the mean of the two), or
+``min-of-means`` (each engine's mean over the conditions, then the least over the engines:
+a gait must work on every engine, and the conditions are a noise envelope whose expected
+fitness counts; with one condition it is ``min``, with one engine ``mean``).
 A single engine without randomisation is the Evaluator's own scores, unchanged.
 """
 from __future__ import annotations
@@ -26,7 +29,7 @@ from .config import ConfigError, EvalConfig
 from .evaluate import Evaluator
 from .fitness import Scores, concat_scores
 
-COMBINES = ("min", "mean", "blend")
+COMBINES = ("min", "mean", "blend", "min-of-means")
 # name -> (allowed range, unit): friction is the Coulomb coefficient itself, mass a factor
 # drawn for each link independently, slope degrees uphill along +x, soft_start the seconds over
 # which the commands rise from standing (ControllerConfig.soft_start: the start itself randomised).
@@ -76,8 +79,15 @@ def draw_conditions(ranges: tuple, count: int, seed: int, generation: int, links
     return out
 
 
-def combine(values: np.ndarray, how: str) -> np.ndarray:
-    """(P, B) fitness of P (engine, condition) pairs -> (B,)."""
+def combine(values: np.ndarray, how: str, engines=None) -> np.ndarray:
+    """(P, B) fitness of P (engine, condition) pairs -> (B,); ``engines`` names each pair's
+    engine (``min-of-means`` needs it: the mean over each engine's pairs, then the least)."""
+    if how == "min-of-means":
+        names = list(engines) if engines is not None else [None] * len(values)
+        if len(names) != len(values):
+            raise ValueError(f"min-of-means: {len(values)} rows of scores, {len(names)} engine names")
+        return np.min([values[[i for i, n in enumerate(names) if n == e]].mean(axis=0) for e in dict.fromkeys(names)],
+                      axis=0)
     if how == "min":
         return values.min(axis=0)
     if how == "mean":
@@ -97,7 +107,7 @@ class EnsembleScores:
 
     def __post_init__(self):
         s = [p[2] for p in self.parts]
-        self.fitness = combine(np.stack([x.fitness for x in s]), self.how)
+        self.fitness = combine(np.stack([x.fitness for x in s]), self.how, [p[0] for p in self.parts])
         self.distance = np.min([x.distance for x in s], axis=0)
         self.fell = np.any([x.fell for x in s], axis=0)
         self.diverged = np.any([x.diverged for x in s], axis=0)

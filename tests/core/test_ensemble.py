@@ -59,6 +59,19 @@ def test_combine():
     np.testing.assert_allclose(combine(v, "blend"), [0.55, 0.3])
 
 
+def test_min_of_means_averages_each_engines_conditions_then_takes_the_least_engine():
+    # rows: (mujoco, c0), (mujoco, c1), (ode, c0), (ode, c1); two individuals
+    v = np.array([[1.0, 0.0], [3.0, 0.2], [1.5, 0.4], [1.7, 0.0]])
+    engines = ["mujoco", "mujoco", "ode", "ode"]
+    np.testing.assert_allclose(combine(v, "min-of-means", engines), [1.6, 0.1])  # min(2.0, 1.6), min(0.1, 0.2)
+    one_condition = v[[0, 2]]
+    np.testing.assert_array_equal(combine(one_condition, "min-of-means", ["mujoco", "ode"]),
+                                  combine(one_condition, "min"))
+    np.testing.assert_array_equal(combine(v[:2], "min-of-means", engines[:2]), combine(v[:2], "mean"))
+    with pytest.raises(ValueError, match="engine names"):
+        combine(v, "min-of-means", engines[:3])
+
+
 def test_scaled_masses_keep_the_com_and_scale_the_inertia(tmp_path):
     cfg = EvalConfig()
     robot = read(cfg.robot_path())
