@@ -125,10 +125,13 @@ def allow_code_change_option(f):
                              "(engine and robot must match).")(f)
 
 
-def sensors_option(f):
-    return click.option("--sensors", type=click.Choice(["none", "proprio", "proprio+contact"]), default="none",
-                        show_default=True,
-                        help="Closed loop: proprioception into the network (none: open loop, the paper's).")(f)
+def sensors_option(f=None, *, default="none"):
+    """--sensors; ``default`` None leaves it to the caller (evolve's --preset)."""
+    option = click.option("--sensors", type=click.Choice(["none", "proprio", "proprio+contact"]), default=default,
+                          show_default=default is not None,
+                          help="Closed loop: proprioception into the network (none: open loop, the paper's)"
+                               + (" [preset]." if default is None else "."))
+    return option(f) if f is not None else option
 
 
 def eval_config(base: EvalConfig, robot, world, actuator, slope, settings=()) -> EvalConfig:

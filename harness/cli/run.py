@@ -13,6 +13,8 @@ from ..core.ensemble import COMBINES, parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.genome import STRATEGIES, GenomeError
 from ..run import evolve as evolve_mod
+from ..run import presets
+from ..run.presets import DEFAULT_PRESET, PRESETS
 from ..run.select import walker_counts
 from ..run.store import Store, StoreError
 from ..studies import gait
@@ -32,18 +34,22 @@ def _absolute_store(init_from: str) -> str:
 
 
 @main.command()
+@click.option("--preset", type=click.Choice(list(PRESETS)), default=DEFAULT_PRESET, show_default=True,
+              help="Fills in --sensors, --randomize, --conditions, --combine, --select-on and --select-by when they "
+                   "are not given: " + "; ".join(f"{k}: {p.words}" for k, p in PRESETS.items()) + " (README: CLI).")
 @click.option("--backend", default=RunConfig.backend, show_default=True,
               help="Physics engine, several joined by ',' (each individual scored on each), or all.")
-@click.option("--combine", type=click.Choice(COMBINES), default=RunConfig.combine, show_default=True,
-              help="One fitness from several engines and conditions: the least, the mean, or their mean.")
-@click.option("--randomize", default=RunConfig.randomize,
+@click.option("--combine", type=click.Choice(COMBINES), default=None,
+              help="One fitness from several engines and conditions: the least, the mean, their mean, or the least "
+                   "engine's mean over the conditions [preset].")
+@click.option("--randomize", default=None,
               help="Domain randomisation, e.g. friction=0.6:1.2,mass=0.9:1.1,slope=-3:3 "
-                   "(per generation, the same for the whole population).")
-@click.option("--conditions", type=click.IntRange(1, 100), default=RunConfig.conditions, show_default=True,
-              help="Randomised conditions drawn per generation.")
+                   "(per generation, the same for the whole population; '' for none) [preset].")
+@click.option("--conditions", type=click.IntRange(1, 100), default=None,
+              help="Randomised conditions drawn per generation [preset].")
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
-@sensors_option
+@sensors_option(default=None)
 @click.option("--generations", type=click.IntRange(1, 100000), default=MAIN_JOB_GENERATIONS, show_default=True,
               help="The walker census's 60 (the paper's Fig. 2 protocol: 100).")
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
@@ -56,12 +62,13 @@ def _absolute_store(init_from: str) -> str:
 @click.option("--init-from", default="", metavar="STORE.sqlite:RUN_ID",
               help="Generation 0 is that stored run's next population instead of a random one (a curriculum: "
                    "evolve on one engine, go on on others).")
-@click.option("--select-on", default="", metavar="ENGINES",
+@click.option("--select-on", default=None, metavar="ENGINES",
               help="The champion is the candidate (the last generation, each generation's best) that a walk on "
-                   "these engines ranks first by --combine, not the best fitness evolved (README: Walkers).")
-@click.option("--select-by", type=click.Choice(SELECT_BY), default="fitness", show_default=True,
+                   "these engines ranks first by --combine, not the best fitness evolved ('' for none; README: "
+                   "Walkers) [preset].")
+@click.option("--select-by", type=click.Choice(SELECT_BY), default=None,
               help="With --select-on: rank by the combined fitness, or walkers first (the most engines a walker "
-                   "on, then the fitness).")
+                   "on, then the fitness) [preset].")
 @db_option(None)
 @out_option("Folder for champion genome files.")
 @click.option("--threads", type=click.IntRange(1, 1024), default=None,
@@ -71,11 +78,15 @@ def _absolute_store(init_from: str) -> str:
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Afterwards: record the champion's gait on every engine and write OUT/report.html from the store.")
-def evolve(backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
+def evolve(preset, backend, combine, randomize, conditions, strategy, robot, world, actuator, slope, settings, sensors,
            generations,
            population, seed, coef, symmetry, mutation_probability, init_from, select_on, select_by, db, out, threads, executor,
            address, as_json, quiet, report):
     """Run the paper's GA on one engine or several; store every generation; write the champion."""
+    o = presets.resolve(preset, sensors=sensors, randomize=randomize, conditions=conditions, combine=combine,
+                        select_on=select_on, select_by=select_by)
+    sensors, randomize, conditions, combine, select_on, select_by = (o[k] for k in ("sensors", "randomize", "conditions",
+                                                                                    "combine", "select_on", "select_by"))
     engines = check_engine_list(backend)
     ga = GAConfig(strategy=strategy, generations=generations, population=population, coef=coef,
                   mutation_probability=mutation_probability, symmetry=symmetry)

@@ -16,7 +16,7 @@ def gaitbench(*args, cwd=None):
 @pytest.fixture(scope="module")
 def evolved(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cli")
-    r = gaitbench("evolve", "--backend", "mujoco", "--strategy", "cc-seeded", "--world", "planar",
+    r = gaitbench("evolve", "--preset", "open-loop", "--backend", "mujoco", "--strategy", "cc-seeded", "--world", "planar",
                   "--generations", "3", "--population", "20", "--seed", "5", "--db", str(tmp / "db.sqlite"),
                   "--out", str(tmp), "--json")
     assert r.returncode == 0, r.stderr
@@ -213,7 +213,7 @@ def test_genome_path_a_directory_or_nested_too_deeply(tmp_path):
 
 def test_set_changes_any_evaluation_setting_and_is_checked(tmp_path):
     db = tmp_path / "db.sqlite"
-    r = gaitbench("evolve", "--set", "fitness.alternation_power=3", "--set", "controller.spring_band=0.8",
+    r = gaitbench("evolve", "--preset", "open-loop", "--set", "fitness.alternation_power=3", "--set", "controller.spring_band=0.8",
                   "--generations", "1", "--population", "4", "--db", str(db), "--out", str(tmp_path), "--json",
                   "--no-report")
     assert r.returncode == 0, r.stderr

@@ -203,6 +203,7 @@ NUMBERS = st.one_of(st.sampled_from(["abc", "", "nan", "inf", "-inf", "1.5", "1e
     "--randomize": st.sampled_from(["friction=0.6:1.2", "friction=2:1", "mass=0:1", "gravity=1:2", "friction",
                                     "slope=-50:50", "friction=nan:1", ""]),
     "--strategy": st.sampled_from(["adaptive", "cc-seeded", "nope"]),
+    "--preset": st.sampled_from(["open-loop", "nope", ""]),
     "--set": st.sampled_from(["fitness.alternation_power=3", "fitness.nope=1", "controller.warmup=1.5", "x",
                               "world.dt=0", "fitness=1", "controller.sensors=\"nope\"", "fitness.hip_joints=[1]",
                               "fitness.foot_links=[\"pelvis\"]", "controller.spring_band=-1"]),
@@ -223,6 +224,7 @@ def _evolve(tmp_path, options):
         opts["--population"] = "4"
     if "--generations" not in opts:
         opts["--generations"] = "1"
+    opts.setdefault("--preset", "open-loop")  # the walker preset walks every champion on four engines: its own test
     if opts.get("--backend", "mujoco") not in ("mujoco", "MUJOCO", "nope", ""):
         opts["--backend"] = opts["--backend"].replace("all", "mujoco")
     db = tmp_path / "db.sqlite"

@@ -73,7 +73,7 @@ def _champion(out) -> dict:
 @pytest.mark.parametrize("engine", ["mujoco", "bullet"])
 def test_killed_at_random_and_resumed_equals_uninterrupted(tmp_path, engine):
     require(engine)
-    args = ["evolve", "--backend", engine, "--seed", "11", *RUN[engine]]
+    args = ["evolve", "--preset", "open-loop", "--backend", engine, "--seed", "11", *RUN[engine]]
     ref_db, ref_out = tmp_path / "ref.sqlite", tmp_path / "ref"
     t0 = time.perf_counter()
     ref = _start(args, ref_db, ref_out)
@@ -194,7 +194,7 @@ def test_sigterm_mid_generation_does_not_wait_for_the_generation(tmp_path, engin
 
     for e in engines.split(","):
         require(e)
-    args = ["evolve", "--backend", engines, "--population", "60", "--generations", "1", "--threads", "2"]
+    args = ["evolve", "--preset", "open-loop", "--backend", engines, "--population", "60", "--generations", "1", "--threads", "2"]
     ref = tmp_path / "ref.sqlite"
     assert subprocess.run(_cli(*args, "--db", ref, "--out", tmp_path / "ref", "--quiet", "--no-report"),
                           capture_output=True).returncode == 0

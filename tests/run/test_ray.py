@@ -68,7 +68,7 @@ def cluster(tmp_path_factory):
 
 
 def _evolve(args, db, out):
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", *args, "--db", str(db), "--out", str(out),
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--preset", "open-loop", *args, "--db", str(db), "--out", str(out),
                         "--quiet", "--no-report", "--json"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)

@@ -98,7 +98,7 @@ def test_an_unknown_selecting_engine_is_named(run):
 
 def test_walkers_first_without_engines_to_walk_on_is_refused(run):
     tmp, _ = run
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--select-by", "walkers", "--generations", "1",
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--select-on", "", "--select-by", "walkers", "--generations", "1",
                           "--db", str(tmp / "refused.sqlite"), "--out", str(tmp / "x")], capture_output=True, text=True)
     assert out.returncode == 2 and "--select-on" in out.stderr, out.stderr
     assert not (tmp / "refused.sqlite").exists()
