@@ -136,8 +136,9 @@ def summary_text(s) -> str:
     head = (f"champion: combined ({c['combine']}) fitness {c['fitness']:.3f}, walker on all: {c['walker']}"
             if "engines" in c else None)
     return "\n".join([f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): "
-                      f"best fitness {s.best_fitness:.3f} in {len(s.history)} generations, {s.seconds:.1f} s, "
-                      f"{s.evaluations_per_second:.0f} evaluations/s", *([head] if head else []), *parts,
+                      f"best evolved fitness {max(h['best'] for h in s.history):.3f} in {len(s.history)} "
+                      f"generations, {s.seconds:.1f} s, {s.evaluations_per_second:.0f} evaluations/s",
+                      *([head] if head else []), *parts,
                       f"results: {Path(s.db).resolve()}", f"champion: {Path(s.champion).resolve()}"])
 
 

@@ -241,6 +241,9 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                     on_generation(generation, scores)
         finally:
             bar.close()
+        if progress and cfg.select_on:  # one native batch per engine: no bar, but say what the wait is
+            print(f"selecting the champion: walking the candidates on {cfg.select_on} "
+                  f"({SELECT_RULES[cfg.select_by].words.format(combine=cfg.combine)})", file=sys.stderr, flush=True)
         champion_path, champion_scores = write_champion(cfg, store, run_id, evaluator, version, out_dir)
     finally:
         if pool is not None:
