@@ -133,8 +133,8 @@ def test_a_terminated_run_ends_its_workers(tmp_path, how):
     require("bullet")
     for attempt in range(3):  # the signal lands the moment the second worker exists: often while the
         # parent is still writing that worker's start-up data (3 of 10 tracebacks before it was held)
-        proc = _start(["evolve", "--backend", "bullet", "--population", "6", "--generations", "50", "--threads",
-                       "2"], tmp_path / f"db{attempt}.sqlite", tmp_path / str(attempt))
+        proc = _start(["evolve", "--preset", "open-loop", "--backend", "bullet", "--population", "6", "--generations",
+                       "50", "--threads", "2"], tmp_path / f"db{attempt}.sqlite", tmp_path / str(attempt))
         workers = []
         deadline = time.monotonic() + 60
         while len(workers) < 2 and proc.poll() is None and time.monotonic() < deadline:
