@@ -51,13 +51,13 @@ class WorldSpec:
     slope on every engine). friction: Coulomb coefficient robot-floor; restitution 0.
     """
 
-    world: str = "planar"
-    dt: float = 0.01
-    substeps: int = 10
-    gravity: float = 9.81
-    slope_deg: float = 0.0
-    friction: float = 1.0
-    drop: float = 0.0
+    world: str = "planar"  # 'planar', '3d' or 'fixed'
+    dt: float = 0.01  # s, the control step
+    substeps: int = 10  # physics steps per control step
+    gravity: float = 9.81  # m/s^2
+    slope_deg: float = 0.0  # degrees, uphill along +x (gravity rotated)
+    friction: float = 1.0  # Coulomb coefficient robot-floor
+    drop: float = 0.0  # m, extra height above standing at t = 0
 
     def __post_init__(self):
         if self.world not in WORLDS:
@@ -97,7 +97,7 @@ class ActuatorSpec:
       physics steps below 2 tv.
     """
 
-    model: str = "spring"
+    model: str = "spring"  # 'spring' (target angle) or 'velocity' (target rate)
     kp: float = 200.0  # N m / rad (spring stiffness)
     kd: float = 10.0  # N m s / rad (spring damping)
     velocity_time_constant: float = 0.002  # s, tv of the velocity servo

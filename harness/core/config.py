@@ -19,7 +19,7 @@ from .genome import STRATEGIES
 from .walker import WALKER_RULE_VERSION
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
-FITNESS_VERSION = 3  # bump on any change to the fitness or the fall rule (see CHANGELOG in README)
+FITNESS_VERSION = 3  # bump on any change to the fitness or the fall rule (CHANGELOG.md)
 
 
 class ConfigError(ValueError):
@@ -50,10 +50,10 @@ class ControllerConfig:
     """
 
     warmup: int = 100
-    network_dt: float = 0.1
+    network_dt: float = 0.1  # the CTRNN's Euler step (Eq. 1), in network time
     physics_per_network_step: int = 1
-    reach_time: float = 1.0  # s, velocity model
-    spring_band: float = 0.8  # rad, spring model (0.5 until the walker census of issue 10: README, Walkers)
+    reach_time: float = 1.0  # s, velocity model: v_max = joint range / reach_time
+    spring_band: float = 0.8  # rad, half-width of the spring model's band (0.5 let no knee clear the swing foot)
     sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
     initial_state: tuple = ()
     invert_outputs: tuple = ()  # joints driven by 1 - o (a mirrored network's legs in anti-phase)
@@ -112,19 +112,19 @@ class FitnessConfig:
     staying up while nobody walks yet).
     """
 
-    fall_height: float = 0.7
-    fall_tilt: float = 1.0
-    low_height: float = 0.9
-    low_penalty: float = 1.0
-    fall_factor: float = 0.5
-    alternation_target: int = 4
+    fall_height: float = 0.7  # a fall: the centre of mass below this x its standing height
+    fall_tilt: float = 1.0  # rad, a fall: the base tilted more than this from upright
+    low_height: float = 0.9  # the centre of mass below this x standing counts as sagging
+    low_penalty: float = 1.0  # the upright factor loses this x the share of sagging samples
+    fall_factor: float = 0.5  # a fallen robot's survival factor: this x the share of the episode it was up
+    alternation_target: int = 4  # hip sign changes for the stepping factor's full credit (0 disables it)
     alternation_power: float = 1.0  # the stepping factor raised to this (> 1: closer to a gate)
-    progress: str = "halves"
-    end_height_tolerance: float = 0.1
-    alive_bonus: float = 0.2
-    slip_limit: float = 0.1  # m/s
-    step_target: int = 3
-    hip_range_target: float = 0.25  # rad
+    progress: str = "halves"  # 'halves' (twice the smaller half's distance) or 'total' (the whole distance)
+    end_height_tolerance: float = 0.1  # m, the posture factor's full-credit band around standing height
+    alive_bonus: float = 0.2  # added x the share of the episode the robot stayed up
+    slip_limit: float = 0.1  # m/s, the planted-feet factor's median stance slip
+    step_target: int = 3  # steps per foot for the both-feet-step factor's full credit
+    hip_range_target: float = 0.25  # rad, each hip's range for the no-prop-leg factor's full credit
     antiphase_target: float = 0.0  # hips' anti-phase share (fitness.antiphase) for full credit; 0 disables
     duty_balance_target: float = 0.0  # smaller / larger foot duty factor for full credit; 0 disables
     crossing_target: float = 0.0  # the hips' crossing share (fitness.crossing) for full credit; 0 disables
@@ -176,9 +176,9 @@ class EvalConfig:
     actuator: ActuatorSpec = field(default_factory=ActuatorSpec)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
-    duration: float = 8.0  # s
-    fitness_version: int = FITNESS_VERSION
-    walker_rule: int = WALKER_RULE_VERSION
+    duration: float = 8.0  # s, the episode (the paper's 8 s)
+    fitness_version: int = FITNESS_VERSION  # the fitness this harness computes (a stored result of another is refused)
+    walker_rule: int = WALKER_RULE_VERSION  # the walker rule this harness applies
 
     def __post_init__(self):
         if self.fitness_version != FITNESS_VERSION:
@@ -209,12 +209,12 @@ class GAConfig:
     """The paper's GA: truncation to the best 25 %, Gaussian mutation in gene space, elitism."""
 
     strategy: str = "center-crossing"  # the main job's (the walker census's best cell); the paper's is adaptive
-    population: int = 100
-    generations: int = 100
-    truncation: float = 0.25
-    mutation_variance: float = 0.05
-    mutation_probability: float = 0.2
-    elites: int = 1
+    population: int = 100  # individuals per generation
+    generations: int = 100  # generations after generation 0
+    truncation: float = 0.25  # the best share replicated to refill the population
+    mutation_variance: float = 0.05  # variance of the Gaussian mutation, in gene space
+    mutation_probability: float = 0.2  # each gene of a copy is mutated with this probability
+    elites: int = 1  # best individuals copied unchanged
     coef: float = 0.005  # Eq. 3, adaptive strategy only
     neurons: int = 0  # 0 = one per actuated joint
     symmetry: str = "none"  # 'bilateral': mirrored joints share genes (genome.gene_index)
@@ -262,7 +262,7 @@ class RunConfig:
     on on others (harness.run.evolve.build_ga)."""
 
     backend: str = "mujoco"
-    seed: int = 4  # the main job's seed (README, Walkers: what fraction of seeds gives a walker)
+    seed: int = 4  # the main job's seed (not chosen by trying seeds: docs, findings, walkers)
     ga: GAConfig = field(default_factory=GAConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     combine: str = "min"

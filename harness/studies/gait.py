@@ -92,7 +92,8 @@ def analyse(evaluation, evaluator, *, every=5) -> dict:
         "stride_length": None if stride_period is None else speed * stride_period,
         "flight": float((~stances.any(axis=1)).mean()),
         "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
-        "walker_failures": sc.row(0)["walker_failures"], "hip_range": sc.row(0)["hip_range"],
+        "walker_failures": sc.row(0)["walker_failures"], "walker_rule": sc.row(0)["walker_rule"],
+        "hip_range": sc.row(0)["hip_range"],
         "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,
         "link_names": names, "link_parents": list(robot.parents),
         "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])

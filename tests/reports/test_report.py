@@ -60,6 +60,9 @@ def test_report_has_every_section_and_stays_small(store_path):
     assert 'id="walkers"' in html and "mujoco,ode@friction=0.8:1.2</td><td class=\"l\">adaptive" in html
     assert 'data-table="coef-control"' in html and "Coef as a run-time control" in html
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)  # nothing fetched from a network
+    # what the run found comes first; the configuration is folded away below the provenance
+    assert html.index('id="champion"') < html.index('id="summary"') < html.index('id="provenance"')
+    assert '<details id="configuration">' in html and "<details id=\"configuration\" open" not in html
     assert len(html) < 5e6
 
 
@@ -116,6 +119,10 @@ def test_report_in_headless_chromium(store_path, tmp_path):
             paused = anim.get_attribute("data-frame")
             page.wait_for_timeout(300)
             assert int(paused) > 0 and anim.get_attribute("data-frame") == paused  # and pause stops it
+            config = page.locator("#configuration pre")
+            assert not config.is_visible()  # folded: one click opens it
+            page.locator("#configuration summary").click()
+            assert config.is_visible() and '"ga"' in config.inner_text()
             page.screenshot(path=str(ARTIFACTS / "report.png"), full_page=True)
         finally:
             browser.close()
