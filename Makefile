@@ -6,7 +6,7 @@ PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: evolve test bench system
+.PHONY: evolve test test-all bench docs system
 
 system:
 	@{ pkg-config --exists ode 2>/dev/null && command -v chromium >/dev/null; } || { \
@@ -17,14 +17,20 @@ system:
 $(STAMP): pyproject.toml setup.py backends/ode/shim.c | system
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -e '.[test,cluster,peer]'
+	$(VENV)/bin/pip install --quiet -e '.[test,cluster,peer,docs]'
 	touch $(STAMP)
 
 evolve: system $(STAMP)  ## the main job: evolve a gait with the embedded defaults, then write the report
 	$(VENV)/bin/gaitbench evolve
 
-test: system $(STAMP)  ## the whole test suite (real engines, a few minutes)
+test: system $(STAMP)  ## the whole test suite (real engines)
 	$(VENV)/bin/pytest
+
+test-all: system $(STAMP)  ## the test suite and the slow tests (the main job re-evolved bit for bit)
+	$(VENV)/bin/pytest -m 'slow or not slow'
 
 bench: system $(STAMP)  ## speed ratios against each bare engine
 	$(VENV)/bin/gaitbench bench --backend all
+
+docs: system $(STAMP)  ## the manual, as CI builds it: a broken link or a page outside the navigation fails
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir build/site

@@ -38,7 +38,7 @@ INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall ga
 # bounces the joint off it at 14 % of its approach speed (conformance 'stop-impact', 5 % allowed);
 # at 0.01, 0.7 %. ODE's direct solver holds a loaded stop exactly either way (no sag).
 STOP_ERP = 0.01
-FUDGE = 0.0  # dParamFudgeFactor: ODE's default 1 makes a joint resting on a stop jump (see README)
+FUDGE = 0.0  # dParamFudgeFactor: ODE's default 1 makes a joint resting on a stop jump (docs: engines compared)
 D = ctypes.POINTER(ctypes.c_double)
 I = ctypes.POINTER(ctypes.c_int)
 

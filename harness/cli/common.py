@@ -100,11 +100,11 @@ def eval_options(f):
     f = click.option("--world", type=click.Choice(["planar", "3d"]), default=None,
                      help="Sagittal-plane (planar) or floating-base (3d) robot.")(f)
     f = click.option("--actuator", type=click.Choice(["spring", "velocity"]), default=None,
-                     help="Joint actuator model (README: Actuators).")(f)
+                     help="Joint actuator model (docs: reference, model).")(f)
     f = click.option("--slope", type=float, default=None, help="Ground slope in degrees, uphill along +x.")(f)
     f = click.option("--set", "settings", multiple=True, metavar="SECTION.FIELD=VALUE",
                      help="Any evaluation setting, repeatable: fitness.alternation_power=3, "
-                          "controller.spring_band=0.8, world.friction=0.8 (README: Configuration).")(f)
+                          "controller.spring_band=0.8, world.friction=0.8 (docs: reference, settings).")(f)
     return f
 
 

@@ -20,7 +20,7 @@ from ..run.store import Store, StoreError
 from ..studies import gait
 from .group import main
 
-MAIN_JOB_GENERATIONS = 60  # the walker census cells' budget: the main job is one of their runs (README: Walkers)
+MAIN_JOB_GENERATIONS = 60  # the walker census cells' budget: the main job is one of their runs (docs: findings, walkers)
 from .common import (FINITE_UNIT, allow_code_change_option, check_engine_list, check_writable_dir, db_option, emit, eval_config, eval_options,
                      executor_options, fail, load_genome, out_option, sensors_option, with_sensors)
 
@@ -36,7 +36,7 @@ def _absolute_store(init_from: str) -> str:
 @main.command()
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=DEFAULT_PRESET, show_default=True,
               help="Fills in --sensors, --randomize, --conditions, --combine, --select-on and --select-by when they "
-                   "are not given: " + "; ".join(f"{k}: {p.words}" for k, p in PRESETS.items()) + " (README: CLI).")
+                   "are not given: " + "; ".join(f"{k}: {p.words}" for k, p in PRESETS.items()) + " (docs: guide, commands).")
 @click.option("--backend", default=RunConfig.backend, show_default=True,
               help="Physics engine, several joined by ',' (each individual scored on each), or all.")
 @click.option("--combine", type=click.Choice(COMBINES), default=None,
@@ -56,7 +56,7 @@ def _absolute_store(init_from: str) -> str:
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=RunConfig.seed, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
 @click.option("--symmetry", type=click.Choice(["none", "bilateral"]), default="none", show_default=True,
-              help="bilateral: mirrored joints share genes (a left-right symmetric network; README: Genome).")
+              help="bilateral: mirrored joints share genes (a left-right symmetric network; docs: reference, model).")
 @click.option("--mutation-probability", type=FINITE_UNIT, default=GAConfig.mutation_probability,
               show_default=True)
 @click.option("--init-from", default="", metavar="STORE.sqlite:RUN_ID",
@@ -64,8 +64,8 @@ def _absolute_store(init_from: str) -> str:
                    "evolve on one engine, go on on others).")
 @click.option("--select-on", default=None, metavar="ENGINES",
               help="The champion is the candidate (the last generation, each generation's best) that a walk on "
-                   "these engines ranks first by --combine, not the best fitness evolved ('' for none; README: "
-                   "Walkers) [preset].")
+                   "these engines ranks first by --combine, not the best fitness evolved ('' for none; docs: "
+                   "findings, walkers) [preset].")
 @click.option("--select-by", type=click.Choice(SELECT_BY), default=None,
               help="With --select-on: rank by the combined fitness, or walkers first (the most engines a walker "
                    "on, then the fitness) [preset].")

@@ -1,7 +1,7 @@
 """Named evolution set-ups for ``gaitbench evolve --preset``: the options a preset fills in when
 they are not given (an option given on the command line always wins).
 
-``walker`` (the default, the main job) is the walker census's best cell (README: Walkers,
+``walker`` (the default, the main job) is the walker census's best cell (docs: findings, walkers;
 census16 selected walkers first: a version-2 walker on all four engines in 3 of 10 seeds,
 Wilson 11-60 %): the closed loop (joint angles, rates and foot contacts into the network), the
 launch randomised (commands rising from standing over 0-0.2 s, three draws per generation,

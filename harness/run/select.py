@@ -11,10 +11,11 @@
   combine rule over them (earliest on ties). By default the fitness alone chooses; with
   ``RunConfig.select_by = 'walkers'`` the walker rule ranks first (the candidate that is a
   walker on the most of those engines, then the best fitness among them): a combined fitness
-  (a mean over engines) can rank a four-engine walker below a fitter non-walker (README:
-  Walkers, session 19), and the census counts walkers.
+  (a mean over engines) can rank a four-engine walker below a fitter non-walker (docs:
+  findings, walkers: *Walkers first*), and the census counts walkers.
   A population evolved on one engine holds gaits that walk on all four which its own fitness
-  ranks low (README: Walkers, session 9); this picks among what evolution found, so the
+  ranks low (docs: findings, walkers:
+  *Selection on the four engines*); this picks among what evolution found, so the
   engines it selects on no longer test transfer: the census names such a cell 'mujoco~all'.
 """
 from __future__ import annotations

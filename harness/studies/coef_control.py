@@ -1,4 +1,4 @@
-"""Coef as a run-time control on a slope (issue 11, the paper's claim): does raising the
+"""Coef as a run-time control on a slope (the paper's claim 4): does raising the
 adaptation coefficient of Eq. 3 at run time keep a flat-ground adaptive gait walking on slopes?
 
 Per adaptive champion and engine: each slope of the robustness sweep's ``slope`` levels (the

@@ -1,4 +1,4 @@
-"""Contact conformance checks, with tolerances from physics (issue 9, "contacts that hold").
+"""Contact conformance checks, with tolerances from physics ("contacts that hold").
 
 - rest: the probe box dropped 0.1 m onto the floor; penetration at rest and rebound.
 - sliding: the box on a 30 degree slope with mu 0.3 (steeper than atan(mu) = 16.7

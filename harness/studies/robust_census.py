@@ -1,5 +1,5 @@
 """The robustness experiment: the walker census's champions swept on every engine, and
-rank tests of the issue's three questions.
+rank tests of its three questions (strategies, engines of origin, engines as judges).
 
 Each champion (every run of every stored walker census, once) is swept through the chosen
 perturbations on each engine (``robustness.sweep``, stored per engine and perturbation, so a

@@ -236,7 +236,7 @@ def test_an_ode_error_ends_the_episode_not_the_process():
 
 @pytest.mark.parametrize("name", ["bullet", "ode"])
 def test_a_killed_worker_is_an_error_not_a_hang(name):
-    """Issue 14: a worker killed mid-batch made the parent wait forever."""
+    """A worker killed mid-batch made the parent wait forever."""
     require(name)
     from backends.base import BackendError
 

@@ -59,7 +59,7 @@ def test_center_crossing_condition():
 
 
 def test_eq3_as_printed_both_facts():
-    """Eq. 3 as printed integrates -y into theta (README, "Eq. 3 as printed"). Fact 1: the
+    """Eq. 3 as printed integrates -y into theta (docs: reference, model, "Eq. 3 as printed"). Fact 1: the
     time-averaged output over the controller's window (steps 100-900) moves toward 0.5.
     Fact 2: the per-step distance from 0.5 does not shrink: |theta| grows to tens and the
     outputs sit near 0 or 1 most of the time, switching now and then."""

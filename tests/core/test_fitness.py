@@ -92,7 +92,7 @@ def _realistic_fall(t_fall: float, speed: float = 0.5, by: str = "height"):
 
 @pytest.mark.parametrize("by", ["height", "tilt"])
 def test_walking_before_a_realistic_fall_earns_credit(by):
-    """Issue 9: 3 m at 0.5 m/s, then a fall at 6.2 s used to score the alive bonus alone
+    """3 m at 0.5 m/s, then a fall at 6.2 s used to score the alive bonus alone
     (0.156), less than standing still for 8 s (0.2). Every term is now read up to the fall."""
     cfg = FitnessConfig()
     s = score(_realistic_fall(6.2, by=by), cfg, (0, 3))

@@ -80,7 +80,7 @@ def test_biped_model_and_standing_lift():
     assert robot.actuated == ("left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle")
     assert robot.subtree[0] == "pelvis" and robot.parents[0] == ""
     rigid = rigid_model(read(urdf_path("3d")))
-    # Standing: pelvis centre 0.9 m up, plus the 1 mm clearance (README, Robot).
+    # Standing: pelvis centre 0.9 m up, plus the 1 mm clearance (docs: reference, model).
     assert rigid.body_pos[rigid.body_names.index("pelvis"), 2] == pytest.approx(0.901, abs=1e-12)
     assert rigid.body_mass.sum() == pytest.approx(15.92, rel=1e-12)
 

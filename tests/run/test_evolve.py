@@ -109,7 +109,7 @@ def test_champion_paths_are_stored_relative_to_the_store(tmp_path):
 
 
 def test_resume_refuses_a_changed_robot_file_and_another_commit(tmp_path):
-    """Issue 14: resume ignored the URDF's content and the git commit."""
+    """Resume once ignored the URDF's content and the git commit."""
     import dataclasses
     import shutil
 

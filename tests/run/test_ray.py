@@ -127,7 +127,7 @@ def _experiment(args, db, out):
 
 
 def test_an_experiments_runs_as_ray_tasks_equal_the_local_runs(cluster, tmp_path):
-    """Issue 13: every run of a multi-run experiment a Ray task, its generations stored by the
+    """Every run of a multi-run experiment a Ray task, its generations stored by the
     driver as they stream in: the same stored individuals, curves and tests as run here."""
     args = ["strategies", "--backend", "mujoco", "--strategy", "cc-seeded", "--strategy", "adaptive", "--runs", "3",
             "--generations", "3", "--population", "6"]

@@ -218,7 +218,7 @@ def _sweep_args(c):
 
 
 def test_coef_control_at_the_evolved_coef_is_the_slope_sweep_and_its_test_is_scipys(tmp_path, monkeypatch):
-    """Issue 11, coef as a run-time control: at multiplier 1 each adaptive champion's fraction
+    """Coef as a run-time control: at multiplier 1 each adaptive champion's fraction
     of slopes walking and standing is the robustness sweep's own slope rows (two code paths,
     one physics); raising coef changes only coef; the comparison is scipy's Wilcoxon on the
     pairs; a rerun reuses the store."""

@@ -1,0 +1,54 @@
+"""The shipped example genome (examples/walker.json): the main job's champion. It loads, and on
+every engine, under the evaluation settings recorded in it, it scores bit for bit what its
+provenance recorded and is a walker; the slow test re-evolves it with the main job's defaults."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import require
+from harness.cli.common import load_genome
+from harness.core.evaluate import Evaluator
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "walker.json"
+FOUR = ("mujoco", "bullet", "dart", "ode")
+
+
+def _recorded(backend: str) -> dict:
+    rows = json.loads(EXAMPLE.read_text())["provenance"]["scores"]["engines"]
+    return next(r for r in rows if r["backend"] == backend)
+
+
+def test_the_example_records_where_it_came_from():
+    prov = json.loads(EXAMPLE.read_text())["provenance"]
+    assert prov["seed"] == 4 and len(prov["git_commit"]) == 40 and prov["selected_on"] == ",".join(FOUR)
+    assert {r["backend"] for r in prov["scores"]["engines"]} == set(FOUR)
+
+
+@pytest.mark.parametrize("backend", FOUR)
+def test_the_example_walks_as_recorded_on_every_engine(backend):
+    require(backend)
+    g, cfg = load_genome(EXAMPLE)
+    with Evaluator(backend, cfg) as ev:
+        row = ev.evaluate_genome(g).scores.row(0)
+    want = _recorded(backend)
+    assert row["walker"] and row["walker_failures"] == [] and row["walker_rule"] == want["walker_rule"]
+    assert (row["fitness"], row["distance"], row["steps"]) == (want["fitness"], want["distance"], want["steps"])
+
+
+@pytest.mark.slow
+def test_the_main_job_re_evolves_the_example_bit_for_bit(tmp_path):
+    """`gaitbench evolve` with its defaults (about 20 min on 2 cores): the same champion."""
+    for backend in FOUR:
+        require(backend)
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--db", str(tmp_path / "db.sqlite"),
+                        "--out", str(tmp_path), "--quiet", "--no-report", "--json"],
+                       capture_output=True, text=True, timeout=3600)
+    assert r.returncode == 0, r.stderr
+    got, want = (json.loads(Path(p).read_text()) for p in (json.loads(r.stdout)["champion"], EXAMPLE))
+    for key in ("weights", "biases", "taus", "sensor_weights"):
+        assert np.array_equal(np.asarray(got["network"][key]), np.asarray(want["network"][key])), key
+    assert got["provenance"]["scores"]["engines"] == want["provenance"]["scores"]["engines"]
