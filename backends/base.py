@@ -46,9 +46,10 @@ class WorldSpec:
     dt: control step (s): commands are held for it and trajectories are sampled at it.
     substeps: physics steps per control step (physics_dt = dt / substeps: a whole
     fraction by construction, dm_control's timing contract); the actuator's torque law
-    is evaluated at every physics step. slope_deg: ground slope, uphill along +x, made by
-    rotating gravity (the floor stays the plane z = 0, so "forward" is along the
-    slope on every engine). friction: Coulomb coefficient robot-floor; restitution 0.
+    is evaluated at every physics step.
+    slope_deg: ground slope, uphill along +x, made by rotating gravity (the floor stays the
+    plane z = 0, so "forward" is along the slope on every engine).
+    friction: Coulomb coefficient robot-floor; restitution 0.
     """
 
     world: str = "planar"  # 'planar', '3d' or 'fixed'
