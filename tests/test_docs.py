@@ -16,9 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # Built from pieces so that this file does not match itself.
 HISTORY = [
     (r"\b" + "sess" + r"ions?\b", "a work period"),
-    (r"\b" + "iss" + r"ues?\b(?!/)", "a ticket"),  # (an upstream tracker's URL .../issues/N is a citation)
-    (r"\b" + "tick" + r"ets?\b", "a ticket"),
-    (r"\b" + "plan" + r"ners?\b", "the planners"),
+    (r"\b" + "iss" + r"ues?\b(?!/)", "a tracker number"),  # (an upstream tracker's URL is a citation)
+    (r"\b" + "tick" + r"ets?\b", "a tracker number"),
+    (r"\b" + "plan" + r"ners?\b", "who plans the work"),
     (r"(?<![\w.~-])/(?:" + "wo" + r"rk|tmp|scratch|home|root|mnt)/", "a machine's scratch path"),
 ]
 

@@ -1,4 +1,4 @@
 """python -m harness.cli: the same as the gaitbench command."""
-from . import main
+from . import entry
 
-main()
+entry()

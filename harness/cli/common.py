@@ -17,6 +17,7 @@ from ..core import genome as genome_mod
 from ..core.config import ConfigError, EvalConfig, from_dict, override
 from ..core.genome import GenomeError
 from ..run.store import DEFAULT_DB, StoreError
+from .signals import ignore, interrupted
 
 USER_ERRORS = (BackendError, ConfigError, GenomeError, StoreError, UrdfError)
 
@@ -36,6 +37,8 @@ FINITE_UNIT = _FiniteUnit(0.0, 1.0)
 
 def fail(message: str) -> None:
     """The one line of every user-facing error (an engine's multi-line message folded), exit 2."""
+    if interrupted():
+        ignore()  # a clean-up may have put a handler back: the exit is not interrupted again
     click.echo(f"gaitbench: error: {' '.join(str(message).split())}", err=True)
     sys.exit(2)
 

@@ -1,24 +1,27 @@
 """The click group every command registers on, and the one-line error policy."""
 from __future__ import annotations
 
-import signal
 import sqlite3
 
 import click
 
 from .common import USER_ERRORS, fail
+from .signals import INTERRUPTED, _terminate, install, interrupted  # noqa: F401 (_terminate: for tests)
 
 
 class _Group(click.Group):
     """Turns the user-fixable errors of any subcommand into one line and exit status 2."""
 
     def invoke(self, ctx):
-        # SIGTERM (a scheduler, timeout, kill) ends a command as Ctrl-C does: the same clean-up
-        # (worker pools shut down, an interrupted run left resumable) and one line, no traceback.
-        signal.signal(signal.SIGTERM, _terminate)
+        # Ctrl-C, SIGTERM and SIGHUP end a command alike: one line, exit 2 (harness.cli.signals).
+        install()
         try:
             return super().invoke(ctx)
+        except KeyboardInterrupt:
+            fail(INTERRUPTED)
         except USER_ERRORS as exc:
+            if interrupted():  # an error the interrupt itself caused (an import cut short)
+                fail(INTERRUPTED)
             fail(str(exc))
         except sqlite3.Error as exc:  # the store's file refused a write (read-only, locked too long, disk full)
             fail(f"the store: {exc}")
@@ -28,10 +31,10 @@ class _Group(click.Group):
         except click.UsageError as exc:  # click's own (bad option values): one line too, not its usage block
             where = f"{exc.ctx.command_path} --help" if exc.ctx is not None else "--help"
             fail(f"{exc.format_message()} (see {where})")
-
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
+        except Exception:
+            if interrupted():  # anything the interrupt cut short in the clean-up it started
+                fail(INTERRUPTED)
+            raise
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})

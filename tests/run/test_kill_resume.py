@@ -161,7 +161,8 @@ def test_an_interrupt_while_workers_start_takes_effect_after():
     script = textwrap.dedent("""
         import signal
         from backends.parallel import interrupts_held
-        from harness.cli.group import _terminate
+        def _terminate(signum, frame):  # as a command's handler raises (harness.cli.signals: the first time)
+            raise KeyboardInterrupt
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _terminate)
         handlers = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
