@@ -11,6 +11,8 @@ from pathlib import Path
 
 import jinja2
 
+from harness.core.files import write_atomic
+
 from . import figures
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -119,12 +121,9 @@ def build_context(study: dict) -> dict:
 
 
 def write(study: dict, path: Path | str) -> Path:
-    """Render ``study`` into the HTML file at ``path`` (its folder is created)."""
-    path = Path(path)
-    html = render(study)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(html)
-    return path
+    """Render ``study`` into the HTML file at ``path`` (its folder is created), written whole or
+    not at all: on a full disk the previous report stays and the error names the path."""
+    return write_atomic(path, render(study))
 
 
 def render(study: dict) -> str:

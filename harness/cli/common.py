@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import sys
@@ -114,11 +115,19 @@ def eval_options(f):
 def executor_options(what: str):
     """--executor and --address; ``what`` says what runs where."""
     def deco(f):
-        f = click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+        @functools.wraps(f)
+        def checked(*args, **kwargs):  # an unreachable cluster fails in seconds, before anything is created
+            if kwargs.get("executor") == "ray":
+                from ..run.executor import check_reachable
+
+                check_reachable(kwargs["address"])
+            return f(*args, **kwargs)
+
+        g = click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True,
                          help=f"Where {what}: here, or on a Ray cluster (pip install -e '.[cluster]'; same "
-                              "results).")(f)
+                              "results).")(checked)
         return click.option("--address", default="auto", show_default=True,
-                            help="The Ray cluster (HOST:PORT, or auto: the one this machine runs).")(f)
+                            help="The Ray cluster (HOST:PORT, or auto: the one this machine runs).")(g)
     return deco
 
 

@@ -74,7 +74,7 @@ def conformance_cmd(backend, robot, db, as_json):
         rows = conformance.run(engines, robot, store)
     width = max(len(r["name"]) for r in rows)
     text = "\n".join(f"{r['name']:<{width}}  {r['backends']:<14} {r['value']:>10.3g}  <= {r['limit']:<8.3g} "
-                     f"{'ok' if r['passed'] else 'FAIL'}" for r in rows)
+                     f"{'ok' if r['passed'] else 'FAIL'}" + (f"  ({r['note']})" if r.get("note") else "") for r in rows)
     emit({"checks": rows}, as_json, text)
     if not all(r["passed"] for r in rows):
         sys.exit(1)

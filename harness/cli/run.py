@@ -102,6 +102,12 @@ def evolve(preset, backend, combine, randomize, conditions, strategy, robot, wor
     for name in engines:
         backends.get(name).version()
     check_writable_dir(out)
+    if Path(db).is_file():  # the run's champion file must not be another store's (a new store is checked as it goes)
+        with Store(db, create=False) as store:
+            evolve_mod.check_ours(Path(out) / f"run-{store.next_run_id()}" / "champion.json", store)
+    elif (Path(out) / "run-1" / "champion.json").exists():
+        raise StoreError(f"--out: {Path(out) / 'run-1' / 'champion.json'} holds a champion of another store; "
+                         f"give this new store ({db}) another --out")
     with Store(db) as store:
         try:
             summary = evolve_mod.evolve(cfg, store, out, progress=not quiet and not as_json, threads=threads,

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .ctrnn import center_crossing_biases
+from .files import write_atomic
 
 WEIGHT_RANGE = 16.0
 BIAS_RANGE = 16.0
@@ -122,12 +123,8 @@ class Genome:
         }
 
     def save(self, path: Path | str) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(self.to_json(), indent=2))
-        tmp.replace(path)
-        return path
+        """Written whole or not at all (harness.core.files)."""
+        return write_atomic(path, json.dumps(self.to_json(), indent=2))
 
 
 def _field(doc: dict, key: str, where: str, kind=None):

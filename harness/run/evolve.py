@@ -284,10 +284,29 @@ def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensembl
                     **({"selected_by": selected_by} if selected_by else {}),
                     **({"selected_on": cfg.select_on} if cfg.select_on else {})},
     )
-    path = genome.save(Path(out_dir) / f"run-{run_id}" / name)
+    path = Path(out_dir) / f"run-{run_id}" / name
+    check_ours(path, store)
+    genome.provenance["store"] = str(store.path.resolve())
+    path = genome.save(path)
     if finish:
         store.finish_run(run_id, str(path))
     return path, scores
+
+
+def check_ours(path: Path, store: Store) -> None:
+    """Refuse to replace a champion file that another store wrote (two stores given one --out
+    would otherwise share OUT/run-N/): a file whose provenance names another store, or none (a
+    file this check cannot place), is left alone."""
+    path = Path(path)
+    if not path.exists():
+        return
+    try:
+        owner = json.loads(path.read_text()).get("provenance", {}).get("store")
+    except (OSError, ValueError, AttributeError):
+        owner = None
+    if owner != str(store.path.resolve()):
+        raise StoreError(f"--out: {path} holds a champion of {'another store, ' + owner if owner else 'another store'}; "
+                         f"give this store ({store.path}) another --out")
 
 
 def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: int | None = None,

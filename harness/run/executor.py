@@ -12,6 +12,8 @@ Ray is an optional extra: ``pip install -e '.[cluster]'``.
 """
 from __future__ import annotations
 
+import socket
+
 import os
 
 import numpy as np
@@ -45,9 +47,25 @@ def _ray():
     return ray
 
 
+def check_reachable(address: str, timeout: float = 3.0) -> None:
+    """A HOST:PORT cluster address must have something listening: checked in seconds, before
+    anything is created (Ray itself retries an address where nothing listens for minutes)."""
+    host, sep, port = address.rpartition(":")
+    if address in ("auto", "local") or "://" in address or not sep:
+        return  # Ray's own forms: the cluster this machine runs, or a client address
+    if not port.isdigit():
+        raise StoreError(f"--address {address}: expected HOST:PORT, e.g. 127.0.0.1:6379")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise StoreError(f"--address {address}: nothing answers there ({exc.strerror or exc}); start a cluster "
+                         f"with 'ray start --head --port {port}'") from None
+
+
 def connect(address: str = "auto"):
     """The ray module, connected to the cluster at ``address`` (once per process)."""
     ray = _ray()
+    check_reachable(address)
     try:
         if not ray.is_initialized():
             ray.init(address=address, log_to_driver=False, configure_logging=False)

@@ -24,13 +24,14 @@ import numpy as np
 
 from ..core.config import SELECT_BY, SELECT_RULES, RunConfig
 from ..core.ensemble import Ensemble, EnsembleScores
-from .store import Store
+from .store import Store, StoreError
 
 
 def _bests(store: Store, run_id: int) -> list[dict]:
     bests = store.generation_bests(run_id)
     if not bests:
-        raise RuntimeError(f"run {run_id} has no evaluated individuals")
+        raise StoreError(f"{store.path}: run {run_id} has no stored generation (it was stopped before its first "
+                         f"ended): nothing to select from; 'gaitbench resume {run_id}' goes on with it")
     return bests
 
 

@@ -131,6 +131,11 @@ class Store:
     def __exit__(self, *exc):
         self.close()
 
+    def next_run_id(self) -> int:
+        """The id the next created run gets (AUTOINCREMENT: never one a deleted run had)."""
+        row = self.conn.execute("SELECT seq FROM sqlite_sequence WHERE name = 'runs'").fetchone()
+        return (row[0] if row else 0) + 1
+
     def create_run(self, *, backend, engine_version, seed, strategy, world, git_commit, config: dict,
                    meta: dict | None = None) -> int:
         with self.conn:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -241,6 +242,23 @@ def standing(engines, urdf: Path, world: str = "planar", robot_scaled: bool = Fa
     return rows
 
 
+def fresh_process_fitness(path: Path, backend: str, cwd) -> tuple:
+    """``gaitbench eval`` of the genome file in a fresh interpreter running this very harness (its
+    own folder on the path, and ``-P``: not whatever ``harness`` the working directory ``cwd``
+    holds): (fitness, '') or (NaN, why it failed)."""
+    root = str(Path(__file__).resolve().parents[2])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH", "")]))}
+    try:
+        out = subprocess.run([sys.executable, "-P", "-m", "harness.cli", "eval", str(path), "--backend", backend, "--json"],
+                             capture_output=True, text=True, timeout=600, cwd=cwd, env=env)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return float("nan"), f"the fresh process failed: {exc}"
+    if out.returncode != 0:
+        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
+        return float("nan"), f"the fresh process failed (exit {out.returncode}): {last[:200]}"
+    return json.loads(out.stdout)["fitness"], ""
+
+
 def determinism(engines, cfg: EvalConfig = EvalConfig()):
     """The same genome twice in this process, once as the last of a batch after two others,
     and once in a fresh process: bit-identical fitness (an episode may not depend on the
@@ -261,13 +279,11 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
             f1, f2, f4 = e1.scores.fitness[0], e2.scores.fitness[0], e4.scores.fitness[2]
             q1, q2, q4 = e1.trajectory.joint_pos[0], e2.trajectory.joint_pos[0], e4.trajectory.joint_pos[2]
             drift = float(max(np.abs(q1 - q2).max(), np.abs(q1 - q4).max()))  # rad, whole trajectories
-            out = subprocess.run([sys.executable, "-m", "harness.cli", "eval", str(path), "--backend", name, "--json"],
-                                 capture_output=True, text=True, timeout=600)
-            f3 = json.loads(out.stdout)["fitness"] if out.returncode == 0 else float("nan")
+            f3, note = fresh_process_fitness(path, name, tmp)
             same = f1 == f2 == f3 == f4 and drift == 0.0
-            value = max(abs(f1 - f2), abs(f1 - f3), abs(f1 - f4), drift)
+            value = float("nan") if note else max(abs(f1 - f2), abs(f1 - f3), abs(f1 - f4), drift)
             rows.append(row("determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
-                             name, value, 0.0, passed=same))
+                             name, value, 0.0, passed=same, note=note))
     return rows
 
 
