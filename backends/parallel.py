@@ -171,11 +171,18 @@ class ParallelRollout:
         if pool is None:
             return
         workers = list((getattr(pool, "_processes", None) or {}).values())  # no public kill before Python 3.14
+        results = getattr(pool, "_result_queue", None)  # (shutdown forgets it)
         pool.shutdown(wait=False, cancel_futures=True)
         for w in workers:
             w.kill()
         for w in workers:
             w.join()
+        # A worker killed while it sent a result leaves the pool's reader waiting for the rest of
+        # that message for good (this process holds the pipe's write end too, so no end of file
+        # comes): close that end, and the reader sees the pool broken and fails its futures.
+        writer = getattr(results, "_writer", None)
+        if writer is not None:
+            writer.close()
 
     def close(self) -> None:
         if self._pool is not None:

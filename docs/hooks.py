@@ -112,5 +112,6 @@ def on_page_markdown(markdown, page, config, files):  # noqa: ARG001 - the MkDoc
         markdown = markdown.replace(MARKER, settings_markdown())
     if CHANGELOG in markdown:
         text = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
-        markdown = markdown.replace(CHANGELOG, text.split("\n", 1)[1] if text.startswith("# ") else text)
+        text = text.split("\n", 1)[1] if text.startswith("# ") else text
+        markdown = markdown.replace(CHANGELOG, text.replace("](docs/", "]("))  # its links, from the site's root
     return markdown

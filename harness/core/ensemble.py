@@ -200,13 +200,15 @@ class Ensemble:
             ev.rearm()
         # Every engine in a thread, one alone too: the main thread then waits where a signal can
         # interrupt it (a native batch in the main thread would hold Ctrl-C until it returns).
-        with ThreadPoolExecutor(len(pairs)) as pool:
-            try:
-                done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
-            except BaseException:  # an interrupt: the engines' threads must not finish their batches first
-                for _, _, ev in pairs:
-                    ev.abort()
-                raise
+        pool = ThreadPoolExecutor(len(pairs))
+        try:
+            done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
+        except BaseException:  # an interrupt: the engines' threads must not finish their batches first,
+            for _, _, ev in pairs:  # and the command must not wait for them (a worker killed while it
+                ev.abort()  # sent its result can leave an engine thread waiting for good)
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
         return EnsembleScores([(e, k, s) for (e, k, _), s in zip(pairs, done)], self.how, conds)
 
     def close(self) -> None:
