@@ -51,7 +51,7 @@ def test_no_tracked_file_carries_history_or_scratch_paths():
 def test_the_patterns_catch_what_they_name():
     """The check above can fail: each pattern finds the thing it names."""
     samples = ["measured in " + "sess" + "ion 12", "see " + "iss" + "ue 10", "left for the " + "plan" + "ners",
-               "/" + "wo" + "rk/sweeps/census.sqlite", "a " + "tick" + "et"]
+               "/" + "wo" + "rk/" + "swe" + "eps/census.sqlite", "a " + "tick" + "et"]
     for (pattern, _), sample in zip(HISTORY, [samples[0], samples[1], samples[4], samples[2], samples[3]]):
         assert re.search(pattern, sample, flags=re.IGNORECASE), (pattern, sample)
     assert not re.search(HISTORY[4][0], "src/ode/work/x and ./tmp/y")

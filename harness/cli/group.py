@@ -6,7 +6,7 @@ import sqlite3
 import click
 
 from .common import USER_ERRORS, fail
-from .signals import INTERRUPTED, _terminate, install, interrupted  # noqa: F401 (_terminate: for tests)
+from .signals import INTERRUPTED, install, interrupted
 
 
 class _Group(click.Group):
