@@ -6,11 +6,10 @@ from pathlib import Path
 import click
 
 import backends
-from robots.model import read as read_robot
 
 from ..core.config import SELECT_BY, SELECT_RULES, ConfigError, EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import COMBINES, parse_randomize, randomize_text
-from ..core.evaluate import Evaluator
+from ..core.evaluate import Evaluator, setup
 from ..core.genome import STRATEGIES, GenomeError
 from ..run import evolve as evolve_mod
 from ..run import presets
@@ -96,7 +95,7 @@ def evolve(preset, backend, combine, randomize, conditions, strategy, robot, wor
                     select_on=",".join(check_engine_list(select_on, "--select-on")) if select_on else "",
                     select_by=select_by,
                     eval=with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors))
-    read_robot(cfg.eval.robot_path())  # the robot, the engines and --out are checked before the store is created
+    setup(cfg.eval)  # the robot and the settings, the engines and --out are checked before the store is created
     if cfg.init_from:
         evolve_mod.inherited_state(cfg.init_from, cfg.ga.strategy)
     for name in engines:

@@ -202,7 +202,7 @@ class Ensemble:
         # interrupt it (a native batch in the main thread would hold Ctrl-C until it returns).
         pool = ThreadPoolExecutor(len(pairs))
         try:
-            done = list(pool.map(lambda p: p[2].evaluate_genes(genes, strategy, coef).scores, pairs))
+            done = list(pool.map(lambda p: p[2].score_genes(genes, strategy, coef), pairs))
         except BaseException:  # an interrupt: the engines' threads must not finish their batches first,
             for _, _, ev in pairs:  # and the command must not wait for them (a worker killed while it
                 ev.abort()  # sent its result can leave an engine thread waiting for good)

@@ -18,10 +18,16 @@ from robots.model import read
 
 from .config import ConfigError, EvalConfig
 from .controller import ClosedLoopPolicy, MotorMap, Networks, command_sequences
-from .fitness import Scores, score
-from .genome import Genome, bias_mode_of, decode, split_sensor_genes
+from .fitness import Scores, concat_scores, score
+from .genome import MAX_NEURONS, Genome, bias_mode_of, decode, split_sensor_genes
 from .sensors import SensorMap
 from .walker import foot_geometry, ground_points
+
+
+# Individuals per engine call when a population is scored (score_genes): memory and the time an
+# interrupt waits are then bounded by this many episodes, whatever the population (MuJoCo
+# looks at an interrupt between its rollout calls, each of which takes the whole batch).
+MAX_BATCH = 256
 
 
 @dataclass
@@ -31,6 +37,54 @@ class Evaluation:
     outputs: np.ndarray  # (T, B, N) network outputs during the episode
 
 
+@dataclass(frozen=True)
+class Setup:
+    """What an evaluation needs of the robot and the settings, apart from an engine: built
+    (and so every limit of the settings and the robot checked) before any engine loads,
+    and by ``evolve`` before its store is created."""
+
+    robot: object  # robots.model.Robot
+    motor: MotorMap
+    feet: tuple
+    hip_index: tuple
+    hip_weights: np.ndarray
+    foot_geometry: object
+    sensor_map: SensorMap
+
+
+def setup(cfg: EvalConfig) -> Setup:
+    """The robot read and checked against the settings; one clear error naming the file or
+    the setting otherwise."""
+    urdf = cfg.robot_path()
+    robot = read(urdf)  # validated: one clear error before any engine sees the file
+    names = list(robot.actuated)
+    if len(names) > MAX_NEURONS:  # the network has one neuron per actuated joint
+        raise ConfigError(f"{urdf}: {len(names)} actuated joints; the network has one neuron per actuated "
+                          f"joint and a genome holds at most {MAX_NEURONS}")
+    motor = MotorMap.build(cfg.actuator.model, robot.limits, cfg.controller, robot.actuated, dt=cfg.world.dt)
+    feet = tuple(robot.merged[f][0] if f in robot.merged else f
+                 for f in cfg.fitness.foot_links) or default_feet(robot)
+    bad = [f for f in feet if f not in robot.subtree or not robot.shapes(f)]
+    if not feet or bad:
+        raise backends.BackendError(f"{urdf}: the walker rule needs foot links with collision shapes "
+                                    f"(fitness.foot_links, default: links named '*foot*', else the ends of the legs); "
+                                    f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}")
+    try:
+        hips = cfg.fitness.hip_joints or leg_hips(robot, feet)
+    except LegError as exc:
+        raise ConfigError(str(exc)) from None
+    missing = [h for h in hips if h not in names]
+    if missing:
+        raise backends.BackendError(f"{urdf}: fitness.hip_joints {missing} are not actuated joints "
+                                    f"(actuated: {', '.join(names)})")
+    if cfg.controller.initial_state and len(cfg.controller.initial_state) != len(names):
+        raise ConfigError(f"controller.initial_state has {len(cfg.controller.initial_state)} values; "
+                          f"{urdf} has {len(names)} actuated joints (one neuron each)")
+    geometry = foot_geometry(robot, feet)
+    return Setup(robot, motor, feet, tuple(names.index(h) for h in hips), alternation_weights(robot, hips),
+                 geometry, SensorMap.build(cfg.controller.sensors, robot, feet, geometry))
+
+
 class Evaluator:
     def __init__(self, backend: str, cfg: EvalConfig, threads: int | None = None, early_termination: bool = True):
         self.cfg = cfg
@@ -38,33 +92,10 @@ class Evaluator:
         self.backend_name = backend
         self.backend = backends.get(backend)
         self.urdf = cfg.robot_path()
-        self.robot = read(self.urdf)  # validated: one clear error before any engine sees the file
+        s = setup(cfg)
+        self.robot, self.motor, self.feet, self.sensor_map = s.robot, s.motor, s.feet, s.sensor_map
+        self.hip_index, self.hip_weights, self._foot_geometry = s.hip_index, s.hip_weights, s.foot_geometry
         self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
-        self.motor = MotorMap.build(cfg.actuator.model, self.robot.limits, cfg.controller, self.robot.actuated,
-                                    dt=cfg.world.dt)
-        names = list(self.robot.actuated)
-        self.feet = tuple(self.robot.merged[f][0] if f in self.robot.merged else f
-                          for f in cfg.fitness.foot_links) or default_feet(self.robot)
-        bad = [f for f in self.feet if f not in self.robot.subtree or not self.robot.shapes(f)]
-        if not self.feet or bad:
-            raise backends.BackendError(f"{self.urdf}: the walker rule needs foot links with collision shapes "
-                                        f"(fitness.foot_links, default: links named '*foot*', else the ends of the legs); "
-                                        f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}")
-        try:
-            hips = cfg.fitness.hip_joints or leg_hips(self.robot, self.feet)
-        except LegError as exc:
-            raise ConfigError(str(exc)) from None
-        missing = [h for h in hips if h not in names]
-        if missing:
-            raise backends.BackendError(f"{self.urdf}: fitness.hip_joints {missing} are not actuated joints "
-                                        f"(actuated: {', '.join(names)})")
-        self.hip_index = tuple(names.index(h) for h in hips)
-        self.hip_weights = alternation_weights(self.robot, hips)
-        if cfg.controller.initial_state and len(cfg.controller.initial_state) != len(names):
-            raise ConfigError(f"controller.initial_state has {len(cfg.controller.initial_state)} values; "
-                              f"{self.urdf} has {len(names)} actuated joints (one neuron each)")
-        self._foot_geometry = foot_geometry(self.robot, self.feet)
-        self.sensor_map = SensorMap.build(cfg.controller.sensors, self.robot, self.feet, self._foot_geometry)
 
     def alternation(self, joint_pos: np.ndarray) -> np.ndarray:
         """(..., T) the signal whose sign changes count as stepping (alternation_weights)."""
@@ -140,6 +171,16 @@ class Evaluator:
         evaluate_networks' forces, initial and noise."""
         net, v = split_sensor_genes(genes, self.n_joints, strategy, self.sensor_map.count)
         return self.evaluate_networks(self.networks(net, strategy, coef), sensor_weights=v, **disturbances)
+
+    def score_genes(self, genes: np.ndarray, strategy: str, coef: float, batch: int = MAX_BATCH) -> Scores:
+        """(B, G) genes -> their Scores, ``batch`` individuals per engine call (each episode is
+        independent of its batch, so the scores are those of one call: tested); the
+        trajectories are dropped as each call is scored."""
+        genes = np.asarray(genes)
+        if len(genes) <= batch:
+            return self.evaluate_genes(genes, strategy, coef).scores
+        return concat_scores([self.evaluate_genes(genes[i:i + batch], strategy, coef).scores
+                              for i in range(0, len(genes), batch)])
 
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         return self.evaluate_genomes([genome], record_links)

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from backends.base import WORLDS  # every world a run can be evolved in
+
 from .ctrnn import center_crossing_biases
 from .files import write_atomic
 
@@ -23,6 +25,7 @@ SENSOR_RANGE = 4.0  # closed loop: sensor weights in +-4 (harness.core.sensors)
 FORMAT = "gaitbench-genome"
 VERSION = 1
 STRATEGIES = ("random", "center-crossing", "cc-seeded", "adaptive")
+MAX_NEURONS = 64  # a genome file holds at most this many neurons (one per actuated joint)
 
 
 class GenomeError(ValueError):
@@ -177,8 +180,8 @@ def load(path: Path | str) -> Genome:
     net = _field(doc, "network", where, dict)
     nw = f"{where}.network"
     n = _field(net, "neurons", nw, int)
-    if not 1 <= n <= 64:
-        raise GenomeError(f"{nw}.neurons: must be in [1, 64], got {n}")
+    if not 1 <= n <= MAX_NEURONS:
+        raise GenomeError(f"{nw}.neurons: must be in [1, {MAX_NEURONS}], got {n}")
     weights = _array(net, "weights", nw, (n, n))
     biases = _array(net, "biases", nw, (n,))
     taus = _array(net, "taus", nw, (n,))
@@ -213,8 +216,8 @@ def load(path: Path | str) -> Genome:
     if strategy not in STRATEGIES:
         raise GenomeError(f"{where}.strategy: must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
     world = _field(doc, "world", where, str)
-    if world not in ("3d", "planar"):
-        raise GenomeError(f"{where}.world: must be 3d or planar, got {world!r}")
+    if world not in WORLDS:
+        raise GenomeError(f"{where}.world: must be one of {', '.join(WORLDS)}, got {world!r}")
     return Genome(weights, biases, taus, bias_mode, float(coef), float(dt), strategy,
                   str(_field(doc, "robot", where, str)), world,
                   dict(_field(doc, "evaluation", where, dict)), dict(_field(doc, "provenance", where, dict) if "provenance" in doc else {}), sensors,

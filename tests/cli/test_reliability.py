@@ -111,3 +111,34 @@ def test_the_fresh_process_of_the_determinism_check_runs_this_harness_and_says_w
     assert note == "" and fitness == recorded["fitness"]
     fitness, note = fresh_process_fitness(tmp_path / "missing.json", "mujoco", tmp_path)
     assert math.isnan(fitness) and note.startswith("the fresh process failed (exit 2)") and "missing.json" in note
+
+
+def _chain_urdf(n: int) -> str:
+    """A base and a chain of ``n`` revolute joints ending in a foot."""
+    inertia = '<inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/>'
+    links = ['<link name="base"><inertial><mass value="1"/>' + inertia + '</inertial><collision><geometry>'
+             '<box size="0.1 0.1 0.1"/></geometry></collision></link>']
+    joints = []
+    for i in range(n):
+        name, parent = ("foot" if i == n - 1 else f"l{i}"), ("base" if i == 0 else f"l{i - 1}")
+        links.append(f'<link name="{name}"><inertial><mass value="0.1"/>{inertia}</inertial><collision><geometry>'
+                     '<box size="0.02 0.02 0.01"/></geometry></collision></link>')
+        joints.append(f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="{name}"/>'
+                      '<origin xyz="0 0 -0.01"/><axis xyz="0 1 0"/>'
+                      '<limit lower="-0.1" upper="0.1" effort="1" velocity="1"/></joint>')
+    return '<robot name="chain">' + "".join(links + joints) + "</robot>"
+
+
+def test_a_robot_no_genome_can_hold_is_refused_before_anything_is_created(tmp_path):
+    """One neuron per actuated joint, and a genome file holds at most MAX_NEURONS: a robot with
+    more is refused before the store or --out exist (it would evolve champions that eval refuses)."""
+    from harness.core.genome import MAX_NEURONS
+
+    urdf = tmp_path / "chain.urdf"
+    urdf.write_text(_chain_urdf(MAX_NEURONS + 1))
+    db, out = tmp_path / "s.sqlite", tmp_path / "out"
+    r = _cli("evolve", "--preset", "open-loop", "--world", "3d", "--robot", urdf, "--population", "4",
+             "--generations", "1", "--db", db, "--out", out, "--quiet", "--no-report")
+    line = _one_line(r)
+    assert str(urdf) in line and f"{MAX_NEURONS + 1} actuated joints" in line and f"at most {MAX_NEURONS}" in line
+    assert not db.exists() and not out.exists()

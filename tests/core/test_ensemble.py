@@ -162,3 +162,19 @@ def test_another_fitness_or_rule_version_is_refused():
         EvalConfig(fitness_version=2)
     with pytest.raises(ConfigError, match="walker_rule 1"):
         EvalConfig(walker_rule=1)
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "ode"])
+def test_a_population_scored_in_slices_scores_as_one_batch(engine):
+    """score_genes bounds memory and interrupt latency by slicing the population; each episode
+    is independent of its batch, so the slices' scores are one call's, bit for bit."""
+    from conftest import require
+
+    require(engine)
+    genes = np.random.default_rng(8).uniform(-1, 1, (7, 42))
+    with Evaluator(engine, EvalConfig()) as ev:
+        whole = ev.evaluate_genes(genes, "adaptive", 0.005).scores
+        sliced = ev.score_genes(genes, "adaptive", 0.005, batch=3)
+    for name in ("fitness", "distance", "fell", "diverged", "walker"):
+        np.testing.assert_array_equal(getattr(sliced, name), getattr(whole, name), err_msg=name)
+    assert sliced.reasons == whole.reasons
