@@ -133,7 +133,8 @@ def executor_options(what: str):
 
 def allow_code_change_option(f):
     return click.option("--allow-code-change", is_flag=True,
-                        help="Resume an interrupted run although the harness's git commit differs from the run's "
+                        help="Resume an interrupted run although the harness's code (the sha256 of its source files) differs "
+                             "from the run's "
                              "(engine and robot must match).")(f)
 
 

@@ -27,7 +27,23 @@ from .store import Store, StoreError
 REPO = Path(__file__).resolve().parents[2]
 
 
-CODE = ("harness", "backends", "robots", "pyproject.toml")  # what a result depends on (not the README)
+CODE = ("harness", "backends", "robots", "pyproject.toml", "setup.py")  # what a result depends on (not the README)
+SOURCE = (".py", ".c", ".h", ".urdf", ".toml", ".json", ".csv")  # the files of CODE read (no caches, no builds)
+
+
+def code_digest(repo: Path = REPO) -> str:
+    """sha256 over the source files under ``CODE`` (paths and contents): what a run's results
+    depend on, so that a documentation commit leaves it unchanged and any code edit, committed
+    or not, changes it. Read from the files themselves: the same in a checkout, an archive or
+    an install."""
+    digest = hashlib.sha256()
+    for part in CODE:
+        root = repo / part
+        files = [root] if root.is_file() else sorted(f for f in root.rglob("*") if f.is_file()
+                                                     and f.suffix in SOURCE and "__pycache__" not in f.parts)
+        for f in files:
+            digest.update(f.relative_to(repo).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def git_commit(repo: Path = REPO) -> str:
@@ -72,8 +88,17 @@ def _check_unchanged(store: Store, run_id: int, rec: dict, cfg: RunConfig, allow
     if stored is not None and stored != robot_digest(cfg):
         raise StoreError(f"{store.path}: run {run_id}: the robot file {cfg.eval.robot_path()} changed since the run "
                          "started (its sha256 differs): the run is not resumed")
-    now = git_commit()
-    if not allow_code_change and "unknown" not in (now, rec["git_commit"]) and now != rec["git_commit"]:
+    if allow_code_change:
+        return
+    code = store.run_meta(run_id).get("code_sha256")
+    if code is not None:  # the code's own digest: a commit of documentation alone changes nothing
+        if code != code_digest():
+            raise StoreError(f"{store.path}: run {run_id}: the harness's code changed since the run started (the "
+                             "sha256 of its source files differs): resume with --allow-code-change to continue it "
+                             "anyway")
+        return
+    now = git_commit()  # a run stored before the digest was recorded: its commit
+    if "unknown" not in (now, rec["git_commit"]) and now != rec["git_commit"]:
         raise StoreError(f"{store.path}: run {run_id} was started at commit {rec['git_commit'][:10]}, the harness is "
                          f"at {now[:10]}: resume with --allow-code-change to continue it anyway")
 
@@ -183,7 +208,8 @@ def open_run(cfg: RunConfig, store: Store, version: str, run_id: int | None = No
     if run_id is None:
         return store.create_run(backend=cfg.backend, engine_version=version, seed=cfg.seed,
                                 strategy=cfg.ga.strategy, world=cfg.eval.world.world, git_commit=git_commit(),
-                                config=to_dict(cfg), meta={"robot_sha256": robot_digest(cfg)}), None
+                                config=to_dict(cfg), meta={"robot_sha256": robot_digest(cfg),
+                                                             "code_sha256": code_digest()}), None
     rec = store.run(run_id)
     if rec["engine_version"] != version:  # a resumed run must not mix two engines' physics
         raise StoreError(f"{store.path}: run {run_id} was made with {rec['engine_version']}; this machine "
@@ -212,7 +238,7 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
     """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations.
 
     A resume is refused when the engine's version, the robot file's content or (unless
-    ``allow_code_change``) the harness's git commit differ from the run's: its generations
+    ``allow_code_change``) the harness's code (code_digest) differ from the run's: its generations
     would not be one computation. ``on_generation(generation, scores)`` is called after each
     stored generation. ``executor``: where populations are evaluated (harness.run.executor:
     'local', or 'ray' on the cluster at ``address``); the results are the same.
@@ -280,7 +306,7 @@ def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensembl
         provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
                     "generation": best["generation"], "idx": best["idx"], "fitness": best["fitness"], "scores": scores,
                     "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,
-                    "evolved_scores": again, "git_commit": git_commit(),
+                    "evolved_scores": again, "git_commit": git_commit(), "code_sha256": code_digest(),
                     **({"selected_by": selected_by} if selected_by else {}),
                     **({"selected_on": cfg.select_on} if cfg.select_on else {})},
     )
@@ -325,11 +351,11 @@ def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: i
 
 
 def kept_selection(store: Store, run_id: int, cfg: RunConfig, path: Path):
-    """(path, recorded scores) of a selection already written to ``path`` by this commit from this
-    store's run ``run_id`` under ``cfg`` (its seed, evaluation and engines), so that a re-run census
-    or ``select`` reads it rather than walking every candidate again; else None (and it is walked)."""
-    commit = git_commit()
-    if commit == "unknown" or not path.is_file():
+    """(path, recorded scores) of a selection already written to ``path`` by this code (its
+    code_digest) from this store's run ``run_id`` under ``cfg`` (its seed, evaluation and engines),
+    so that a re-run census or ``select`` reads it rather than walking every candidate again; else
+    None (and it is walked)."""
+    if not path.is_file():
         return None
     try:
         genome = load(path)
@@ -337,7 +363,7 @@ def kept_selection(store: Store, run_id: int, cfg: RunConfig, path: Path):
         stored = store.individual(run_id, p["generation"], p["idx"])
     except (GenomeError, StoreError, KeyError, TypeError):
         return None
-    same = (p.get("run_id") == run_id and p.get("seed") == cfg.seed and p.get("git_commit") == commit
+    same = (p.get("run_id") == run_id and p.get("seed") == cfg.seed and p.get("code_sha256") == code_digest()
             and p.get("selected_on") == cfg.select_on and p.get("fitness") == stored["fitness"]
             and genome.evaluation == json.loads(json.dumps(to_dict(cfg.eval))) and isinstance(p.get("scores"), dict))
     return (path, p["scores"]) if same else None

@@ -108,8 +108,8 @@ def test_champion_paths_are_stored_relative_to_the_store(tmp_path):
     assert study["runs"][0]["champion_scores"]["fitness"] == study["runs"][0]["history"][0]["best"]
 
 
-def test_resume_refuses_a_changed_robot_file_and_another_commit(tmp_path):
-    """Resume once ignored the URDF's content and the git commit."""
+def test_resume_refuses_a_changed_robot_file_and_not_another_commit_of_the_same_code(tmp_path):
+    """Resume once ignored the URDF's content; then refused any other commit, documentation too."""
     import dataclasses
     import shutil
 
@@ -128,9 +128,27 @@ def test_resume_refuses_a_changed_robot_file_and_another_commit(tmp_path):
             resume(store, 1, tmp_path, progress=False)
         shutil.copy(EvalConfig().robot_path(), urdf)  # the same content again: resumable
         store.conn.execute("UPDATE runs SET git_commit = 'f00d' || substr(git_commit, 5) WHERE id = 1")
+        store.conn.commit()  # another commit (of documentation, say) with the same code: resumable
+        assert len(resume(store, 1, tmp_path, progress=False).history) == 3
+
+
+def test_a_code_change_blocks_a_resume_unless_allowed_and_an_old_run_falls_back_to_its_commit(tmp_path):
+    db = tmp_path / "db.sqlite"
+    with Store(db) as store:
+        with pytest.raises(KeyboardInterrupt):
+            evolve(_cfg(generations=3), store, tmp_path, progress=False, on_generation=_stop_after(0))
+        assert len(store.run_meta(1)["code_sha256"]) == 64
+        store.conn.execute("UPDATE run_meta SET value = 'f00d' WHERE key = 'code_sha256'")
         store.conn.commit()
-        with pytest.raises(StoreError, match="--allow-code-change"):
+        with pytest.raises(StoreError, match="code changed .*--allow-code-change"):
             resume(store, 1, tmp_path, progress=False)
+        store.conn.execute("DELETE FROM run_meta WHERE key = 'code_sha256'")  # a run stored before the digest
+        store.conn.execute("UPDATE runs SET git_commit = 'f00d' || substr(git_commit, 5) WHERE id = 1")
+        store.conn.commit()
+        from harness.run.evolve import git_commit
+        if git_commit() != "unknown":
+            with pytest.raises(StoreError, match="started at commit f00d.*--allow-code-change"):
+                resume(store, 1, tmp_path, progress=False)
         s = resume(store, 1, tmp_path, progress=False, allow_code_change=True)
     assert len(s.history) == 3
 
@@ -220,3 +238,27 @@ def test_the_recorded_commit_names_uncommitted_code_edits_and_ignores_the_readme
     (tmp_path / "harness" / "n.py").unlink()
     (tmp_path / "notes.txt").write_text("not code\n")
     assert git_commit(tmp_path) == one
+
+
+def test_the_code_digest_ignores_documentation_and_caches_and_names_every_code_edit(tmp_path):
+    from harness.run.evolve import code_digest
+
+    (tmp_path / "harness" / "__pycache__").mkdir(parents=True)
+    (tmp_path / "backends").mkdir()
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "harness" / "m.py").write_text("A = 1\n")
+    (tmp_path / "pyproject.toml").write_text("[project]\n")
+    (tmp_path / "setup.py").write_text("")
+    (tmp_path / "README.md").write_text("manual\n")
+    one = code_digest(tmp_path)
+    assert len(one) == 64 and code_digest(tmp_path) == one
+    (tmp_path / "README.md").write_text("manual, edited\n")
+    (tmp_path / "harness" / "__pycache__" / "m.cpython-311.pyc").write_bytes(b"\0")
+    (tmp_path / "backends" / "_shim.so").write_bytes(b"\0")
+    assert code_digest(tmp_path) == one  # documentation, caches and builds change no result
+    (tmp_path / "harness" / "m.py").write_text("A = 2\n")
+    two = code_digest(tmp_path)
+    (tmp_path / "robots" / "r.urdf").write_text("<robot/>")
+    three = code_digest(tmp_path)
+    (tmp_path / "robots" / "r.urdf").rename(tmp_path / "robots" / "s.urdf")
+    assert len({one, two, three, code_digest(tmp_path)}) == 4  # an edit, a new file, a renamed one

@@ -136,10 +136,7 @@ def test_selection_walkers_first_names_its_rule_and_file(run):
 def test_a_selection_already_written_is_read_back_and_one_that_does_not_match_is_walked_again(run):
     """A second reselect of the same run, engines and rule reads the file the first wrote (its
     scores, the file untouched); a file whose provenance names another seed is walked again and
-    rewritten. Reading back needs a git commit to key on: outside a checkout every call walks."""
-    from harness.run.evolve import git_commit
-    if git_commit() == "unknown":
-        pytest.skip("not a git checkout: selections are always walked (nothing to key a kept one on)")
+    rewritten."""
     tmp, summary = run
     with Store(tmp / "s.sqlite") as store:
         path, scores = reselect(store, summary.run_id, ["mujoco"], tmp / "kept")
