@@ -6,7 +6,7 @@ PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: evolve test test-all bench docs system
+.PHONY: evolve test test-all bench docs lint system
 
 system:
 	@{ pkg-config --exists ode 2>/dev/null && command -v chromium >/dev/null; } || { \
@@ -31,6 +31,10 @@ test-all: system $(STAMP)  ## the test suite and the slow tests (the main job re
 
 bench: system $(STAMP)  ## speed ratios against each bare engine
 	$(VENV)/bin/gaitbench bench --backend all
+
+lint: $(STAMP)  ## ruff: the linter and the formatter's check (pyproject.toml says which rules and why)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 docs: system $(STAMP)  ## the manual, as CI builds it: a broken link or a page outside the navigation fails
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir build/site

@@ -3,6 +3,7 @@
 Everything else about the package is in pyproject.toml. Without libode-dev the
 shim is skipped with a warning and the ODE backend reports how to install it.
 """
+
 import shlex
 import subprocess
 import sys
@@ -24,8 +25,9 @@ class OptionalBuildExt(build_ext):
         try:
             super().run()
         except Exception as exc:  # noqa: BLE001 - a missing libode must not break the install
-            print(f"warning: ODE shim not built ({exc}); apt-get install -y libode-dev, then reinstall",
-                  file=sys.stderr)
+            print(
+                f"warning: ODE shim not built ({exc}); apt-get install -y libode-dev, then reinstall", file=sys.stderr
+            )
 
 
 cflags, libs = pkg_config("--cflags"), pkg_config("--libs")
@@ -35,10 +37,19 @@ if libs is not None:
     define = [("dDOUBLE", None)] if precision == "dDOUBLE" else [("dSINGLE", None)]
     version = (pkg_config("--modversion") or ["unknown"])[0]
     define.append(("GB_ODE_VERSION", f'"{version}"'))
-    ext.append(Extension("backends.ode._shim", sources=["backends/ode/shim.c"], define_macros=define,
-                         extra_compile_args=["-O2", "-std=c99", *(cflags or [])], extra_link_args=libs))
+    ext.append(
+        Extension(
+            "backends.ode._shim",
+            sources=["backends/ode/shim.c"],
+            define_macros=define,
+            extra_compile_args=["-O2", "-std=c99", *(cflags or [])],
+            extra_link_args=libs,
+        )
+    )
 else:
-    print("warning: pkg-config finds no ode; the ODE backend will be unavailable "
-          "(apt-get install -y libode-dev)", file=sys.stderr)
+    print(
+        "warning: pkg-config finds no ode; the ODE backend will be unavailable (apt-get install -y libode-dev)",
+        file=sys.stderr,
+    )
 
 setup(ext_modules=ext, cmdclass={"build_ext": OptionalBuildExt})

@@ -5,6 +5,7 @@ checks, divergence limits, quaternions; stepped: the episode loop of engines ste
 from Python; parallel: worker processes; mujoco, bullet, dart, ode: one adapter each
 (ode/ holds the C shim).
 """
+
 from __future__ import annotations
 
 from .base import ActuatorSpec, Backend, BackendError, BackendUnavailable, Simulation, Trajectory, WorldSpec
@@ -62,5 +63,15 @@ def available() -> list[dict]:
     return rows
 
 
-__all__ = ["ActuatorSpec", "Backend", "BackendError", "BackendUnavailable", "Simulation", "Trajectory",
-           "WorldSpec", "get", "known", "available"]
+__all__ = [
+    "ActuatorSpec",
+    "Backend",
+    "BackendError",
+    "BackendUnavailable",
+    "Simulation",
+    "Trajectory",
+    "WorldSpec",
+    "get",
+    "known",
+    "available",
+]

@@ -4,6 +4,7 @@ A backend knows URDFs, worlds, actuators and joint commands; it knows nothing of
 genomes, networks or fitness. Shapes are explicit: B is the batch (individuals),
 T the number of physics steps, J the number of actuated joints.
 """
+
 from __future__ import annotations
 
 import math
@@ -211,19 +212,7 @@ class Policy(Protocol):
 
     def __call__(self, indices: np.ndarray, t: int, sample: Sample) -> np.ndarray: ...
 
-    def subset(self, indices: np.ndarray) -> "Policy": ...
-
-
-@dataclass
-class Observation:
-    """One sample of the stepping path (for controllers with sensors)."""
-
-    time: float
-    base_pos: np.ndarray
-    base_quat: np.ndarray
-    com: np.ndarray
-    joint_pos: np.ndarray
-    joint_vel: np.ndarray
+    def subset(self, indices: np.ndarray) -> Policy: ...
 
 
 @runtime_checkable
@@ -238,9 +227,14 @@ class Simulation(Protocol):
 
     def model_info(self) -> ModelInfo: ...
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None, forces: np.ndarray | None = None,
-                initial: np.ndarray | None = None) -> Trajectory:
+    def rollout(
+        self,
+        commands: np.ndarray,
+        record_links: bool = False,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         """Run B episodes from the standing pose: commands (B, T, J) -> Trajectory
         (with link poses when ``record_links``; each episode ended early where
         ``termination`` says, the rest of its samples repeating the last). ``forces``
@@ -252,8 +246,15 @@ class Simulation(Protocol):
         None is exactly the zero pose."""
         ...
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
-                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
+    def closed_loop(
+        self,
+        policy: Policy,
+        batch: int,
+        steps: int,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         """``batch`` episodes of ``steps`` control steps from the standing pose (or ``initial``'s,
         as ``rollout``), the command of each control step asked of ``policy`` from that step's
         Sample, ``forces`` pushing the base as ``rollout``'s; link frames recorded. A policy that
@@ -262,14 +263,6 @@ class Simulation(Protocol):
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own stepping of the same episodes with no read-out work: the speed baseline."""
-        ...
-
-    def reset(self) -> Observation:
-        """Start an episode from the standing pose (the stepping path)."""
-        ...
-
-    def step(self, command: np.ndarray) -> Observation:
-        """Apply one (J,) command for one physics step."""
         ...
 
     def close(self) -> None: ...

@@ -14,6 +14,7 @@
   (backends.common.joint_torque) from that step's joint angles and rates.
 - Quaternions come as x, y, z, w and are returned as w, x, y, z.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -89,8 +90,14 @@ class BulletSimulation(SteppedRollout):
     def _start_episode(self, angles=None) -> None:
         p, c = self.p, self.client
         p.resetSimulation(physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.world_spec.physics_dt, numSubSteps=0, numSolverIterations=50,
-                                    deterministicOverlappingPairs=1, erp=STOP_ERP, physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self.world_spec.physics_dt,
+            numSubSteps=0,
+            numSolverIterations=50,
+            deterministicOverlappingPairs=1,
+            erp=STOP_ERP,
+            physicsClientId=c,
+        )
         p.setGravity(*self.world_spec.gravity_vector(), physicsClientId=c)
         # The floor is a welded box, top face at z = 0 (as DART's), not Bullet's plane shape: its
         # convex-against-plane contact missed the edge pivot of an oblique landing (conformance
@@ -104,8 +111,13 @@ class BulletSimulation(SteppedRollout):
         fixed = self.robot.fixed_to_world or self.world_spec.world == "fixed"
         try:
             lift = initial_lift(self.robot, self.rigid, self.world_spec, angles)
-            body = p.loadURDF(self._engine_file, basePosition=[0, 0, lift], useFixedBase=fixed,
-                              flags=p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_IMPLICIT_CYLINDER, physicsClientId=c)
+            body = p.loadURDF(
+                self._engine_file,
+                basePosition=[0, 0, lift],
+                useFixedBase=fixed,
+                flags=p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_IMPLICIT_CYLINDER,
+                physicsClientId=c,
+            )
         except p.error as exc:
             raise BackendError(f"{self.urdf}: Bullet could not load the URDF: {exc}") from None
         self.body = body
@@ -121,34 +133,47 @@ class BulletSimulation(SteppedRollout):
         self._link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
         links = [-1] + list(range(p.getNumJoints(body, physicsClientId=c)))
         for link in links:
-            p.changeDynamics(body, link, lateralFriction=self.world_spec.friction, restitution=0.0, linearDamping=0.0,
-                             angularDamping=0.0, jointDamping=0.0, maxJointVelocity=100.0, physicsClientId=c)
+            p.changeDynamics(
+                body,
+                link,
+                lateralFriction=self.world_spec.friction,
+                restitution=0.0,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+                maxJointVelocity=100.0,
+                physicsClientId=c,
+            )
         all_joints = list(range(p.getNumJoints(body, physicsClientId=c)))
-        p.setJointMotorControlArray(body, all_joints, p.VELOCITY_CONTROL, forces=[0.0] * len(all_joints),
-                                    physicsClientId=c)
+        p.setJointMotorControlArray(
+            body, all_joints, p.VELOCITY_CONTROL, forces=[0.0] * len(all_joints), physicsClientId=c
+        )
         self.base_link = -1 if self.robot.base == self.robot.root else names["link:" + self.robot.base]
         subtree = [(-1 if n == self.robot.root else names["link:" + n]) for n in self.rigid.subtree]
         self.com_base = -1 in subtree  # the base link's COM comes from getBasePositionAndOrientation
         self.com_links = sorted(l for l in subtree if l >= 0)
         order = ([-1] if self.com_base else []) + self.com_links
         self.com_mass = np.array([p.getDynamicsInfo(body, l, physicsClientId=c)[0] for l in order])
-        self._t = 0
 
     def _joint_state(self):
         states = self.p.getJointStates(self.body, self.motor_ids, physicsClientId=self.client)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def _torque(self, tau: np.ndarray) -> None:
-        self.p.setJointMotorControlArray(self.body, self.motor_ids, self.p.TORQUE_CONTROL, forces=list(tau),
-                                         physicsClientId=self.client)
+        self.p.setJointMotorControlArray(
+            self.body, self.motor_ids, self.p.TORQUE_CONTROL, forces=list(tau), physicsClientId=self.client
+        )
 
     def _advance(self) -> None:
         self.p.stepSimulation(physicsClientId=self.client)
 
     def _push(self, force: np.ndarray) -> None:
         p, c = self.p, self.client
-        com = (p.getBasePositionAndOrientation(self.body, physicsClientId=c)[0] if self.base_link == -1
-               else p.getLinkState(self.body, self.base_link, physicsClientId=c)[0])  # Bullet's frames are COM frames
+        com = (
+            p.getBasePositionAndOrientation(self.body, physicsClientId=c)[0]
+            if self.base_link == -1
+            else p.getLinkState(self.body, self.base_link, physicsClientId=c)[0]
+        )  # Bullet's frames are COM frames
         p.applyExternalForce(self.body, self.base_link, list(force), list(com), p.WORLD_FRAME, physicsClientId=c)
 
     def _read(self):
@@ -167,10 +192,10 @@ class BulletSimulation(SteppedRollout):
         p, c, body = self.p, self.client, self.body
         ids = [-1 if n == self.robot.root else self._link_index[n] for n in self.robot.subtree]
         states = iter(p.getLinkStates(body, [i for i in ids if i >= 0], physicsClientId=c))
-        frames = [self._root_link_frame() if i < 0 else next(states)[4:6]
-                  for i in ids]  # worldLinkFramePosition, worldLinkFrameOrientation (x, y, z, w)
-        return (np.array([f[0] for f in frames]),
-                np.array([[f[1][3], f[1][0], f[1][1], f[1][2]] for f in frames]))
+        frames = [
+            self._root_link_frame() if i < 0 else next(states)[4:6] for i in ids
+        ]  # worldLinkFramePosition, worldLinkFrameOrientation (x, y, z, w)
+        return (np.array([f[0] for f in frames]), np.array([[f[1][3], f[1][0], f[1][1], f[1][2]] for f in frames]))
 
     def _root_link_frame(self):
         """The root's link frame: Bullet gives the root's inertial frame (x, y, z, w)."""
@@ -198,8 +223,9 @@ class BulletSimulation(SteppedRollout):
             # Bullet gives the axis in the child's inertial frame; the URDF (and every other engine) in its
             # link frame.
             axis = inertial_frame(self.robot.links[self.robot.joint(name).child])[:3, :3] @ np.asarray(info[13], float)
-            joints.append(JointInfo(name, tuple(float(v) for v in axis), float(info[8]), float(info[9]),
-                                    float(info[10])))
+            joints.append(
+                JointInfo(name, tuple(float(v) for v in axis), float(info[8]), float(info[9]), float(info[10]))
+            )
         return ModelInfo(masses, inertias, tuple(joints))
 
     def close(self) -> None:

@@ -4,6 +4,7 @@ divergence limits and quaternion conversions (scipy's Rotation).
 Quaternions are w, x, y, z everywhere in the harness (MuJoCo's order); pybullet's
 x, y, z, w is converted in its adapter.
 """
+
 from __future__ import annotations
 
 import math
@@ -159,4 +160,4 @@ def hold_after(arrays, ended: np.ndarray) -> None:
     for b in np.flatnonzero(ended < T1 - 1):
         for a in arrays:
             if a is not None:
-                a[b, ended[b] + 1:] = a[b, ended[b]]
+                a[b, ended[b] + 1 :] = a[b, ended[b]]

@@ -11,9 +11,10 @@
   episode depend on the previous one in the batch.
 - Ground: a welded box skeleton, top face at z = 0. Collision detector FCL (DART's
   default) for robots of boxes; DART's Bullet detector when any collision shape is round
-  or a mesh (FCL lets a lying cylinder sink into the ground). Self-collision off, friction on every body node and the ground,
-  restitution 0. Semi-implicit Euler with DART's LCP (Dantzig) solver.
+  or a mesh (FCL lets a lying cylinder sink into the ground). Self-collision off, friction on
+  every body node and the ground, restitution 0. Semi-implicit Euler with DART's LCP (Dantzig) solver.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -58,9 +59,18 @@ class DartSimulation(SteppedRollout):
         self._build()
         # The dof that raises the robot for a posed start: the free joint's z, or the planar
         # carriage's vertical slide (the 'fixed' world never rises).
-        self._vertical_dof = 5 if self.world_spec.world == "3d" else next(
-            (self.skel.getJoint(n).getIndexInSkeleton(0) for n in self.robot.passive
-             if self.robot.joint(n).type == "prismatic" and abs(self.robot.joint(n).axis[2]) > 0.99), 0)
+        self._vertical_dof = (
+            5
+            if self.world_spec.world == "3d"
+            else next(
+                (
+                    self.skel.getJoint(n).getIndexInSkeleton(0)
+                    for n in self.robot.passive
+                    if self.robot.joint(n).type == "prismatic" and abs(self.robot.joint(n).axis[2]) > 0.99
+                ),
+                0,
+            )
+        )
 
     def _build(self) -> None:
         dart = self.dart
@@ -169,7 +179,6 @@ class DartSimulation(SteppedRollout):
         self.skel.setPositions(q0)
         self.skel.setVelocities(np.zeros_like(self.q0))
         self.skel.resetCommands()
-        self._t = 0
 
     def _joint_state(self):
         return self.skel.getPositions()[self.dofs], self.skel.getVelocities()[self.dofs]
@@ -203,8 +212,15 @@ class DartSimulation(SteppedRollout):
         for name in self.joint_names:
             j = self.skel.getJoint(name)
             axis = j.getAxis() if hasattr(j, "getAxis") else np.zeros(3)
-            joints.append(JointInfo(name, tuple(float(v) for v in axis), float(j.getPositionLowerLimit(0)),
-                                    float(j.getPositionUpperLimit(0)), float(j.getForceUpperLimit(0))))
+            joints.append(
+                JointInfo(
+                    name,
+                    tuple(float(v) for v in axis),
+                    float(j.getPositionLowerLimit(0)),
+                    float(j.getPositionUpperLimit(0)),
+                    float(j.getForceUpperLimit(0)),
+                )
+            )
         return ModelInfo(masses, inertias, tuple(joints))
 
     def close(self) -> None:

@@ -18,6 +18,7 @@
   t dt (or sample 0 differing from the standing state's sensors); the episode is NaN from
   there and reported as diverged, as are non-finite samples.
 """
+
 from __future__ import annotations
 
 import os
@@ -26,13 +27,14 @@ from pathlib import Path
 
 import numpy as np
 
+from robots.canonical import engine_urdf
+
 from .base import (
     ActuatorSpec,
     BackendError,
     BackendUnavailable,
     JointInfo,
     ModelInfo,
-    Observation,
     Policy,
     Sample,
     Termination,
@@ -40,9 +42,16 @@ from .base import (
     WorldSpec,
     check_abandon,
 )
-from robots.canonical import engine_urdf
-
-from .common import check_commands, check_forces, check_initial, hold_after, initial_lift, is_down, load_robot, velocity_gains
+from .common import (
+    check_commands,
+    check_forces,
+    check_initial,
+    hold_after,
+    initial_lift,
+    is_down,
+    load_robot,
+    velocity_gains,
+)
 
 CHUNK = 100  # control steps per rollout call
 # Soft constraints (solref: time constant s, damping ratio), stiffer than MuJoCo's default
@@ -116,8 +125,13 @@ class MujocoSimulation:
             geom.friction = [world.friction, 0.005, 0.0001]
             geom.solref = list(CONTACT_SOLREF)
         floor = spec.worldbody.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
-            contype=0, conaffinity=1, friction=[world.friction, 0.005, 0.0001], solref=list(CONTACT_SOLREF),
+            name="floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[0, 0, 1],
+            contype=0,
+            conaffinity=1,
+            friction=[world.friction, 0.005, 0.0001],
+            solref=list(CONTACT_SOLREF),
         )
         del floor
         self.joint_names = self.robot.actuated
@@ -136,7 +150,9 @@ class MujocoSimulation:
         obj = mujoco.mjtObj.mjOBJ_XBODY  # the body frame; mjOBJ_BODY is the principal inertia frame
         spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj, objname=self.robot.base)
         spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=obj, objname=self.robot.base)
-        spec.add_sensor(type=mujoco.mjtSensor.mjSENS_SUBTREECOM, objtype=mujoco.mjtObj.mjOBJ_BODY, objname=self.robot.base)
+        spec.add_sensor(
+            type=mujoco.mjtSensor.mjSENS_SUBTREECOM, objtype=mujoco.mjtObj.mjOBJ_BODY, objname=self.robot.base
+        )
         for jname in self.joint_names:
             spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
         for jname in self.joint_names:
@@ -202,14 +218,22 @@ class MujocoSimulation:
         for jname in self.joint_names:
             j = m.joint(jname)
             a = m.actuator(f"act_{jname}")
-            joints.append(JointInfo(jname, tuple(float(v) for v in j.axis), float(j.range[0]),
-                                    float(j.range[1]), float(a.forcerange[1])))
+            joints.append(
+                JointInfo(
+                    jname, tuple(float(v) for v in j.axis), float(j.range[0]), float(j.range[1]), float(a.forcerange[1])
+                )
+            )
         return ModelInfo(masses, inertias, tuple(joints))
 
     # -- batch path ---------------------------------------------------------
-    def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None, forces: np.ndarray | None = None,
-                initial: np.ndarray | None = None) -> Trajectory:
+    def rollout(
+        self,
+        commands: np.ndarray,
+        record_links: bool = False,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         """``mujoco.rollout`` over the batch, CHUNK control steps per call (warm start is off,
         so a chunked episode is bit-identical to one run straight through); with a
         termination, each call takes only the episodes still up. Raises Abandoned before the
@@ -239,9 +263,10 @@ class MujocoSimulation:
             check_abandon(self.abandon)
             stop = min(S, start + CHUNK)
             control = np.repeat(cmd[active][:, np.minimum(np.arange(start, stop), T - 1)], k, axis=1)
-            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=(stop - start) * k,
-                                      control_spec=int(spec))
-            sensors[active, start:stop], state[active, start:stop] = y[:, ::k], s[:, k - 1::k]
+            s, y = self._pool.rollout(
+                self.model, self._datas, current[active], control, nstep=(stop - start) * k, control_spec=int(spec)
+            )
+            sensors[active, start:stop], state[active, start:stop] = y[:, ::k], s[:, k - 1 :: k]
             current[active] = s[:, -1]
             if termination is not None:
                 down = is_down(y[:, ::k, 9], sensors[active, :1, 9], y[:, ::k, 3:7], termination)
@@ -252,8 +277,15 @@ class MujocoSimulation:
                 break
         return self._finish(sensors, state, ended, record_links, sensors0)
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
-                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
+    def closed_loop(
+        self,
+        policy: Policy,
+        batch: int,
+        steps: int,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         """The batch in lockstep: per control step, the policy reads every running episode's
         sample and ``mujoco.rollout`` advances them all one control step in native code
         (substeps + 1 physics steps, the last one only to read the sensors after the
@@ -282,8 +314,9 @@ class MujocoSimulation:
                 wrench[:, self.model.body(self.robot.base).id, :3] = push[active, t]
                 cmd = np.concatenate([cmd, wrench.reshape(len(active), -1)], axis=1)
             control = np.repeat(cmd[:, None, :], k + 1, axis=1)
-            s, y = self._pool.rollout(self.model, self._datas, current[active], control, nstep=k + 1,
-                                      control_spec=int(spec))
+            s, y = self._pool.rollout(
+                self.model, self._datas, current[active], control, nstep=k + 1, control_spec=int(spec)
+            )
             current[active] = state[active, t] = s[:, k - 1]
             sensors[active, t + 1] = y[:, k]
             if termination is not None:
@@ -298,11 +331,17 @@ class MujocoSimulation:
 
     def _sample(self, rows: np.ndarray) -> Sample:
         J, L = len(self.joint_names), len(self.robot.subtree)
-        frames = rows[:, 10 + 2 * J:].reshape(len(rows), L, 7)
-        return Sample(rows[:, 0:3], rows[:, 3:7], rows[:, 7:10], rows[:, 10:10 + J], frames[..., :3], frames[..., 3:])
+        frames = rows[:, 10 + 2 * J :].reshape(len(rows), L, 7)
+        return Sample(rows[:, 0:3], rows[:, 3:7], rows[:, 7:10], rows[:, 10 : 10 + J], frames[..., :3], frames[..., 3:])
 
-    def _finish(self, sensors: np.ndarray, state: np.ndarray, ended: np.ndarray, record_links: bool,
-                sensors0: np.ndarray | None = None) -> Trajectory:
+    def _finish(
+        self,
+        sensors: np.ndarray,
+        state: np.ndarray,
+        ended: np.ndarray,
+        record_links: bool,
+        sensors0: np.ndarray | None = None,
+    ) -> Trajectory:
         """Hold after the ends, detect MuJoCo's resets and non-finite samples, split the sensors."""
         B, S, _ = sensors.shape
         J = len(self.joint_names)
@@ -316,22 +355,23 @@ class MujocoSimulation:
         back[:, 0] = np.any(sensors[:, 0] != (self._sensors0 if sensors0 is None else sensors0), axis=1)
         reset = back.any(axis=1)
         for b in np.flatnonzero(reset):
-            sensors[b, max(0, np.argmax(back[b]) - 1):] = np.nan
+            sensors[b, max(0, np.argmax(back[b]) - 1) :] = np.nan
         with np.errstate(invalid="ignore"):
             finite = np.all(np.isfinite(sensors), axis=(1, 2))
         diverged = reset | ~finite
-        reasons = ["engine reset (unstable)" if r else ("non-finite state" if not f else "")
-                   for r, f in zip(reset, finite)]
+        reasons = [
+            "engine reset (unstable)" if r else ("non-finite state" if not f else "") for r, f in zip(reset, finite)
+        ]
         links = quats = None
         if record_links:
-            frames = sensors[:, :, 10 + 2 * J:].reshape(B, S, len(self.robot.subtree), 7)
+            frames = sensors[:, :, 10 + 2 * J :].reshape(B, S, len(self.robot.subtree), 7)
             links, quats = frames[..., :3], frames[..., 3:]
         return Trajectory(
             dt=self.dt,
             base_pos=sensors[:, :, 0:3],
             base_quat=sensors[:, :, 3:7],
             com=sensors[:, :, 7:10],
-            joint_pos=sensors[:, :, 10:10 + J],
+            joint_pos=sensors[:, :, 10 : 10 + J],
             diverged=diverged,
             reasons=reasons,
             link_names=self.robot.subtree if record_links else (),
@@ -347,28 +387,9 @@ class MujocoSimulation:
         B, T, _ = commands.shape
         current = np.repeat(self._initial_state[None, :], B, axis=0)
         for start in range(0, T, CHUNK):
-            control = np.repeat(commands[:, start:start + CHUNK], self.substeps, axis=1)
+            control = np.repeat(commands[:, start : start + CHUNK], self.substeps, axis=1)
             s, _ = self._pool.rollout(self.model, self._datas, current, control, nstep=control.shape[1])
             current = s[:, -1]
-
-    # -- stepping path ------------------------------------------------------
-    def _observe(self) -> Observation:
-        s, J = self._data.sensordata, len(self.joint_names)
-        return Observation(self._data.time, s[0:3].copy(), s[3:7].copy(), s[7:10].copy(),
-                           s[10:10 + J].copy(), s[10 + J:10 + 2 * J].copy())
-
-    def reset(self) -> Observation:
-        mj = self._mj
-        mj.mj_setState(self.model, self._data, self._initial_state, self._spec_state)
-        mj.mj_forward(self.model, self._data)
-        return self._observe()
-
-    def step(self, command: np.ndarray) -> Observation:
-        self._data.ctrl[:] = command
-        for _ in range(self.substeps):
-            self._mj.mj_step(self.model, self._data)
-        self._mj.mj_forward(self.model, self._data)
-        return self._observe()
 
     def close(self) -> None:
         if self._pool is not None:

@@ -7,6 +7,7 @@ does not change any result: tests compare it bit for bit with one process.
 The pool starts lazily, on the first batch of two or more episodes, and is owned by the
 simulation (``close`` ends it). A worker that dies ends its batch with a BackendError.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -91,10 +92,19 @@ def worker_count(threads: int | None) -> int:
 
 def _concat(parts, record_links: bool) -> Trajectory:
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
-    return Trajectory(parts[0].dt, cat("base_pos"), cat("base_quat"), cat("com"), cat("joint_pos"),
-                      cat("diverged"), [r for p in parts for r in p.reasons], parts[0].link_names,
-                      cat("link_pos") if record_links else None, cat("link_quat") if record_links else None,
-                      cat("ended"))
+    return Trajectory(
+        parts[0].dt,
+        cat("base_pos"),
+        cat("base_quat"),
+        cat("com"),
+        cat("joint_pos"),
+        cat("diverged"),
+        [r for p in parts for r in p.reasons],
+        parts[0].link_names,
+        cat("link_pos") if record_links else None,
+        cat("link_quat") if record_links else None,
+        cat("ended"),
+    )
 
 
 class ParallelRollout:
@@ -114,20 +124,31 @@ class ParallelRollout:
 
     def _chunks(self, commands: np.ndarray):
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(self._workers, mp_context=mp.get_context("spawn"), initializer=_init,
-                                             initargs=(*self._spec, os.getpid()))
+            self._pool = ProcessPoolExecutor(
+                self._workers,
+                mp_context=mp.get_context("spawn"),
+                initializer=_init,
+                initargs=(*self._spec, os.getpid()),
+            )
         return [c for c in np.array_split(commands, min(self._workers, len(commands))) if len(c)]
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False, termination=None, forces=None,
-                initial=None) -> Trajectory:
+    def rollout(
+        self, commands: np.ndarray, record_links: bool = False, termination=None, forces=None, initial=None
+    ) -> Trajectory:
         commands = np.asarray(commands, dtype=np.float64)
         if commands.ndim != 3 or commands.shape[0] < 2:
-            return self._inner.rollout(commands, record_links=record_links, termination=termination, forces=forces,
-                                       initial=initial)
+            return self._inner.rollout(
+                commands, record_links=record_links, termination=termination, forces=forces, initial=initial
+            )
         chunks = self._chunks(commands)
         split = lambda a: [None] * len(chunks) if a is None else np.array_split(np.asarray(a, float), len(chunks))  # noqa: E731
-        return _concat(self._pool_map(_rollout, [(c, record_links, termination, f, q) for c, f, q in
-                                                 zip(chunks, split(forces), split(initial))]), record_links)
+        return _concat(
+            self._pool_map(
+                _rollout,
+                [(c, record_links, termination, f, q) for c, f, q in zip(chunks, split(forces), split(initial))],
+            ),
+            record_links,
+        )
 
     def closed_loop(self, policy, batch: int, steps: int, termination=None, forces=None, initial=None) -> Trajectory:
         """Each worker steps its share of the batch with its share of the policy (and of
@@ -136,8 +157,13 @@ class ParallelRollout:
             return self._inner.closed_loop(policy, batch, steps, termination, forces, initial)
         shares = self._chunks(np.arange(batch))
         part = lambda a, i: None if a is None else np.asarray(a, float)[i]  # noqa: E731
-        return _concat(self._pool_map(_closed, [(policy.subset(i), len(i), steps, termination, part(forces, i),
-                                                 part(initial, i)) for i in shares]), True)
+        return _concat(
+            self._pool_map(
+                _closed,
+                [(policy.subset(i), len(i), steps, termination, part(forces, i), part(initial, i)) for i in shares],
+            ),
+            True,
+        )
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         if commands.shape[0] < 2:
@@ -157,8 +183,10 @@ class ParallelRollout:
             pool.shutdown(wait=False, cancel_futures=True)
             if self._pool is pool:
                 self._pool = None
-            raise BackendError(f"a {self._spec[0].__name__} worker process died during a batch (killed, or the "
-                               "engine aborted); finished generations are stored: resume the run") from None
+            raise BackendError(
+                f"a {self._spec[0].__name__} worker process died during a batch (killed, or the "
+                "engine aborted); finished generations are stored: resume the run"
+            ) from None
         except BaseException:
             self.abort()
             raise

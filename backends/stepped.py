@@ -9,6 +9,7 @@ and ``_link_frames()`` (origins (L, 3) and quaternions (L, 4) of the link frames
 open loop from a command table, closed loop from a Policy), the torque law at every physics
 step, termination and divergence checks live here, once.
 """
+
 from __future__ import annotations
 
 import threading
@@ -16,17 +17,29 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import ActuatorSpec, Observation, Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon
-from .common import ABSURD, check_commands, check_forces, check_initial, hold_after, is_down, joint_torque, load_robot, velocity_gains
+from .base import ActuatorSpec, Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon
+from .common import (
+    ABSURD,
+    check_commands,
+    check_forces,
+    check_initial,
+    hold_after,
+    is_down,
+    joint_torque,
+    load_robot,
+    velocity_gains,
+)
 
 
 def policy_command(policy, n_joints: int):
     """command(b, t, sample) for ``episodes`` from a Policy, one episode at a time."""
+
     def command(b, t, sample):
         c = np.asarray(policy(np.array([b]), t, sample()), dtype=np.float64)
         if c.shape != (1, n_joints) or not np.all(np.isfinite(c)):
             raise ValueError(f"policy gave commands of shape {c.shape} (finite values of shape (1, {n_joints}) needed)")
         return c[0]
+
     return command
 
 
@@ -62,12 +75,35 @@ def episodes(sim, B: int, T: int, record_links: bool, termination, command, forc
             if t == T:
                 break
             check_abandon(sim.abandon)
-            sim._control_step(command(b, t, lambda: Sample(pos[b, t][None], quat[b, t][None], com[b, t][None],
-                                                            q[b, t][None], links[b, t][None], quats[b, t][None])),
-                              None if forces is None or not forces[b, t].any() else forces[b, t])
+            sim._control_step(
+                command(
+                    b,
+                    t,
+                    lambda: Sample(
+                        pos[b, t][None],
+                        quat[b, t][None],
+                        com[b, t][None],
+                        q[b, t][None],
+                        links[b, t][None],
+                        quats[b, t][None],
+                    ),
+                ),
+                None if forces is None or not forces[b, t].any() else forces[b, t],
+            )
     hold_after([pos, quat, com, q, links, quats], ended)
-    return Trajectory(sim.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                      sim.robot.subtree if record_links else (), links, quats, ended)
+    return Trajectory(
+        sim.dt,
+        pos,
+        quat,
+        com,
+        q,
+        diverged,
+        ["non-finite state" if d else "" for d in diverged],
+        sim.robot.subtree if record_links else (),
+        links,
+        quats,
+        ended,
+    )
 
 
 class SteppedRollout:
@@ -95,19 +131,47 @@ class SteppedRollout:
                 self._push(force)
             self._advance()
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None, forces: np.ndarray | None = None,
-                initial: np.ndarray | None = None) -> Trajectory:
+    def rollout(
+        self,
+        commands: np.ndarray,
+        record_links: bool = False,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
-        return episodes(self, B, T, record_links, termination, lambda b, t, sample: cmd[b, t],
-                        check_forces(forces, B, T), check_initial(initial, B, J))
+        return episodes(
+            self,
+            B,
+            T,
+            record_links,
+            termination,
+            lambda b, t, sample: cmd[b, t],
+            check_forces(forces, B, T),
+            check_initial(initial, B, J),
+        )
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
-                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
+    def closed_loop(
+        self,
+        policy: Policy,
+        batch: int,
+        steps: int,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         J = len(self.joint_names)
-        return episodes(self, batch, steps, True, termination, policy_command(policy, J),
-                        check_forces(forces, batch, steps), check_initial(initial, batch, J))
+        return episodes(
+            self,
+            batch,
+            steps,
+            True,
+            termination,
+            policy_command(policy, J),
+            check_forces(forces, batch, steps),
+            check_initial(initial, batch, J),
+        )
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: the torque law, step, read joints, nothing else (speed baseline)."""
@@ -116,18 +180,3 @@ class SteppedRollout:
             self._start_episode()
             for t in range(T):
                 self._control_step(commands[b, t])
-
-    def reset(self) -> Observation:
-        self._start_episode()
-        self._t = 0
-        return self._observe()
-
-    def step(self, command: np.ndarray) -> Observation:
-        self._control_step(np.asarray(command, float))
-        self._t += 1
-        return self._observe()
-
-    def _observe(self) -> Observation:
-        pos, quat, com = self._read()
-        q, qd = self._joint_state()
-        return Observation(self._t * self.dt, pos, quat, com, q, qd)

@@ -6,6 +6,7 @@
 dataclasses themselves: the defaults from the dataclass fields, the meaning from the
 field's comment or the class docstring, the range from the message its own check raises.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -59,6 +60,7 @@ def _ranges(cls, section: str) -> dict:
             out.setdefault(name, rng.strip())
     if "strategy" in out:
         from harness.core.genome import STRATEGIES
+
         out["strategy"] = "one of " + ", ".join(STRATEGIES)
     return out
 
@@ -67,7 +69,7 @@ def _unit(comment: str) -> tuple:
     """A comment 'UNIT, meaning' (or 'UNIT (...)', or just 'UNIT') -> (unit, meaning)."""
     for unit in sorted(UNITS, key=len, reverse=True):
         if comment == unit or comment.startswith((unit + ",", unit + " (")):
-            return unit, comment[len(unit):].lstrip(", ")
+            return unit, comment[len(unit) :].lstrip(", ")
     return "", comment
 
 
@@ -95,15 +97,19 @@ def settings_markdown() -> str:
         return "\n".join(lines)
 
     parts = []
-    for title, cls, section in (("The world (`world.*`)", WorldSpec, "world"),
-                                ("The actuators (`actuator.*`)", ActuatorSpec, "actuator"),
-                                ("The controller (`controller.*`)", ControllerConfig, "controller"),
-                                ("The fitness and the fall rule (`fitness.*`)", FitnessConfig, "fitness"),
-                                ("The episode", EvalConfig, "")):
+    for title, cls, section in (
+        ("The world (`world.*`)", WorldSpec, "world"),
+        ("The actuators (`actuator.*`)", ActuatorSpec, "actuator"),
+        ("The controller (`controller.*`)", ControllerConfig, "controller"),
+        ("The fitness and the fall rule (`fitness.*`)", FitnessConfig, "fitness"),
+        ("The episode", EvalConfig, ""),
+    ):
         doc = textwrap.shorten(inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0], 400)
         parts.append(f"### {title}\n\n{doc}\n\n{table(cls, section)}\n")
-    parts.append("### The GA (options of `evolve`, not `--set` keys)\n\n"
-                 f"{inspect.cleandoc(GAConfig.__doc__ or '')}\n\n{table(GAConfig, 'ga')}\n")
+    parts.append(
+        "### The GA (options of `evolve`, not `--set` keys)\n\n"
+        f"{inspect.cleandoc(GAConfig.__doc__ or '')}\n\n{table(GAConfig, 'ga')}\n"
+    )
     return "\n".join(parts)
 
 

@@ -3,6 +3,7 @@
 No SQL, no engine: the page can be re-rendered, or tested, from the records alone.
 Figures are inline SVG; the only script animates the recorded walks.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,8 +30,14 @@ def _fig2(study) -> list:
     for e, groups in sorted(by_engine.items()):
         summary = tables.get(e)
         checkpoints = list(next(iter(summary["strategies"].values()))["best_at"]) if summary else []
-        out.append({"engine": e, "svg": figures.fitness_curves(groups, f"{e}: best (solid) and mean (dashed) fitness"),
-                    "summary": summary, "checkpoints": checkpoints})
+        out.append(
+            {
+                "engine": e,
+                "svg": figures.fitness_curves(groups, f"{e}: best (solid) and mean (dashed) fitness"),
+                "summary": summary,
+                "checkpoints": checkpoints,
+            }
+        )
     return out
 
 
@@ -67,13 +74,28 @@ def build_context(study: dict) -> dict:
     if not phase:
         missing.append("Fig. 1 phase planes (gaitbench phase)")
     gaits = []
-    for k, e in enumerate(_latest(ex.get("gait", []), lambda e: (e["config"]["genome"], e["config"]["backend"],
-                                                                 e["config"]["terrain"]))):
+    for k, e in enumerate(
+        _latest(ex.get("gait", []), lambda e: (e["config"]["genome"], e["config"]["backend"], e["config"]["terrain"]))
+    ):
         g = e["result"]
-        gaits.append({"id": k, "gait": g, "genome": e["config"]["genome"], "film": figures.filmstrip(g),
-                      "traces": figures.output_traces(g),
-                      "anim": json.dumps({"poses": g["poses"], "parents": g["link_parents"], "names": g["link_names"],
-                                          "step": g["dt"] * g["every"]}, separators=(",", ":"))})
+        gaits.append(
+            {
+                "id": k,
+                "gait": g,
+                "genome": e["config"]["genome"],
+                "film": figures.filmstrip(g),
+                "traces": figures.output_traces(g),
+                "anim": json.dumps(
+                    {
+                        "poses": g["poses"],
+                        "parents": g["link_parents"],
+                        "names": g["link_names"],
+                        "step": g["dt"] * g["every"],
+                    },
+                    separators=(",", ":"),
+                ),
+            }
+        )
     if not gaits:
         missing.append("Fig. 3 gaits (gaitbench gait)")
     side_by_side = _side_by_side(study, gaits)
@@ -81,14 +103,18 @@ def build_context(study: dict) -> dict:
     if ex.get("transfer"):
         t = ex["transfer"][-1]["result"]
         rows = t.get("sources", t["engines"])
-        transfer = {"result": t, "fitness": figures.heatmap(t["fitness"], rows, "mean fitness", columns=t["engines"]),
-                    "kept": figures.heatmap(t["kept"], rows, "fraction of source fitness kept", "{:.0%}",
-                                            columns=t["engines"])}
+        transfer = {
+            "result": t,
+            "fitness": figures.heatmap(t["fitness"], rows, "mean fitness", columns=t["engines"]),
+            "kept": figures.heatmap(t["kept"], rows, "fraction of source fitness kept", "{:.0%}", columns=t["engines"]),
+        }
     else:
         missing.append("transfer matrix (gaitbench experiment transfer)")
-    walkers = [{**e["result"], "svg": figures.walker_table(e["result"]["rows"], e["result"]["judges"])}
-               for e in _latest(ex.get("walkers", []), lambda e: json.dumps(e["config"], sort_keys=True))
-               if "judges" in e["result"]]
+    walkers = [
+        {**e["result"], "svg": figures.walker_table(e["result"]["rows"], e["result"]["judges"])}
+        for e in _latest(ex.get("walkers", []), lambda e: json.dumps(e["config"], sort_keys=True))
+        if "judges" in e["result"]
+    ]
     if not walkers:
         missing.append("walker census (gaitbench experiment walkers)")
     conformance = ex["conformance"][-1]["result"]["checks"] if ex.get("conformance") else None
@@ -101,23 +127,44 @@ def build_context(study: dict) -> dict:
     accuracy = {"result": acc, "svg": figures.accuracy(acc)} if acc else None
     if accuracy is None:
         missing.append("speed-accuracy curve (gaitbench accuracy)")
-    robust = [{"result": e["result"], "svg": figures.robustness(e["result"])}
-              for e in _latest(ex.get("robustness", []), lambda e: e["config"]["genome"])]
+    robust = [
+        {"result": e["result"], "svg": figures.robustness(e["result"])}
+        for e in _latest(ex.get("robustness", []), lambda e: e["config"]["genome"])
+    ]
     if not robust:
         missing.append("robustness (gaitbench robustness GENOME)")
     robexp = ex["robustness-experiment"][-1]["result"] if ex.get("robustness-experiment") else None
     robust_experiment = {"result": robexp, "svg": figures.robustness_experiment(robexp)} if robexp else None
     if robust_experiment is None:
         missing.append("robustness experiment (gaitbench experiment robustness)")
-    sweeps = [e["result"] for e in _latest(ex.get("coef-sweep", []), lambda e: (e["config"]["genome"],
-                                                                                e["config"]["backend"]))]
+    sweeps = [
+        e["result"]
+        for e in _latest(ex.get("coef-sweep", []), lambda e: (e["config"]["genome"], e["config"]["backend"]))
+    ]
     rhythm = figures.rhythm(sweeps) if sweeps else None
     if not sweeps:
         missing.append("rhythm control (gaitbench coef-sweep)")
-    return {"p": study["provenance"], "runs": study["runs"], "fig2": fig2, "census": census,
-            "census_svg": figures.census_bars(census, REFERENCES) if census else None, "references": REFERENCES,
-            "phase": phase, "gaits": gaits, "side_by_side": side_by_side, "robust": robust, "robust_experiment": robust_experiment, "walkers": walkers, "transfer": transfer, "conformance": conformance, "bench": bench, "accuracy": accuracy,
-            "rhythm": rhythm, "sweeps": sweeps, "missing": missing}
+    return {
+        "p": study["provenance"],
+        "runs": study["runs"],
+        "fig2": fig2,
+        "census": census,
+        "census_svg": figures.census_bars(census, REFERENCES) if census else None,
+        "references": REFERENCES,
+        "phase": phase,
+        "gaits": gaits,
+        "side_by_side": side_by_side,
+        "robust": robust,
+        "robust_experiment": robust_experiment,
+        "walkers": walkers,
+        "transfer": transfer,
+        "conformance": conformance,
+        "bench": bench,
+        "accuracy": accuracy,
+        "rhythm": rhythm,
+        "sweeps": sweeps,
+        "missing": missing,
+    }
 
 
 def write(study: dict, path: Path | str) -> Path:
@@ -127,8 +174,11 @@ def write(study: dict, path: Path | str) -> Path:
 
 
 def render(study: dict) -> str:
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=jinja2.select_autoescape(),
-                             undefined=jinja2.StrictUndefined)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATES),
+        autoescape=jinja2.select_autoescape(),
+        undefined=jinja2.StrictUndefined,
+    )
     env.filters["pct"] = lambda v: "-" if v is None else f"{100 * v:.1f} %"
     env.filters["num"] = lambda v, f="{:.3f}": "-" if v is None else f.format(v)
     return env.get_template("report.html.j2").render(**build_context(study))

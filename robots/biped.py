@@ -17,6 +17,7 @@ Two worlds are written from one body description:
 
 Run ``python -m robots.biped`` to rewrite the committed URDFs.
 """
+
 from __future__ import annotations
 
 import math
@@ -55,11 +56,7 @@ class BipedSpec:
     hip_z: float = -0.05  # hips at the bottom face of the pelvis (m)
     # Paper, section 4: joint ranges (rad).
     limits: dict = field(
-        default_factory=lambda: {
-            "hip": (-PI / 6, 0.75 * PI),
-            "knee": (-0.75 * PI, 0.0),
-            "ankle": (-0.25 * PI, 0.0),
-        }
+        default_factory=lambda: {"hip": (-PI / 6, 0.75 * PI), "knee": (-0.75 * PI, 0.0), "ankle": (-0.25 * PI, 0.0)}
     )
     effort: dict = field(default_factory=lambda: {"hip": 80.0, "knee": 80.0, "ankle": 40.0})  # N m
     velocity: dict = field(default_factory=lambda: {"hip": 10.0, "knee": 10.0, "ankle": 10.0})  # rad/s
@@ -80,11 +77,7 @@ def _vec(values) -> str:
 def box_inertia(mass: float, size) -> tuple[float, float, float]:
     """Principal moments (kg m^2) of a solid box about its centre."""
     sx, sy, sz = size
-    return (
-        mass * (sy**2 + sz**2) / 12.0,
-        mass * (sx**2 + sz**2) / 12.0,
-        mass * (sx**2 + sy**2) / 12.0,
-    )
+    return (mass * (sy**2 + sz**2) / 12.0, mass * (sx**2 + sz**2) / 12.0, mass * (sx**2 + sy**2) / 12.0)
 
 
 def _inertial(link: ET.Element, mass: float, xyz, moments) -> None:
@@ -92,9 +85,7 @@ def _inertial(link: ET.Element, mass: float, xyz, moments) -> None:
     ET.SubElement(inertial, "origin", xyz=_vec(xyz), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=_fmt(mass))
     ixx, iyy, izz = moments
-    ET.SubElement(
-        inertial, "inertia", ixx=_fmt(ixx), ixy="0", ixz="0", iyy=_fmt(iyy), iyz="0", izz=_fmt(izz)
-    )
+    ET.SubElement(inertial, "inertia", ixx=_fmt(ixx), ixy="0", ixz="0", iyy=_fmt(iyy), iyz="0", izz=_fmt(izz))
 
 
 def _box_link(robot: ET.Element, name: str, box: Box, spec: BipedSpec) -> None:
@@ -153,12 +144,22 @@ def build_urdf(world: str, spec: BipedSpec = BipedSpec()) -> str:
         _box_link(robot, f"{side}_shank", spec.shank, spec)
         _box_link(robot, f"{side}_foot", spec.foot, spec)
         lim = lambda j: (*spec.limits[j], spec.effort[j], spec.velocity[j])  # noqa: E731
-        _joint(robot, f"{side}_hip", "revolute", "pelvis", f"{side}_thigh",
-               (0, sign * spec.hip_y, spec.hip_z), axis, lim("hip"))
-        _joint(robot, f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank",
-               (0, 0, leg_top[0]), axis, lim("knee"))
-        _joint(robot, f"{side}_ankle", "revolute", f"{side}_shank", f"{side}_foot",
-               (0, 0, leg_top[1]), axis, lim("ankle"))
+        _joint(
+            robot,
+            f"{side}_hip",
+            "revolute",
+            "pelvis",
+            f"{side}_thigh",
+            (0, sign * spec.hip_y, spec.hip_z),
+            axis,
+            lim("hip"),
+        )
+        _joint(
+            robot, f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank", (0, 0, leg_top[0]), axis, lim("knee")
+        )
+        _joint(
+            robot, f"{side}_ankle", "revolute", f"{side}_shank", f"{side}_foot", (0, 0, leg_top[1]), axis, lim("ankle")
+        )
     ET.indent(robot, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 

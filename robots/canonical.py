@@ -8,6 +8,7 @@ about which bodies exist, what they weigh or what collides. Numbers are written 
 ``repr`` (they read back bit for bit); a diagonal inertia keeps its frame, another is
 written in its principal axes (every engine's importer diagonalises it anyway).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -89,8 +90,16 @@ def urdf_text(robot: RobotModel, omit: tuple = ()) -> str:
             inertial = ET.SubElement(el, "inertial")
             _origin(inertial, T)
             ET.SubElement(inertial, "mass", value=_num(link.mass))
-            ET.SubElement(inertial, "inertia", **{k: _num(inertia[i, j]) for k, (i, j) in zip(
-                ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))})
+            ET.SubElement(
+                inertial,
+                "inertia",
+                **{
+                    k: _num(inertia[i, j])
+                    for k, (i, j) in zip(
+                        ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+                    )
+                },
+            )
         for shape in link.shapes:
             if shape.kind not in omit:
                 _geometry(el, shape)
@@ -101,8 +110,9 @@ def urdf_text(robot: RobotModel, omit: tuple = ()) -> str:
         _origin(el, j.origin)
         ET.SubElement(el, "axis", xyz=_vec(j.axis))
         if j.type in ("revolute", "prismatic"):
-            ET.SubElement(el, "limit", lower=_num(j.lower), upper=_num(j.upper), effort=_num(j.effort),
-                          velocity=_num(j.velocity))
+            ET.SubElement(
+                el, "limit", lower=_num(j.lower), upper=_num(j.upper), effort=_num(j.effort), velocity=_num(j.velocity)
+            )
         elif j.type == "continuous" and (j.effort > 0 or j.velocity > 0):
             ET.SubElement(el, "limit", effort=_num(j.effort), velocity=_num(j.velocity))
     ET.indent(root)
@@ -113,7 +123,10 @@ def engine_urdf(robot: RobotModel, omit: tuple = ()) -> Path:
     """The path of the merged robot's URDF (written once per content, atomically)."""
     text = urdf_text(robot, omit)
     CACHE.mkdir(parents=True, exist_ok=True)
-    path = CACHE / f"{re.sub(r'[^A-Za-z0-9_-]', '_', robot.name)[:40]}-{hashlib.sha256(text.encode()).hexdigest()[:20]}.urdf"
+    path = (
+        CACHE
+        / f"{re.sub(r'[^A-Za-z0-9_-]', '_', robot.name)[:40]}-{hashlib.sha256(text.encode()).hexdigest()[:20]}.urdf"
+    )
     if not path.is_file():
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)

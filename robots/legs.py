@@ -1,6 +1,7 @@
 """The legs of a legged robot, found from its structure (never from joint names): its feet,
 each leg's hip (the joint that swings it fore and aft) and the groups of legs that step
 together (the walker rule's and the fitness's alternation signal)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,13 +38,17 @@ def leg_hips(robot, feet) -> tuple:
             link = j.parent
         chain.reverse()
         if not chain:
-            raise LegError(f"{robot.path}: foot '{foot}' has no actuated joint between it and the base "
-                              f"'{robot.base}' (set fitness.foot_links and fitness.hip_joints)")
+            raise LegError(
+                f"{robot.path}: foot '{foot}' has no actuated joint between it and the base "
+                f"'{robot.base}' (set fitness.foot_links and fitness.hip_joints)"
+            )
         lateral = [j for j in chain if abs((frames[j.child][:3, :3] @ j.axis)[1]) >= np.sqrt(0.5)]
         hips.append((lateral or chain)[0].name)
     if len(set(hips)) != len(hips):
-        raise LegError(f"{robot.path}: feet {', '.join(feet)} share hip joints {', '.join(hips)} "
-                          f"(set fitness.foot_links and fitness.hip_joints)")
+        raise LegError(
+            f"{robot.path}: feet {', '.join(feet)} share hip joints {', '.join(hips)} "
+            f"(set fitness.foot_links and fitness.hip_joints)"
+        )
     return tuple(hips)
 
 

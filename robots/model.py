@@ -26,6 +26,7 @@ Conventions:
   single prismatic or continuous child joint (a planar carriage), the first link that
   does not; the carriage's joints are passive.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -34,9 +35,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .validate import (ACTUATED_TYPES, CONTINUOUS_RANGE, INERTIA_KEYS, _carriage, _inertia_matrix, _mesh_file,
-                       _mesh_points, _parse, _problems)
-from .validate import check  # noqa: F401  (robots.model.check: the reader's own validation)
+from .validate import (
+    ACTUATED_TYPES,
+    CONTINUOUS_RANGE,
+    INERTIA_KEYS,
+    _carriage,
+    _inertia_matrix,
+    _mesh_file,
+    _mesh_points,
+    _parse,
+    _problems,
+    check,  # noqa: F401  (robots.model.check: the reader's own validation)
+)
 
 
 class UrdfError(ValueError):
@@ -124,6 +134,7 @@ class RobotModel:
 
 # -- the model ------------------------------------------------------------------
 
+
 def _origin(el) -> np.ndarray:
     """4x4 of an <origin> (URDF rpy: fixed-axis roll, pitch, yaw)."""
     from scipy.spatial.transform import Rotation
@@ -153,7 +164,7 @@ def _shape(path: Path, el) -> Shape:
     return Shape("mesh", scale, origin, mesh=str(target), points=_mesh_points(target, scale))
 
 
-_CORNER_SIGNS = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
+_CORNER_SIGNS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
 
 
 def _link(path: Path, el) -> Link:
@@ -192,9 +203,19 @@ def _joint(el) -> Joint:
     axis_el, limit = el.find("axis"), el.find("limit")
     axis = np.array([float(v) for v in (axis_el.get("xyz") if axis_el is not None else "1 0 0").split()])
     lim = {k: float(limit.get(k, 0.0)) if limit is not None else 0.0 for k in ("lower", "upper", "effort", "velocity")}
-    return Joint(el.get("name"), el.get("type"), el.find("parent").get("link"), el.find("child").get("link"),
-                 _origin(el.find("origin")), axis / np.linalg.norm(axis), lim["lower"], lim["upper"], lim["effort"],
-                 lim["velocity"], el.get("type") in ("revolute", "prismatic") and limit is not None)
+    return Joint(
+        el.get("name"),
+        el.get("type"),
+        el.find("parent").get("link"),
+        el.find("child").get("link"),
+        _origin(el.find("origin")),
+        axis / np.linalg.norm(axis),
+        lim["lower"],
+        lim["upper"],
+        lim["effort"],
+        lim["velocity"],
+        el.get("type") in ("revolute", "prismatic") and limit is not None,
+    )
 
 
 def read(path: Path | str) -> RobotModel:
@@ -253,9 +274,22 @@ def read(path: Path | str) -> RobotModel:
     continuous = tuple(j.name for j in motors if j.type == "continuous")
     subtree = tuple(l for l in links if l in sub)
     parent_of = {j.child: j.parent for j in joints}
-    limits = tuple((*(CONTINUOUS_RANGE if j.type == "continuous" else (j.lower, j.upper)), j.effort, j.velocity)
-                   for j in motors)
+    limits = tuple(
+        (*(CONTINUOUS_RANGE if j.type == "continuous" else (j.lower, j.upper)), j.effort, j.velocity) for j in motors
+    )
     return RobotModel(
-        path, root.get("name", path.stem), links, joints, top, base, tuple(j.name for j in motors), limits,
-        tuple(j.name for j in joints if j.name in carriage or (j.type not in ACTUATED_TYPES)), top == "world",
-        subtree, tuple("" if l == base else parent_of[l] for l in subtree), merged, continuous)
+        path,
+        root.get("name", path.stem),
+        links,
+        joints,
+        top,
+        base,
+        tuple(j.name for j in motors),
+        limits,
+        tuple(j.name for j in joints if j.name in carriage or (j.type not in ACTUATED_TYPES)),
+        top == "world",
+        subtree,
+        tuple("" if l == base else parent_of[l] for l in subtree),
+        merged,
+        continuous,
+    )

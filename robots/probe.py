@@ -4,6 +4,7 @@ conformance contact checks (rest, sliding, static friction), and a tall one (0.0
 each gives the network a motor, so that it is a robot like any other. And a pendulum (a
 0.4 m, 1 kg rod hinged to a welded base) that swings from horizontal into a joint stop, for
 the stop-impact check."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -19,9 +20,11 @@ def _box(mass: float, size: tuple, at: str = "") -> str:
     """A solid box's inertial and collision elements, centred at ``at`` (an origin element)."""
     sx, sy, sz = size
     ixx, iyy, izz = box_inertia(mass, size)
-    return (f'<inertial>{at}<mass value="{mass}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" '
-            f'izz="{izz!r}"/></inertial>\n'
-            f'    <collision>{at}<geometry><box size="{sx} {sy} {sz}"/></geometry></collision>')
+    return (
+        f'<inertial>{at}<mass value="{mass}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" '
+        f'izz="{izz!r}"/></inertial>\n'
+        f'    <collision>{at}<geometry><box size="{sx} {sy} {sz}"/></geometry></collision>'
+    )
 
 
 def urdf_text(size: tuple = SIZE) -> str:
@@ -40,7 +43,7 @@ def urdf_text(size: tuple = SIZE) -> str:
 
 
 def write(folder: Path, size: tuple = SIZE) -> Path:
-    path = Path(folder) / ("contact_probe.urdf" if size == SIZE else "contact_probe_%gx%gx%g.urdf" % size)
+    path = Path(folder) / ("contact_probe.urdf" if size == SIZE else "contact_probe_{:g}x{:g}x{:g}.urdf".format(*size))
     path.write_text(urdf_text(size))
     return path
 

@@ -5,6 +5,7 @@ the robot at the same height; the ODE adapter (ODE has no URDF loader) hands the
 to its shim. The robot is lifted so that its lowest collision corner sits ``clearance``
 above the floor, plus ``drop``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -79,6 +80,7 @@ def joint_motion(joint, value: float) -> np.ndarray:
         M[:3, 3] = joint.axis * value
     else:
         from scipy.spatial.transform import Rotation
+
         M[:3, :3] = Rotation.from_rotvec(joint.axis * value).as_matrix()
     return M
 
@@ -93,7 +95,9 @@ def link_transforms(robot: RobotModel, q: dict | None = None) -> dict:
         for j in pending:
             if j.parent in out:
                 value = 0.0 if q is None else float(q.get(j.name, 0.0))
-                out[j.child] = out[j.parent] @ j.origin if value == 0.0 else out[j.parent] @ j.origin @ joint_motion(j, value)
+                out[j.child] = (
+                    out[j.parent] @ j.origin if value == 0.0 else out[j.parent] @ j.origin @ joint_motion(j, value)
+                )
             else:
                 rest.append(j)
         pending = rest
@@ -106,7 +110,7 @@ def pose_lift(robot: RobotModel, q: dict, clearance: float = 1e-3, drop: float =
     return clearance - lowest_point_z(robot, link_transforms(robot, q)) + drop
 
 
-def body_poses(robot: RobotModel, rigid: "RigidModel", q: dict, lift: float) -> tuple[np.ndarray, np.ndarray]:
+def body_poses(robot: RobotModel, rigid: RigidModel, q: dict, lift: float) -> tuple[np.ndarray, np.ndarray]:
     """World positions (nb, 3) and rotations (nb, 3, 3) of ``rigid``'s bodies (centres of
     mass) with joint positions ``q``, lifted by ``lift``."""
     T = link_transforms(robot, q)
@@ -145,29 +149,58 @@ def rigid_model(robot: RobotModel, clearance: float = 1e-3, drop: float = 0.0) -
             g_T.append(np.linalg.inv(body_T[index[l.name]]) @ world_T[l.name] @ shape.origin)
     lift = clearance - lowest_point_z(robot, world_T) + drop
     body_T[:, 2, 3] += lift
-    cols = {k: [] for k in ("name", "type", "parent", "child", "anchor", "axis", "lower", "upper", "effort",
-                            "limited", "motor")}
+    cols = {
+        k: []
+        for k in ("name", "type", "parent", "child", "anchor", "axis", "lower", "upper", "effort", "limited", "motor")
+    }
     for j in robot.joints:
         T = world_T[j.parent] @ j.origin
         T[2, 3] += lift
-        for k, v in (("name", j.name), ("type", JOINT_KINDS[j.type]), ("parent", index.get(j.parent, -1)),
-                     ("child", index[j.child]), ("anchor", T[:3, 3]), ("axis", T[:3, :3] @ j.axis),
-                     ("lower", j.lower if j.limited else 0.0), ("upper", j.upper if j.limited else 0.0),
-                     ("effort", j.effort), ("limited", int(j.limited)),
-                     ("motor", robot.actuated.index(j.name) if j.name in robot.actuated else -1)):
+        for k, v in (
+            ("name", j.name),
+            ("type", JOINT_KINDS[j.type]),
+            ("parent", index.get(j.parent, -1)),
+            ("child", index[j.child]),
+            ("anchor", T[:3, 3]),
+            ("axis", T[:3, :3] @ j.axis),
+            ("lower", j.lower if j.limited else 0.0),
+            ("upper", j.upper if j.limited else 0.0),
+            ("effort", j.effort),
+            ("limited", int(j.limited)),
+            ("motor", robot.actuated.index(j.name) if j.name in robot.actuated else -1),
+        ):
             cols[k].append(v)
     arr = lambda x, dt=float: np.ascontiguousarray(np.asarray(x, dtype=dt))  # noqa: E731
     sub = set(robot.subtree)
     return RigidModel(
-        [l.name for l in links], arr([l.mass for l in links]), arr([l.inertia for l in links]),
-        arr(body_T[:, :3, 3]), arr(body_T[:, :3, :3]), arr([l.mass if l.name in sub else 0.0 for l in links]),
-        arr(g_body, np.int32), arr(g_type, np.int32), arr(g_size).reshape(-1, 3), arr([T[:3, 3] for T in g_T]).reshape(-1, 3),
+        [l.name for l in links],
+        arr([l.mass for l in links]),
+        arr([l.inertia for l in links]),
+        arr(body_T[:, :3, 3]),
+        arr(body_T[:, :3, :3]),
+        arr([l.mass if l.name in sub else 0.0 for l in links]),
+        arr(g_body, np.int32),
+        arr(g_type, np.int32),
+        arr(g_size).reshape(-1, 3),
+        arr([T[:3, 3] for T in g_T]).reshape(-1, 3),
         arr([T[:3, :3] for T in g_T]).reshape(-1, 3, 3),
-        cols["name"], arr(cols["type"], np.int32), arr(cols["parent"], np.int32), arr(cols["child"], np.int32),
-        arr(cols["anchor"]).reshape(-1, 3), arr(cols["axis"]).reshape(-1, 3), arr(cols["lower"]),
-        arr(cols["upper"]), arr(cols["effort"]), arr(cols["limited"], np.int32), arr(cols["motor"], np.int32),
-        index[robot.base], float(lift), tuple(l.name for l in links if l.name in sub),
-        arr([-l.com[:3, :3].T @ l.com[:3, 3] for l in links]), arr([l.com[:3, :3].T for l in links]))
+        cols["name"],
+        arr(cols["type"], np.int32),
+        arr(cols["parent"], np.int32),
+        arr(cols["child"], np.int32),
+        arr(cols["anchor"]).reshape(-1, 3),
+        arr(cols["axis"]).reshape(-1, 3),
+        arr(cols["lower"]),
+        arr(cols["upper"]),
+        arr(cols["effort"]),
+        arr(cols["limited"], np.int32),
+        arr(cols["motor"], np.int32),
+        index[robot.base],
+        float(lift),
+        tuple(l.name for l in links if l.name in sub),
+        arr([-l.com[:3, :3].T @ l.com[:3, 3] for l in links]),
+        arr([l.com[:3, :3].T for l in links]),
+    )
 
 
 def joint_inertia(rigid: RigidModel, joints) -> np.ndarray:

@@ -5,6 +5,7 @@ The checks refuse what some engine would refuse or read differently; they see th
 attribute text, which is why the XML is parsed with the standard library's ElementTree
 and not a URDF library. ``robots.model`` builds the RobotModel from a file that passes.
 """
+
 from __future__ import annotations
 
 import math
@@ -82,8 +83,10 @@ def _check_inertial(link, where, problems, merged: bool):
     inertial = link.find("inertial")
     if inertial is None:
         if not merged:
-            problems.append(f"{where}: no <inertial>: a link on a moving joint needs a mass "
-                            f"(only a root named 'world' or a link on a fixed joint may have none)")
+            problems.append(
+                f"{where}: no <inertial>: a link on a moving joint needs a mass "
+                f"(only a root named 'world' or a link on a fixed joint may have none)"
+            )
         return
     _vector(inertial.find("origin"), "xyz", f"{where}: inertial origin", problems)
     _vector(inertial.find("origin"), "rpy", f"{where}: inertial origin", problems)
@@ -108,11 +111,14 @@ def _check_inertial(link, where, problems, merged: bool):
         if merged and ev.min() >= -1e-12 * scale and ev[0] + ev[1] >= ev[2] * (1 - 1e-9) - 1e-12 * scale:
             return  # a merged link may be a point mass (zero inertia)
         if ev.min() <= 0:
-            problems.append(f"{where}: inertia: not positive definite (principal moments "
-                            f"{', '.join(f'{v:.3g}' for v in ev)})")
+            problems.append(
+                f"{where}: inertia: not positive definite (principal moments {', '.join(f'{v:.3g}' for v in ev)})"
+            )
         elif ev[0] + ev[1] < ev[2] * (1 - 1e-9):
-            problems.append(f"{where}: inertia: violates the triangle inequality (principal moments "
-                            f"{', '.join(f'{v:.3g}' for v in ev)}): not a physical body")
+            problems.append(
+                f"{where}: inertia: violates the triangle inequality (principal moments "
+                f"{', '.join(f'{v:.3g}' for v in ev)}): not a physical body"
+            )
 
 
 def _inertia_matrix(v: dict) -> np.ndarray:
@@ -132,7 +138,7 @@ def _positive(shape, attr, w, problems, allow_zero=False):
 
 def _mesh_file(path: Path, fn: str) -> Path | None:
     if fn.startswith("file://"):
-        fn = fn[len("file://"):]
+        fn = fn[len("file://") :]
     if fn.startswith("package://"):
         return None
     return Path(fn) if os.path.isabs(fn) else path.parent / fn
@@ -150,8 +156,10 @@ def _check_geometry(path, link, where, problems):
             problems.append(f"{w}: no geometry")
             continue
         if shape.tag not in SUPPORTED_GEOMETRY:
-            problems.append(f"{w}: geometry <{shape.tag}> is not supported for collision "
-                            f"(supported: {', '.join(SUPPORTED_GEOMETRY)})")
+            problems.append(
+                f"{w}: geometry <{shape.tag}> is not supported for collision "
+                f"(supported: {', '.join(SUPPORTED_GEOMETRY)})"
+            )
         elif shape.tag == "box":
             if shape.get("size") is None:
                 problems.append(f"{w}: box size: missing attribute")
@@ -170,13 +178,16 @@ def _check_geometry(path, link, where, problems):
             if scale is not None and np.any(scale == 0):
                 problems.append(f"{w}: mesh scale: must be nonzero, got {shape.get('scale')!r}")
             if target is None:
-                problems.append(f"{w}: mesh filename: {fn!r}: package:// paths are not resolved; give a path "
-                                f"relative to the URDF")
+                problems.append(
+                    f"{w}: mesh filename: {fn!r}: package:// paths are not resolved; give a path relative to the URDF"
+                )
             elif not target.is_file():
                 problems.append(f"{w}: mesh filename: {fn!r} not found")
             elif target.suffix.lower() not in MESH_FORMATS:
-                problems.append(f"{w}: mesh filename: {fn!r}: format {target.suffix or '(none)'} is not supported "
-                                f"for collision (supported: {', '.join(MESH_FORMATS)})")
+                problems.append(
+                    f"{w}: mesh filename: {fn!r}: format {target.suffix or '(none)'} is not supported "
+                    f"for collision (supported: {', '.join(MESH_FORMATS)})"
+                )
             else:
                 try:
                     _mesh_points(target, np.ones(3))
@@ -235,7 +246,9 @@ def _check_joint(joint, where, problems):
 # Child elements the URDF allows once in their parent (engines disagree on a repeat: MuJoCo
 # refuses it, others take the first or the last).
 SINGULAR = {
-    "link": ("inertial",), "inertial": ("origin", "mass", "inertia"), "collision": ("origin", "geometry"),
+    "link": ("inertial",),
+    "inertial": ("origin", "mass", "inertia"),
+    "collision": ("origin", "geometry"),
     "joint": ("origin", "parent", "child", "axis", "limit", "dynamics", "calibration", "mimic", "safety_controller"),
 }
 
@@ -292,8 +305,10 @@ def _problems(path: Path, root) -> list[str]:
         if child in parents:
             problems.append(f"{where}: child link: '{child}' already has parent joint '{parents[child]}'")
         if joint.get("type") == "fixed" and parent == "world" and parent not in has_parent:
-            problems.append(f"{where}: fixes '{child}' to 'world': a legged robot is free (no 'world' link) "
-                            f"or rides a planar carriage of prismatic and continuous joints")
+            problems.append(
+                f"{where}: fixes '{child}' to 'world': a legged robot is free (no 'world' link) "
+                f"or rides a planar carriage of prismatic and continuous joints"
+            )
         parents[child] = name
         joint_of[child] = joint
         children.setdefault(parent, []).append(joint)
@@ -314,8 +329,10 @@ def _problems(path: Path, root) -> list[str]:
             problems.append(f"{f}: links not connected to the root '{roots[0]}': {', '.join(unreached)}")
     if problems:
         return problems
-    carriage = _carriage(roots[0], {k: [(j.get("type"), j.find("child").get("link"), j.get("name")) for j in v]
-                                    for k, v in children.items()})[1]
+    carriage = _carriage(
+        roots[0],
+        {k: [(j.get("type"), j.find("child").get("link"), j.get("name")) for j in v] for k, v in children.items()},
+    )[1]
     for joint in root.findall("joint[@type='continuous']"):
         if joint.get("name") in carriage:
             continue
@@ -324,11 +341,14 @@ def _problems(path: Path, root) -> list[str]:
         eff = _number(limit.get("effort"), f"{where}: limit effort", problems) if limit is not None else None
         if limit is None or (eff is not None and eff <= 0):
             problems.append(f"{where}: an actuated continuous joint needs <limit effort> > 0 (its motor's torque cap)")
-    if not any(j.get("type") == "revolute" or (j.get("type") == "continuous" and j.get("name") not in carriage)
-               for j in root.findall("joint")):
+    if not any(
+        j.get("type") == "revolute" or (j.get("type") == "continuous" and j.get("name") not in carriage)
+        for j in root.findall("joint")
+    ):
         problems.append(f"{f}: no revolute or continuous joint: nothing for the network to drive")
-    masses = {n: float(l.find("inertial/mass").get("value")) for n, l in links.items()
-              if l.find("inertial/mass") is not None}
+    masses = {
+        n: float(l.find("inertial/mass").get("value")) for n, l in links.items() if l.find("inertial/mass") is not None
+    }
     total = sum(masses.values())
     fixed_children = {}
     for j in root.findall("joint[@type='fixed']"):
@@ -342,14 +362,18 @@ def _problems(path: Path, root) -> list[str]:
             group.append(link)
             stack.extend(fixed_children.get(link, []))
         if len(group) > 1 and sum(masses.get(l, 0.0) for l in group) <= 0:
-            problems.append(f"{f}: link '{name}': neither it nor the links fixed to it ({', '.join(group[1:])}) "
-                            f"have mass: a body needs some")
+            problems.append(
+                f"{f}: link '{name}': neither it nor the links fixed to it ({', '.join(group[1:])}) "
+                f"have mass: a body needs some"
+            )
     for name, m in masses.items():
         jtype = parent_type.get(name)
         if jtype is not None and jtype != "fixed" and 0 < m < TINY_MASS_FRACTION * total:
-            problems.append(f"{f}: link '{name}': mass {m:g} kg on moving joint '{parents[name]}' is below "
-                            f"{TINY_MASS_FRACTION:g} of the robot's {total:g} kg: engines cannot integrate it "
-                            f"(attach it with a fixed joint, or give it a real mass)")
+            problems.append(
+                f"{f}: link '{name}': mass {m:g} kg on moving joint '{parents[name]}' is below "
+                f"{TINY_MASS_FRACTION:g} of the robot's {total:g} kg: engines cannot integrate it "
+                f"(attach it with a fixed joint, or give it a real mass)"
+            )
     return problems
 
 

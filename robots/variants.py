@@ -6,6 +6,7 @@ the link's factor (a uniformly denser link). Relative mesh paths are made absolu
 variant loads from any folder. Files are named by a hash of their content: one file per
 distinct variant.
 """
+
 from __future__ import annotations
 
 import hashlib

@@ -1,4 +1,5 @@
 """Shared fixtures: every engine, real; in CI a missing engine fails instead of skipping."""
+
 import os
 
 import pytest

@@ -2,6 +2,7 @@
 that dates a figure by a work period or a tracker number, speaks of who plans the work, or names one machine's
 scratch path (a finding says what was measured, with which command, at which commit, on what
 machine)."""
+
 import re
 import shutil
 import subprocess
@@ -50,8 +51,13 @@ def test_no_tracked_file_carries_history_or_scratch_paths():
 
 def test_the_patterns_catch_what_they_name():
     """The check above can fail: each pattern finds the thing it names."""
-    samples = ["measured in " + "sess" + "ion 12", "see " + "iss" + "ue 10", "left for the " + "plan" + "ners",
-               "/" + "wo" + "rk/" + "swe" + "eps/census.sqlite", "a " + "tick" + "et"]
+    samples = [
+        "measured in " + "sess" + "ion 12",
+        "see " + "iss" + "ue 10",
+        "left for the " + "plan" + "ners",
+        "/" + "wo" + "rk/" + "swe" + "eps/census.sqlite",
+        "a " + "tick" + "et",
+    ]
     for (pattern, _), sample in zip(HISTORY, [samples[0], samples[1], samples[4], samples[2], samples[3]]):
         assert re.search(pattern, sample, flags=re.IGNORECASE), (pattern, sample)
     assert not re.search(HISTORY[4][0], "src/ode/work/x and ./tmp/y")

@@ -1,6 +1,7 @@
 """The shipped example genome (examples/walker.json): the main job's champion. It loads, and on
 every engine, under the evaluation settings recorded in it, it scores bit for bit what its
 provenance recorded and is a walker; the slow test re-evolves it with the main job's defaults."""
+
 import json
 import subprocess
 import sys
@@ -9,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import require
 from harness.cli.common import load_genome
 from harness.core.evaluate import Evaluator
+
+from conftest import require
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "walker.json"
 FOUR = ("mujoco", "bullet", "dart", "ode")
@@ -44,9 +46,24 @@ def test_the_main_job_re_evolves_the_example_bit_for_bit(tmp_path):
     """`gaitbench evolve` with its defaults (about 20 min on 2 cores): the same champion."""
     for backend in FOUR:
         require(backend)
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--db", str(tmp_path / "db.sqlite"),
-                        "--out", str(tmp_path), "--quiet", "--no-report", "--json"],
-                       capture_output=True, text=True, timeout=3600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "evolve",
+            "--db",
+            str(tmp_path / "db.sqlite"),
+            "--out",
+            str(tmp_path),
+            "--quiet",
+            "--no-report",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=3600,
+    )
     assert r.returncode == 0, r.stderr
     got, want = (json.loads(Path(p).read_text()) for p in (json.loads(r.stdout)["champion"], EXAMPLE))
     for key in ("weights", "biases", "taus", "sensor_weights"):

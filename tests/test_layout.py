@@ -1,5 +1,6 @@
 """The house: no import cycles between the project's modules, no module over ~400 lines, and
 the engine-free parts import no engine."""
+
 import ast
 import subprocess
 import sys
@@ -43,7 +44,7 @@ def test_no_import_cycles():
         stack.append(u)
         for v in sorted(graph[u]):
             if state.get(v) == 1:
-                cycles.append(" -> ".join(stack[stack.index(v):] + [v]))
+                cycles.append(" -> ".join(stack[stack.index(v) :] + [v]))
             elif v not in state:
                 visit(v, stack)
         stack.pop()
@@ -61,7 +62,9 @@ def test_modules_stay_small():
 
 
 def test_model_and_studies_import_no_engine():
-    code = ("import sys, harness.studies.census, harness.core.fitness, harness.core.ga, robots.model; "
-            "print([m for m in ('mujoco', 'pybullet', 'dartpy', 'backends.ode', 'backends.mujoco') if m in sys.modules])")
+    code = (
+        "import sys, harness.studies.census, harness.core.fitness, harness.core.ga, robots.model; "
+        "print([m for m in ('mujoco', 'pybullet', 'dartpy', 'backends.ode', 'backends.mujoco') if m in sys.modules])"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "[]"

@@ -13,118 +13,50 @@
   restitution 0, world ERP 0.2 and CFM 1e-6, robot geoms against the floor only.
 - Joint stops: dParamStopERP 0.2 -> STOP_ERP, dParamFudgeFactor 1 -> 0.
 """
+
 from __future__ import annotations
 
 import ctypes
-import glob
 from pathlib import Path
 
 import numpy as np
 
-from ..base import (Abandoned, ActuatorSpec, BackendError, BackendUnavailable, JointInfo, ModelInfo, Observation,
-                    Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon)
-from ..common import (ABSURD, check_commands, check_forces, check_initial, hold_after, initial_lift, is_down,
-                      load_robot, quat_from_matrices, quat_to_matrix, velocity_gains)
 from robots.rigid import GEOM_KINDS, body_poses
 
+from ..base import (
+    Abandoned,
+    ActuatorSpec,
+    BackendError,
+    JointInfo,
+    ModelInfo,
+    Policy,
+    Sample,
+    Termination,
+    Trajectory,
+    WorldSpec,
+    check_abandon,
+)
+from ..common import (
+    ABSURD,
+    check_commands,
+    check_forces,
+    check_initial,
+    hold_after,
+    initial_lift,
+    is_down,
+    load_robot,
+    quat_from_matrices,
+    quat_to_matrix,
+    velocity_gains,
+)
 from ..parallel import ParallelRollout
-
-
-HERE = Path(__file__).resolve().parent
-INSTALL = ("ODE shim not built: apt-get install -y libode-dev, then reinstall gaitbench "
-           "(pip install -e . builds backends/ode/_shim)")
+from .binding import CHECKS, AbandonFlag, Model, lib, ptr
 
 # dParamStopERP: ODE's default, the world's 0.2, corrects a stop's overshoot with a velocity that
 # bounces the joint off it at 14 % of its approach speed (conformance 'stop-impact', 5 % allowed);
 # at 0.01, 0.7 %. ODE's direct solver holds a loaded stop exactly either way (no sag).
 STOP_ERP = 0.01
 FUDGE = 0.0  # dParamFudgeFactor: ODE's default 1 makes a joint resting on a stop jump (docs: engines compared)
-D = ctypes.POINTER(ctypes.c_double)
-I = ctypes.POINTER(ctypes.c_int)
-
-
-class _Model(ctypes.Structure):
-    _fields_ = [
-        ("nbody", ctypes.c_int), ("ngeom", ctypes.c_int), ("njoint", ctypes.c_int), ("nmotor", ctypes.c_int),
-        ("body_mass", D), ("body_inertia", D), ("body_pos", D), ("body_quat", D), ("body_com_weight", D),
-        ("geom_body", I), ("geom_type", I), ("geom_size", D), ("geom_pos", D), ("geom_quat", D),
-        ("joint_type", I), ("joint_parent", I), ("joint_child", I), ("joint_anchor", D), ("joint_axis", D),
-        ("joint_lower", D), ("joint_upper", D), ("joint_effort", D), ("joint_limited", I), ("joint_motor", I),
-        ("base_body", ctypes.c_int), ("dt", ctypes.c_double), ("friction", ctypes.c_double),
-        ("kp", ctypes.c_double), ("kd", ctypes.c_double), ("substeps", ctypes.c_int), ("motor_gain", D),
-        ("gravity", ctypes.c_double * 3),
-        ("model", ctypes.c_int), ("fudge", ctypes.c_double), ("stop_erp", ctypes.c_double),
-        ("weld_base", ctypes.c_int),
-        ("bare", ctypes.c_int), ("terminate", ctypes.c_int), ("com_fraction", ctypes.c_double),
-        ("cos_tilt", ctypes.c_double), ("abandon", ctypes.c_int),
-    ]
-
-
-class _AbandonFlag:
-    """The model's ``abandon`` field as an Event (set, clear, is_set): gb_rollout reads it
-    before each episode while the GIL is released, so another thread can stop the batch."""
-
-    def __init__(self, model: _Model):
-        self._model = model
-
-    def set(self) -> None:
-        self._model.abandon = 1
-
-    def clear(self) -> None:
-        self._model.abandon = 0
-
-    def is_set(self) -> bool:
-        return bool(self._model.abandon)
-
-
-_LIB = None
-CHECKS = {1: "more than 64 motors", 2: "more than 256 bodies or joints", 3: "base body out of range",
-          4: "a geom on a body out of range", 5: "a joint's parent or child body out of range",
-          6: "a joint's motor index out of range", 7: "motors not numbered 0..n-1 once each",
-          8: "a geom of an unknown type"}
-
-
-def _lib():
-    global _LIB
-    if _LIB is None:
-        found = glob.glob(str(HERE / "_shim*.so"))
-        if not found:
-            raise BackendUnavailable(INSTALL)
-        try:
-            lib = ctypes.CDLL(found[0])
-        except OSError as exc:
-            raise BackendUnavailable(f"{INSTALL} ({exc})") from None
-        lib.gb_init.restype = ctypes.c_int
-        lib.gb_version.restype = ctypes.c_char_p
-        lib.gb_rollout.restype = ctypes.c_int
-        lib.gb_rollout.argtypes = [ctypes.POINTER(_Model), ctypes.c_int, ctypes.c_int, D, D, D, D, D, I, D, D, I, D, D, D]
-        lib.gb_begin.restype = ctypes.c_void_p
-        lib.gb_begin.argtypes = [ctypes.POINTER(_Model)]
-        lib.gb_read.restype = ctypes.c_int
-        lib.gb_read.argtypes = [ctypes.c_void_p, D, D, D, D, D, D, D]
-        lib.gb_step.restype = ctypes.c_int
-        lib.gb_last_error.restype = ctypes.c_char_p
-        lib.gb_step.argtypes = [ctypes.c_void_p, D]
-        lib.gb_step_force.restype = ctypes.c_int
-        lib.gb_step_force.argtypes = [ctypes.c_void_p, D, D]
-        lib.gb_pose.restype = None
-        lib.gb_pose.argtypes = [ctypes.c_void_p, D, D]
-        lib.gb_end.restype = None
-        lib.gb_end.argtypes = [ctypes.c_void_p]
-        lib.gb_check.restype = ctypes.c_int
-        lib.gb_check.argtypes = [ctypes.POINTER(_Model)]
-        lib.gb_model_size.restype = ctypes.c_size_t
-        if lib.gb_model_size() != ctypes.sizeof(_Model):  # the ctypes mirror must match the C struct
-            raise BackendUnavailable(f"{INSTALL}: the built shim's model struct has {lib.gb_model_size()} bytes, "
-                                     f"this adapter's {ctypes.sizeof(_Model)}: rebuild it")
-        if lib.gb_init() != 1:
-            raise BackendUnavailable("libode is not built with double precision (need dDOUBLE)")
-        _LIB = lib
-    return _LIB
-
-
-def _ptr(a: np.ndarray):
-    return a.ctypes.data_as(I if a.dtype == np.int32 else D)
 
 
 class OdeBackend:
@@ -132,7 +64,7 @@ class OdeBackend:
     install_hint = "apt-get install -y libode-dev; pip install -e ."
 
     def version(self) -> str:
-        return _lib().gb_version().decode()
+        return lib().gb_version().decode()
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
         return ParallelRollout.load(OdeSimulation, urdf, world, actuator, threads)
@@ -140,34 +72,58 @@ class OdeBackend:
 
 class OdeSimulation:
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
-        self._lib = _lib()
+        self._lib = lib()
         self.robot, self.rigid = load_robot(urdf, world)
         self.joint_names = self.robot.actuated
         self.dt, self.world, self.actuator = world.dt, world, actuator
         r = self.rigid
         self._keep = []
-        m = _Model()
-        m.nbody, m.ngeom, m.njoint, m.nmotor = len(r.body_mass), len(r.geom_body), len(r.joint_type), len(
-            self.joint_names)
+        m = Model()
+        m.nbody, m.ngeom, m.njoint, m.nmotor = (
+            len(r.body_mass),
+            len(r.geom_body),
+            len(r.joint_type),
+            len(self.joint_names),
+        )
         arrays = {"body_quat": quat_from_matrices(r.body_rot), "geom_quat": quat_from_matrices(r.geom_rot)}
         meshes = [f"'{r.body_names[b]}'" for b, t in zip(r.geom_body, r.geom_type) if t == GEOM_KINDS["mesh"]]
         if meshes:
-            raise BackendError(f"{urdf}: link {', '.join(sorted(set(meshes)))}: mesh collision is not supported by the "
-                               f"ODE shim (boxes, spheres, cylinders and capsules are; MuJoCo, Bullet and DART collide "
-                               f"meshes)")
-        for name in ("body_mass", "body_inertia", "body_pos", "body_quat", "body_com_weight", "geom_body",
-                     "geom_type", "geom_size", "geom_pos", "geom_quat", "joint_type", "joint_parent", "joint_child",
-                     "joint_anchor", "joint_axis", "joint_lower", "joint_upper", "joint_effort", "joint_limited",
-                     "joint_motor"):
+            raise BackendError(
+                f"{urdf}: link {', '.join(sorted(set(meshes)))}: mesh collision is not supported by the "
+                f"ODE shim (boxes, spheres, cylinders and capsules are; MuJoCo, Bullet and DART collide "
+                f"meshes)"
+            )
+        for name in (
+            "body_mass",
+            "body_inertia",
+            "body_pos",
+            "body_quat",
+            "body_com_weight",
+            "geom_body",
+            "geom_type",
+            "geom_size",
+            "geom_pos",
+            "geom_quat",
+            "joint_type",
+            "joint_parent",
+            "joint_child",
+            "joint_anchor",
+            "joint_axis",
+            "joint_lower",
+            "joint_upper",
+            "joint_effort",
+            "joint_limited",
+            "joint_motor",
+        ):
             a = np.ascontiguousarray(arrays[name] if name in arrays else getattr(r, name))
             self._keep.append(a)
-            setattr(m, name, _ptr(a))
+            setattr(m, name, ptr(a))
         m.base_body = r.base_body
         m.dt, m.friction, m.kp, m.kd = world.physics_dt, world.friction, actuator.kp, actuator.kd
         m.substeps = world.substeps
         gains = np.ascontiguousarray(velocity_gains(actuator, r, self.joint_names))
         self._keep.append(gains)
-        m.motor_gain = _ptr(gains)
+        m.motor_gain = ptr(gains)
         m.gravity[:] = list(world.gravity_vector())
         m.model = 0 if actuator.model == "velocity" else 1
         m.fudge = FUDGE
@@ -177,25 +133,46 @@ class OdeSimulation:
         if code:
             raise BackendError(f"{urdf}: the ODE shim refuses the model: {CHECKS.get(code, code)}")
         self._model = m
-        self.abandon = _AbandonFlag(m)  # Evaluator.abort: the batch in progress stops before its next episode
+        self.abandon = AbandonFlag(m)  # Evaluator.abort: the batch in progress stops before its next episode
         self._subtree_bodies = [r.body_names.index(n) for n in self.robot.subtree]
 
     def model_info(self) -> ModelInfo:
-        r = self.rigid
-        masses = {n: float(m) for n, m in zip(r.body_names, r.body_mass)}
-        inertias = {n: tuple(sorted(np.linalg.eigvalsh(I))) for n, I in zip(r.body_names, r.body_inertia)}
+        """Read back from the bodies and joints ODE built (gb_info), not from the model handed
+        to it: masses, principal inertias, each actuated joint's axis (in its link's frame at the
+        zero pose) and stops; the effort is the clip of the shim's own torque law."""
+        r, J = self.rigid, len(r_names := self.rigid.body_names)
+        episode = self._lib.gb_begin(ctypes.byref(self._model))
+        if not episode:
+            raise BackendError(f"ODE could not build the model: {self._last_error()}")
+        nj = len(r.joint_type)
+        mass, inertia, quat = np.empty(J), np.empty((J, 3, 3)), np.empty((J, 4))
+        axis, lower, upper = np.empty((nj, 3)), np.empty(nj), np.empty(nj)
+        try:
+            self._lib.gb_info(episode, ptr(mass), ptr(inertia), ptr(quat), ptr(axis), ptr(lower), ptr(upper))
+        finally:
+            self._lib.gb_end(episode)
+        masses = {n: float(m) for n, m in zip(r_names, mass)}
+        inertias = {n: tuple(float(v) for v in sorted(np.linalg.eigvalsh(I))) for n, I in zip(r_names, inertia)}
         joints = []
-        for k, name in enumerate(self.joint_names):
+        for name in self.joint_names:
             j = r.joint_names.index(name)
-            child = r.joint_child[j]  # the shim's axes are in the world at q = 0; report them in the link frame
-            axis = (r.body_rot[child] @ r.link_rotation[child]).T @ r.joint_axis[j]
-            joints.append(JointInfo(name, tuple(float(v) for v in axis), float(r.joint_lower[j]),
-                                    float(r.joint_upper[j]), float(r.joint_effort[j])))
+            child = r.joint_child[j]  # ODE's axes are in the world: in the child link's frame at q = 0
+            link = axis[j] @ (quat_to_matrix(quat[child]) @ r.link_rotation[child])
+            joints.append(
+                JointInfo(
+                    name, tuple(float(v) for v in link), float(lower[j]), float(upper[j]), float(r.joint_effort[j])
+                )
+            )
         return ModelInfo(masses, inertias, tuple(joints))
 
-    def rollout(self, commands: np.ndarray, record_links: bool = False,
-                termination: Termination | None = None, forces: np.ndarray | None = None,
-                initial: np.ndarray | None = None) -> Trajectory:
+    def rollout(
+        self,
+        commands: np.ndarray,
+        record_links: bool = False,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
         push = check_forces(forces, B, T)
@@ -216,11 +193,23 @@ class OdeSimulation:
         nb = len(self.rigid.body_mass)
         bpos = np.empty((B, T + 1, nb, 3)) if record_links else None
         bquat = np.empty((B, T + 1, nb, 4)) if record_links else None
-        rc = self._lib.gb_rollout(ctypes.byref(self._model), B, T, _ptr(cmd), _ptr(pos), _ptr(quat), _ptr(com),
-                                  _ptr(q), _ptr(status), None if bpos is None else _ptr(bpos),
-                                  None if bquat is None else _ptr(bquat), _ptr(ended),
-                                  None if push is None else _ptr(push), None if init_pos is None else _ptr(init_pos),
-                                  None if init_quat is None else _ptr(init_quat))
+        rc = self._lib.gb_rollout(
+            ctypes.byref(self._model),
+            B,
+            T,
+            ptr(cmd),
+            ptr(pos),
+            ptr(quat),
+            ptr(com),
+            ptr(q),
+            ptr(status),
+            None if bpos is None else ptr(bpos),
+            None if bquat is None else ptr(bquat),
+            ptr(ended),
+            None if push is None else ptr(push),
+            None if init_pos is None else ptr(init_pos),
+            None if init_quat is None else ptr(init_quat),
+        )
         if rc == -2:
             raise Abandoned("batch abandoned")
         if rc != 0:
@@ -233,19 +222,46 @@ class OdeSimulation:
             R = quat_to_matrix(bquat[:, :, idx])
             links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
             lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
-        return Trajectory(self.dt, pos, quat, com, q, diverged, reasons,
-                          self.robot.subtree if record_links else (), links, lquat, ended.astype(np.int64))
+        return Trajectory(
+            self.dt,
+            pos,
+            quat,
+            com,
+            q,
+            diverged,
+            reasons,
+            self.robot.subtree if record_links else (),
+            links,
+            lquat,
+            ended.astype(np.int64),
+        )
 
     def _poses(self, posed: np.ndarray) -> tuple:
         """(B, nbody, 3) and (B, nbody, 4): every body placed by the kinematics at each pose,
         lifted to stand on the floor (set in C before the first sample)."""
-        poses = [body_poses(self.robot, self.rigid, dict(zip(self.joint_names, map(float, a))),
-                            initial_lift(self.robot, self.rigid, self.world, a)) for a in posed]
-        return (np.ascontiguousarray([p for p, _ in poses]),
-                np.ascontiguousarray(quat_from_matrices(np.array([R for _, R in poses]))))
+        poses = [
+            body_poses(
+                self.robot,
+                self.rigid,
+                dict(zip(self.joint_names, map(float, a))),
+                initial_lift(self.robot, self.rigid, self.world, a),
+            )
+            for a in posed
+        ]
+        return (
+            np.ascontiguousarray([p for p, _ in poses]),
+            np.ascontiguousarray(quat_from_matrices(np.array([R for _, R in poses]))),
+        )
 
-    def closed_loop(self, policy: Policy, batch: int, steps: int, termination: Termination | None = None,
-                    forces: np.ndarray | None = None, initial: np.ndarray | None = None) -> Trajectory:
+    def closed_loop(
+        self,
+        policy: Policy,
+        batch: int,
+        steps: int,
+        termination: Termination | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> Trajectory:
         """The batch in lockstep through the shim's stepping calls: per control step one
         gb_read and one gb_step_force per running episode (a control step of world.substeps
         physics steps in C, the push of ``forces`` on the base when not zero, as gb_rollout),
@@ -265,13 +281,21 @@ class OdeSimulation:
             if not all(eps):
                 raise BackendError(f"ODE could not start an episode: {self._last_error()}")
             for b in range(B if posed is not None else 0):
-                self._lib.gb_pose(eps[b], _ptr(init_pos[b]), _ptr(init_quat[b]))
+                self._lib.gb_pose(eps[b], ptr(init_pos[b]), ptr(init_quat[b]))
             active = np.arange(B)
             for t in range(T + 1):
                 row = [np.empty((B, n)) for n in (3, 4, 3, J)]
                 for b in active:
-                    self._lib.gb_read(eps[b], _ptr(row[0][b]), _ptr(row[1][b]), _ptr(row[2][b]), _ptr(row[3][b]),
-                                      None, _ptr(bpos[b]), _ptr(bquat[b]))
+                    self._lib.gb_read(
+                        eps[b],
+                        ptr(row[0][b]),
+                        ptr(row[1][b]),
+                        ptr(row[2][b]),
+                        ptr(row[3][b]),
+                        None,
+                        ptr(bpos[b]),
+                        ptr(bquat[b]),
+                    )
                 pos[active, t], quat[active, t], com[active, t], q[active, t] = (r[active] for r in row)
                 idx = self._subtree_bodies
                 R = quat_to_matrix(bquat[active][:, idx])
@@ -289,21 +313,44 @@ class OdeSimulation:
                 if t == T or not len(active):
                     break
                 check_abandon(self.abandon)
-                cmd = np.ascontiguousarray(policy(active, t, Sample(pos[active, t], quat[active, t], com[active, t],
-                                                                    q[active, t], links[active, t],
-                                                                    lquat[active, t])), dtype=np.float64)
+                cmd = np.ascontiguousarray(
+                    policy(
+                        active,
+                        t,
+                        Sample(
+                            pos[active, t],
+                            quat[active, t],
+                            com[active, t],
+                            q[active, t],
+                            links[active, t],
+                            lquat[active, t],
+                        ),
+                    ),
+                    dtype=np.float64,
+                )
                 if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
                     raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
                 for k, b in enumerate(active):
                     f = None if push is None or not push[b, t].any() else push[b, t]  # a row of a C-contiguous array
-                    self._lib.gb_step_force(eps[b], _ptr(cmd[k]), None if f is None else _ptr(f))
+                    self._lib.gb_step_force(eps[b], ptr(cmd[k]), None if f is None else ptr(f))
         finally:
             for e in eps:
                 if e:
                     self._lib.gb_end(e)
         hold_after([pos, quat, com, q, links, lquat], ended)
-        return Trajectory(self.dt, pos, quat, com, q, diverged, ["non-finite state" if d else "" for d in diverged],
-                          self.robot.subtree, links, lquat, ended)
+        return Trajectory(
+            self.dt,
+            pos,
+            quat,
+            com,
+            q,
+            diverged,
+            ["non-finite state" if d else "" for d in diverged],
+            self.robot.subtree,
+            links,
+            lquat,
+            ended,
+        )
 
     def _last_error(self) -> str:
         """ODE's message of the last error in this thread (the shim's handler keeps it)."""
@@ -317,32 +364,5 @@ class OdeSimulation:
         finally:
             self._model.bare = 0
 
-    # -- stepping path: the same C episode, one gb_step per call ------------
-    def _observe(self) -> Observation:
-        J = len(self.joint_names)
-        pos, quat, com, q, qd = np.empty(3), np.empty(4), np.empty(3), np.empty(J), np.empty(J)
-        self._lib.gb_read(self._episode, _ptr(pos), _ptr(quat), _ptr(com), _ptr(q), _ptr(qd), None, None)
-        return Observation(self._t * self.dt, pos, quat, com, q, qd)
-
-    def reset(self) -> Observation:
-        self._end_episode()
-        self._episode = self._lib.gb_begin(ctypes.byref(self._model))
-        if not self._episode:
-            raise BackendError(f"ODE could not start an episode: {self._last_error()}")
-        self._t = 0
-        return self._observe()
-
-    def step(self, command) -> Observation:
-        cmd = np.ascontiguousarray(command, dtype=np.float64)
-        self._lib.gb_step(self._episode, _ptr(cmd))
-        self._t += 1
-        return self._observe()
-
-    def _end_episode(self) -> None:
-        if getattr(self, "_episode", None):
-            self._lib.gb_end(self._episode)
-        self._episode = None
-
     def close(self) -> None:
-        self._end_episode()
         self._keep = []

@@ -361,6 +361,45 @@ int gb_step_force(gb_episode *e, const double *command, const double *force) {
 
 int gb_step(gb_episode *e, const double *command) { return gb_step_force(e, command, NULL); }
 
+/* What ODE itself holds of the model it was given (the import-parity check reads this, not the
+ * model handed in): each body's mass, its inertia about its centre of mass in its own frame
+ * (nbody x 9, row-major) and its orientation (nbody x 4, w x y z); each joint's axis in the
+ * world (njoint x 3) and its stops (-inf / +inf where ODE has none). Outputs may be NULL. */
+void gb_info(const gb_episode *e, double *body_mass, double *body_inertia, double *body_quat, double *joint_axis,
+             double *joint_lower, double *joint_upper) {
+    const gb_model *m = e->m;
+    for (int i = 0; i < m->nbody; i++) {
+        dMass mass;
+        dBodyGetMass(e->bodies[i], &mass);
+        if (body_mass) body_mass[i] = mass.mass;
+        if (body_inertia)
+            for (int r = 0; r < 3; r++)
+                for (int c = 0; c < 3; c++) body_inertia[9 * i + 3 * r + c] = mass.I[4 * r + c]; /* dMatrix3 rows are 4 wide */
+        if (body_quat) {
+            const dReal *q = dBodyGetQuaternion(e->bodies[i]);
+            for (int k = 0; k < 4; k++) body_quat[4 * i + k] = q[k];
+        }
+    }
+    for (int j = 0; j < m->njoint; j++) {
+        dJointID jt = e->joints[j];
+        dVector3 ax = {0, 0, 0, 0};
+        double lo = -dInfinity, hi = dInfinity;
+        if (m->joint_type[j] == 0) {
+            dJointGetHingeAxis(jt, ax);
+            lo = dJointGetHingeParam(jt, dParamLoStop);
+            hi = dJointGetHingeParam(jt, dParamHiStop);
+        } else if (m->joint_type[j] == 1) {
+            dJointGetSliderAxis(jt, ax);
+            lo = dJointGetSliderParam(jt, dParamLoStop);
+            hi = dJointGetSliderParam(jt, dParamHiStop);
+        }
+        if (joint_axis)
+            for (int k = 0; k < 3; k++) joint_axis[3 * j + k] = ax[k];
+        if (joint_lower) joint_lower[j] = lo;
+        if (joint_upper) joint_upper[j] = hi;
+    }
+}
+
 void gb_end(gb_episode *e) {
     if (!e) return;
     if (e->failed) { free(e); return; } /* the failed world is left as ODE left it */

@@ -10,6 +10,7 @@ bench), ``studies`` (census, phase, gait, coef-sweep, report), ``experiments``.
 This module imports nothing heavy: ``entry()`` (the ``gaitbench`` command) installs the interrupt
 handling first, then imports the commands; ``main`` (the click group) is imported on first use.
 """
+
 from __future__ import annotations
 
 import sys

@@ -1,4 +1,5 @@
 """python -m harness.cli: the same as the gaitbench command."""
+
 from . import entry
 
 entry()

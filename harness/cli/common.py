@@ -1,4 +1,5 @@
 """What the commands share: the error policy, output, option sets, and argument checks."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -89,31 +90,60 @@ def check_engine_list(text: str, option: str = "--backend") -> list:
 
 
 def db_option(help_text: str | None = "The result is stored here (for reports).", **kw):
-    return click.option("--db", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_DB,
-                        show_default=True, help=help_text, **kw)
+    return click.option(
+        "--db",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=DEFAULT_DB,
+        show_default=True,
+        help=help_text,
+        **kw,
+    )
 
 
 def out_option(help_text: str | None = None):
-    return click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
-                        show_default=True, help=help_text)
+    return click.option(
+        "--out",
+        type=click.Path(file_okay=False, path_type=Path),
+        default=Path("results"),
+        show_default=True,
+        help=help_text,
+    )
 
 
 def eval_options(f):
-    f = click.option("--robot", type=click.Path(dir_okay=False, path_type=Path), default=None,
-                     help="Any URDF that passes check-urdf (default: the paper's biped).")(f)
-    f = click.option("--world", type=click.Choice(["planar", "3d"]), default=None,
-                     help="Sagittal-plane (planar) or floating-base (3d) robot.")(f)
-    f = click.option("--actuator", type=click.Choice(["spring", "velocity"]), default=None,
-                     help="Joint actuator model (docs: reference, model).")(f)
+    f = click.option(
+        "--robot",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=None,
+        help="Any URDF that passes check-urdf (default: the paper's biped).",
+    )(f)
+    f = click.option(
+        "--world",
+        type=click.Choice(["planar", "3d"]),
+        default=None,
+        help="Sagittal-plane (planar) or floating-base (3d) robot.",
+    )(f)
+    f = click.option(
+        "--actuator",
+        type=click.Choice(["spring", "velocity"]),
+        default=None,
+        help="Joint actuator model (docs: reference, model).",
+    )(f)
     f = click.option("--slope", type=float, default=None, help="Ground slope in degrees, uphill along +x.")(f)
-    f = click.option("--set", "settings", multiple=True, metavar="SECTION.FIELD=VALUE",
-                     help="Any evaluation setting, repeatable: fitness.alternation_power=3, "
-                          "controller.spring_band=0.8, world.friction=0.8 (docs: reference, settings).")(f)
+    f = click.option(
+        "--set",
+        "settings",
+        multiple=True,
+        metavar="SECTION.FIELD=VALUE",
+        help="Any evaluation setting, repeatable: fitness.alternation_power=3, "
+        "controller.spring_band=0.8, world.friction=0.8 (docs: reference, settings).",
+    )(f)
     return f
 
 
 def executor_options(what: str):
     """--executor and --address; ``what`` says what runs where."""
+
     def deco(f):
         @functools.wraps(f)
         def checked(*args, **kwargs):  # an unreachable cluster fails in seconds, before anything is created
@@ -123,27 +153,43 @@ def executor_options(what: str):
                 check_reachable(kwargs["address"])
             return f(*args, **kwargs)
 
-        g = click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True,
-                         help=f"Where {what}: here, or on a Ray cluster (pip install -e '.[cluster]'; same "
-                              "results).")(checked)
-        return click.option("--address", default="auto", show_default=True,
-                            help="The Ray cluster (HOST:PORT, or auto: the one this machine runs).")(g)
+        g = click.option(
+            "--executor",
+            type=click.Choice(["local", "ray"]),
+            default="local",
+            show_default=True,
+            help=f"Where {what}: here, or on a Ray cluster (pip install -e '.[cluster]'; same results).",
+        )(checked)
+        return click.option(
+            "--address",
+            default="auto",
+            show_default=True,
+            help="The Ray cluster (HOST:PORT, or auto: the one this machine runs).",
+        )(g)
+
     return deco
 
 
 def allow_code_change_option(f):
-    return click.option("--allow-code-change", is_flag=True,
-                        help="Resume an interrupted run although the harness's code (the sha256 of its source files) differs "
-                             "from the run's "
-                             "(engine and robot must match).")(f)
+    return click.option(
+        "--allow-code-change",
+        is_flag=True,
+        help="Resume an interrupted run although the harness's code (the sha256 of its source files) differs "
+        "from the run's "
+        "(engine and robot must match).",
+    )(f)
 
 
 def sensors_option(f=None, *, default="none"):
     """--sensors; ``default`` None leaves it to the caller (evolve's --preset)."""
-    option = click.option("--sensors", type=click.Choice(["none", "proprio", "proprio+contact"]), default=default,
-                          show_default=default is not None,
-                          help="Closed loop: proprioception into the network (none: open loop, the paper's)"
-                               + (" [preset]." if default is None else "."))
+    option = click.option(
+        "--sensors",
+        type=click.Choice(["none", "proprio", "proprio+contact"]),
+        default=default,
+        show_default=default is not None,
+        help="Closed loop: proprioception into the network (none: open loop, the paper's)"
+        + (" [preset]." if default is None else "."),
+    )
     return option(f) if f is not None else option
 
 

@@ -1,5 +1,6 @@
-"""Multi-run experiments: walkers, transfer, strategies (Fig. 2). Each run is stored like
+"""Multi-run experiments: walkers, transfer, strategies (Fig. 2); robustness is in .robustness. Each run is stored like
 any other; rerunning a command continues where it stopped."""
+
 from __future__ import annotations
 
 import click
@@ -8,11 +9,22 @@ from ..core.config import SELECT_BY, EvalConfig, GAConfig
 from ..core.ensemble import COMBINES
 from ..core.genome import STRATEGIES
 from ..run.store import Store
-from ..studies import robust_census, robustness, transfer, walkers
 from ..studies import strategies as strategies_study
+from ..studies import transfer, walkers
+from .common import (
+    allow_code_change_option,
+    check_backend,
+    check_engine_list,
+    db_option,
+    emit,
+    eval_config,
+    eval_options,
+    executor_options,
+    out_option,
+    sensors_option,
+    with_sensors,
+)
 from .group import main
-from .common import (allow_code_change_option, check_backend, check_engine_list, db_option, emit, eval_config,
-                     eval_options, executor_options, out_option, sensors_option, with_sensors)
 
 
 @main.group()
@@ -21,35 +33,96 @@ def experiment():
 
 
 @experiment.command("walkers")
-@click.option("--cell", "cells", multiple=True,
-              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE][{SETTINGS}][~ENGINES] ('all': the four; '~': the "
-                   "champion selected by a walk on those, evolve --select-on), or a curriculum of such stages "
-                   "joined by '>' ('mujoco>all'), repeatable; default: " + "; ".join(walkers.DEFAULT_CELLS) + ".")
-@click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True,
-              help="Repeatable; default: cc-seeded and adaptive.")
-@click.option("--symmetry", type=click.Choice(["none", "bilateral"]), default="none", show_default=True,
-              help="bilateral: mirrored joints share genes (a left-right symmetric network).")
-@click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True,
-              help="One fitness from several engines and conditions.")
-@click.option("--conditions", type=click.IntRange(1, 100), default=1, show_default=True,
-              help="Randomised conditions drawn per generation in a cell's randomised stages (evolve --conditions).")
-@click.option("--select-by", type=click.Choice(SELECT_BY), default="fitness", show_default=True,
-              help="How a '~ENGINES' cell's champion is ranked there (evolve --select-by): fitness, or walkers first.")
+@click.option(
+    "--cell",
+    "cells",
+    multiple=True,
+    help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE][{SETTINGS}][~ENGINES] ('all': the four; '~': the "
+    "champion selected by a walk on those, evolve --select-on), or a curriculum of such stages "
+    "joined by '>' ('mujoco>all'), repeatable; default: " + "; ".join(walkers.DEFAULT_CELLS) + ".",
+)
+@click.option(
+    "--strategy",
+    "strategies",
+    type=click.Choice(STRATEGIES),
+    multiple=True,
+    help="Repeatable; default: cc-seeded and adaptive.",
+)
+@click.option(
+    "--symmetry",
+    type=click.Choice(["none", "bilateral"]),
+    default="none",
+    show_default=True,
+    help="bilateral: mirrored joints share genes (a left-right symmetric network).",
+)
+@click.option(
+    "--combine",
+    type=click.Choice(COMBINES),
+    default="min",
+    show_default=True,
+    help="One fitness from several engines and conditions.",
+)
+@click.option(
+    "--conditions",
+    type=click.IntRange(1, 100),
+    default=1,
+    show_default=True,
+    help="Randomised conditions drawn per generation in a cell's randomised stages (evolve --conditions).",
+)
+@click.option(
+    "--select-by",
+    type=click.Choice(SELECT_BY),
+    default="fitness",
+    show_default=True,
+    help="How a '~ENGINES' cell's champion is ranked there (evolve --select-by): fitness, or walkers first.",
+)
 @eval_options
 @sensors_option
-@click.option("--runs", "n_runs", type=click.IntRange(1, 10000), default=10, show_default=True,
-              help="Seeds 1..N per cell and strategy.")
+@click.option(
+    "--runs",
+    "n_runs",
+    type=click.IntRange(1, 10000),
+    default=10,
+    show_default=True,
+    help="Seeds 1..N per cell and strategy.",
+)
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
-@click.option("--stage-generations", type=click.IntRange(1, 100000), default=None,
-              help="Generations of a curriculum's later stages (default: --generations).")
+@click.option(
+    "--stage-generations",
+    type=click.IntRange(1, 100000),
+    default=None,
+    help="Generations of a curriculum's later stages (default: --generations).",
+)
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @db_option(None)
 @out_option()
 @executor_options("the runs go (ray: every run a task)")
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
-def walkers_cmd(cells, strategies, symmetry, combine, conditions, select_by, robot, world, actuator, slope, settings, sensors,
-                n_runs, generations, stage_generations, population, db, out, executor, address, allow_code_change, as_json):
+def walkers_cmd(
+    cells,
+    strategies,
+    symmetry,
+    combine,
+    conditions,
+    select_by,
+    robot,
+    world,
+    actuator,
+    slope,
+    settings,
+    sensors,
+    n_runs,
+    generations,
+    stage_generations,
+    population,
+    db,
+    out,
+    executor,
+    address,
+    allow_code_change,
+    as_json,
+):
     """Walker census: per (evolved on) x strategy, the fraction of seeded runs whose champion
     is a walker on its own engines, on each of the four and on all four (stored for the report)."""
     ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
@@ -58,66 +131,138 @@ def walkers_cmd(cells, strategies, symmetry, combine, conditions, select_by, rob
         walkers.parse_stages(c)  # every cell checked before the first run starts
     walkers.check_selection(cells, select_by)
     with Store(db) as store:
-        table = walkers.run(cells, strategies or ("cc-seeded", "adaptive"), n_runs, generations, population, ev,
-                            store, out, combine, progress=not as_json, symmetry=symmetry,
-                            where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
-                            stage_generations=stage_generations, conditions=conditions, select_by=select_by)
+        table = walkers.run(
+            cells,
+            strategies or ("cc-seeded", "adaptive"),
+            n_runs,
+            generations,
+            population,
+            ev,
+            store,
+            out,
+            combine,
+            progress=not as_json,
+            symmetry=symmetry,
+            where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
+            stage_generations=stage_generations,
+            conditions=conditions,
+            select_by=select_by,
+        )
     pct = lambda k, n, ci: f"{k}/{n} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"  # noqa: E731
     judges = list(table[0]["on"]) if table else []
     w = max([44] + [len(r["cell"]) + 2 for r in table])  # a curriculum's name is long: the columns stay aligned
-    head = (f"{'evolved on':<{w}}{'strategy':<16}{'own':>16}" + "".join(f"{j:>16}" for j in judges)
-            + f"{'all four':>16}  settings")
-    lines = [head] + [f"{r['cell']:<{w}}{r['strategy']:<16}{pct(r['own'], r['runs'], r['own_ci']):>16}"
-                      + "".join(f"{pct(r['on'][j], r['runs'], r['on_ci'][j]):>16}" for j in judges)
-                      + f"{pct(r['all'], r['runs'], r['all_ci']):>16}  {', '.join(r['settings']) or '-'}"
-                      for r in table]
+    head = (
+        f"{'evolved on':<{w}}{'strategy':<16}{'own':>16}"
+        + "".join(f"{j:>16}" for j in judges)
+        + f"{'all four':>16}  settings"
+    )
+    lines = [head] + [
+        f"{r['cell']:<{w}}{r['strategy']:<16}{pct(r['own'], r['runs'], r['own_ci']):>16}"
+        + "".join(f"{pct(r['on'][j], r['runs'], r['on_ci'][j]):>16}" for j in judges)
+        + f"{pct(r['all'], r['runs'], r['all_ci']):>16}  {', '.join(r['settings']) or '-'}"
+        for r in table
+    ]
     emit(table, as_json, "\n".join(lines))
 
 
 @experiment.command("transfer")
-@click.option("--backends", "names", default="all", show_default=True,
-              help="Comma-separated engines to walk on, or all.")
-@click.option("--source", "sources", multiple=True,
-              help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE] or a curriculum of them joined by '>', as in "
-                   "experiment walkers; repeatable (default: each engine of --backends).")
+@click.option(
+    "--backends", "names", default="all", show_default=True, help="Comma-separated engines to walk on, or all."
+)
+@click.option(
+    "--source",
+    "sources",
+    multiple=True,
+    help="Evolved on: ENGINE[,ENGINE...][@RANDOMIZE] or a curriculum of them joined by '>', as in "
+    "experiment walkers; repeatable (default: each engine of --backends).",
+)
 @click.option("--combine", type=click.Choice(COMBINES), default="min", show_default=True)
 @click.option("--strategy", type=click.Choice(STRATEGIES), default=GAConfig.strategy, show_default=True)
 @eval_options
 @sensors_option
-@click.option("--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True,
-              help="Seeds per source engine.")
+@click.option(
+    "--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True, help="Seeds per source engine."
+)
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
-@click.option("--stage-generations", type=click.IntRange(1, 100000), default=None,
-              help="Generations of a curriculum's later stages (default: --generations).")
+@click.option(
+    "--stage-generations",
+    type=click.IntRange(1, 100000),
+    default=None,
+    help="Generations of a curriculum's later stages (default: --generations).",
+)
 @click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
 @db_option(None)
 @out_option()
 @executor_options("the runs go (ray: every run a task)")
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
-def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slope, settings, sensors, n_runs, generations,
-                 stage_generations, population, db, out, executor, address, allow_code_change, as_json):
+def transfer_cmd(
+    names,
+    sources,
+    combine,
+    strategy,
+    robot,
+    world,
+    actuator,
+    slope,
+    settings,
+    sensors,
+    n_runs,
+    generations,
+    stage_generations,
+    population,
+    db,
+    out,
+    executor,
+    address,
+    allow_code_change,
+    as_json,
+):
     """Evolve on each engine, walk each champion on every engine: the transfer matrix
     (mean fitness, fraction of the source engine's fitness kept, walkers). Rerunning continues."""
     engines = check_engine_list(names, "--backends")
     ev = with_sensors(eval_config(EvalConfig(), robot, world, actuator, slope, settings), sensors)
     with Store(db) as store:
-        r = transfer.run(engines, n_runs, generations, population, strategy, ev, store, out, progress=not as_json,
-                         sources=list(sources) or None, combine=combine,
-                         where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
-                         stage_generations=stage_generations)
+        r = transfer.run(
+            engines,
+            n_runs,
+            generations,
+            population,
+            strategy,
+            ev,
+            store,
+            out,
+            progress=not as_json,
+            sources=list(sources) or None,
+            combine=combine,
+            where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
+            stage_generations=stage_generations,
+        )
     width = max(22, *(len(s) + 2 for s in r["sources"]))
     head = "evolved on / walked on".ljust(width) + "".join(f"{t:>20}" for t in engines)
-    rows = [f"{s:<{width}}" + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) "
-                                      f"{r['walkers'][s][t]}w" for t in engines) for s in r["sources"]]
-    emit(r, as_json, "\n".join([f"mean fitness (fraction of the source engine's kept) walkers, {n_runs} "
-                                f"champion(s) per cell", head, *rows]))
+    rows = [
+        f"{s:<{width}}"
+        + "".join(f"{r['fitness'][s][t]:>9.3f} ({100 * r['kept'][s][t]:>4.0f}%) {r['walkers'][s][t]}w" for t in engines)
+        for s in r["sources"]
+    ]
+    emit(
+        r,
+        as_json,
+        "\n".join(
+            [f"mean fitness (fraction of the source engine's kept) walkers, {n_runs} champion(s) per cell", head, *rows]
+        ),
+    )
 
 
 @experiment.command("strategies")
 @click.option("--backend", default="mujoco", show_default=True)
-@click.option("--strategy", "names", type=click.Choice(STRATEGIES), multiple=True,
-              help="Repeatable; default: the paper's three (random, cc-seeded, adaptive).")
+@click.option(
+    "--strategy",
+    "names",
+    type=click.Choice(STRATEGIES),
+    multiple=True,
+    help="Repeatable; default: the paper's three (random, cc-seeded, adaptive).",
+)
 @eval_options
 @click.option("--runs", "n_runs", type=click.IntRange(2, 10000), default=50, show_default=True)
 @click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
@@ -128,72 +273,57 @@ def transfer_cmd(names, sources, combine, strategy, robot, world, actuator, slop
 @executor_options("the runs go (ray: every run a task)")
 @allow_code_change_option
 @click.option("--json", "as_json", is_flag=True)
-def strategies_cmd(backend, names, robot, world, actuator, slope, settings, n_runs, generations, population, threshold, db,
-                   out, executor, address, allow_code_change, as_json):
+def strategies_cmd(
+    backend,
+    names,
+    robot,
+    world,
+    actuator,
+    slope,
+    settings,
+    n_runs,
+    generations,
+    population,
+    threshold,
+    db,
+    out,
+    executor,
+    address,
+    allow_code_change,
+    as_json,
+):
     """Seeded runs per strategy (paper, figure 2): best and mean fitness per generation with
     95 % bands, a summary table and Mann-Whitney U tests. Rerunning continues where it stopped."""
     check_backend(backend)
     ev = eval_config(EvalConfig(), robot, world, actuator, slope, settings)
     names = names or ("random", "cc-seeded", "adaptive")
     with Store(db) as store:
-        r = strategies_study.run(backend, names, n_runs, generations, population, ev, store, out, threshold,
-                                 progress=not as_json,
-                                 where={"executor": executor, "address": address, "allow_code_change": allow_code_change})
+        r = strategies_study.run(
+            backend,
+            names,
+            n_runs,
+            generations,
+            population,
+            ev,
+            store,
+            out,
+            threshold,
+            progress=not as_json,
+            where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
+        )
     cps = list(next(iter(r["strategies"].values()))["best_at"])
-    lines = [f"{'strategy':<16}" + "".join(f"{'best@' + g:>10}" for g in cps) + f"{'gens to ' + str(threshold):>14}"
-             f"{'walkers':>9}{'gen-0 active':>14}{'gen-0 periodic':>16}"]
+    lines = [
+        f"{'strategy':<16}" + "".join(f"{'best@' + g:>10}" for g in cps) + f"{'gens to ' + str(threshold):>14}"
+        f"{'walkers':>9}{'gen-0 active':>14}{'gen-0 periodic':>16}"
+    ]
     for name, v in r["strategies"].items():
         med = v["median_generations_to_threshold"]
-        lines.append(f"{name:<16}" + "".join(f"{v['best_at'][g]:>10.3f}" for g in cps)
-                     + f"{'-' if med is None else f'{med:.0f}':>14}{v['walker_runs']:>6}/{n_runs:<2}"
-                     f"{100 * v['generation0_oscillating']['active']:>13.0f}%"
-                     f"{100 * v['generation0_oscillating']['periodic']:>15.0f}%")
+        lines.append(
+            f"{name:<16}"
+            + "".join(f"{v['best_at'][g]:>10.3f}" for g in cps)
+            + f"{'-' if med is None else f'{med:.0f}':>14}{v['walker_runs']:>6}/{n_runs:<2}"
+            f"{100 * v['generation0_oscillating']['active']:>13.0f}%"
+            f"{100 * v['generation0_oscillating']['periodic']:>15.0f}%"
+        )
     lines += [f"Mann-Whitney U {t['a']} vs {t['b']}: U = {t['U']:.1f}, p = {t['p']:.3g}" for t in r["mann_whitney"]]
-    emit(r, as_json, "\n".join(lines))
-
-
-@experiment.command("robustness")
-@click.option("--backend", default="all", show_default=True, help="Engines to judge on: one, several joined by ',', or all.")
-@click.option("--perturb", "names", multiple=True, type=click.Choice(list(robustness.PERTURBATIONS)),
-              help="Repeatable; default: " + ", ".join(robust_census.DEFAULT_PERTURBATIONS) + ".")
-@click.option("--trials", type=click.IntRange(1, 10000), default=20, show_default=True,
-              help="Seeded trials per level (perturbations with a random part).")
-@click.option("--seed", type=int, default=1, show_default=True)
-@click.option("--cell", "cells", multiple=True, help="Only champions evolved on this census cell (repeatable).")
-@click.option("--strategy", "strategies", type=click.Choice(STRATEGIES), multiple=True, help="Only these (repeatable).")
-@click.option("--runs", "runs_per_group", type=click.IntRange(1, 10000), default=None,
-              help="At most this many champions (lowest seeds) per census row.")
-@click.option("--group", "groups", multiple=True,
-              help="Only this census row, by its label as printed ('mujoco / adaptive'; repeatable).")
-@executor_options("the sweeps go (ray: every champion x engine x perturbation a task)")
-@click.option("--coef-control", is_flag=True,
-              help="Also: each adaptive champion on every slope level at its evolved coef and at 2, 5 and 10 times "
-                   "it (does raising coef at run time keep it walking?); Wilcoxon signed-rank.")
-@db_option(None)
-@click.option("--json", "as_json", is_flag=True)
-def robustness_cmd(backend, names, trials, seed, cells, strategies, runs_per_group, groups, executor, address,
-                   coef_control, db, as_json):
-    """The walker census's champions (every stored census in --db) swept on each engine, and
-    rank tests: strategies, engines of origin, engines as judges (on the standing area: the
-    mean over levels of the fraction of trials still up). Stored; rerunning reuses the sweeps."""
-    engines = check_engine_list(backend)
-    with Store(db, create=False) as store:
-        progress = None if as_json else (lambda k, n, c: click.echo(
-            f"[{k}/{n}] swept run {c['run_id']} ({c['group']}, seed {c['seed']})", err=True))
-        r = robust_census.run(store, engines, names or robust_census.DEFAULT_PERTURBATIONS, trials, seed, cells,
-                              strategies, runs_per_group, progress, groups, coef_control,
-                              address if executor == "ray" else None)
-    lines = [f"{len(r['champions'])} champions, {', '.join(r['perturbations'])}, {trials} trials per level; "
-             f"standing area (mean over levels of the fraction still up)"]
-    for c in r["comparisons"]:
-        med = ", ".join(f"{k} {v:.2f}" for k, v in c["medians"].items())
-        lines.append(f"{c['question']:<18}{c['perturbation']:<8}{c['test']:<36} stat {c['statistic']:8.2f}  "
-                     f"p {c['p']:.3g}  medians: {med}  ({c['within']})")
-    cc = r.get("coef_control")
-    if cc is not None:
-        lines.append(f"coef as a run-time control: {len(cc['champions'])} adaptive champions x {len(engines)} engines, "
-                     f"slopes {', '.join(f'{s:g}' for s in cc['slopes'])} deg; fraction of slopes")
-        lines += [f"  coef x{c['multiplier']:g} {c['measure']:<9} {c['mean_evolved']:.2f} -> {c['mean_raised']:.2f} "
-                  f"({c['better']} pairs better, {c['worse']} worse of {c['pairs']}); Wilcoxon W {c['statistic']:.1f}, "
-                  f"p {c['p']:.3g}" for c in cc["comparisons"]]
     emit(r, as_json, "\n".join(lines))

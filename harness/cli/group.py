@@ -1,4 +1,5 @@
 """The click group every command registers on, and the one-line error policy."""
+
 from __future__ import annotations
 
 import sqlite3

@@ -1,6 +1,7 @@
 """How every command ends on an interrupt: Ctrl-C, SIGTERM (a scheduler, a timeout, kill) and
 SIGHUP (a closed terminal) alike. Standard library only, so that it is in place before the
 commands' heavy imports: an interrupt during start-up ends the same way."""
+
 from __future__ import annotations
 
 import signal

@@ -1,4 +1,6 @@
-"""Commands for the single studies: census, phase (Fig. 1), gait (Fig. 3), coef-sweep, report."""
+"""Commands for the single studies: census, phase (Fig. 1), gait (Fig. 3), coef-sweep, report
+(robustness: .robustness)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,9 +10,9 @@ import click
 from ..core import genome as genome_mod
 from ..core.genome import GenomeError
 from ..run.store import Store
-from ..studies import census, gait, phase, rhythm, robustness
+from ..studies import census, gait, phase, rhythm
+from .common import FINITE_UNIT, check_backend, db_option, emit, eval_config, fail, load_genome
 from .group import main
-from .common import FINITE_UNIT, check_backend, check_engine_list, db_option, emit, eval_config, fail, load_genome
 
 
 @main.command("census")
@@ -18,8 +20,13 @@ from .common import FINITE_UNIT, check_backend, check_engine_list, db_option, em
 @click.option("--n", "n", type=click.IntRange(1, 10**7), default=10000, show_default=True, help="Circuits.")
 @click.option("--neurons", type=click.IntRange(1, 64), default=5, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=0.005, show_default=True, help="Eq. 3 (adaptive).")
-@click.option("--tau-max", type=click.FloatRange(0.5, 100.0), default=10.0, show_default=True,
-              help="Time constants uniform in [0.5, TAU_MAX] (Beer's 10; the genome's 5).")
+@click.option(
+    "--tau-max",
+    type=click.FloatRange(0.5, 100.0),
+    default=10.0,
+    show_default=True,
+    help="Time constants uniform in [0.5, TAU_MAX] (Beer's 10; the genome's 5).",
+)
 @click.option("--seed", type=int, default=1, show_default=True)
 @db_option(None)
 @click.option("--json", "as_json", is_flag=True)
@@ -28,25 +35,33 @@ def census_cmd(mode, n, neurons, coef, tau_max, seed, db, as_json):
     center-crossing and 1.2 % of random 5-neuron circuits oscillate). Stored; a rerun with
     the same settings prints the stored result."""
     with Store(db) as store:
-        result = census.run(census.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed,
-                                                tau_range=(0.5, tau_max)), store)
+        result = census.run(
+            census.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed, tau_range=(0.5, tau_max)), store
+        )
     pct = lambda f, ci: f"{100 * f:5.1f} % (95% CI {100 * ci[0]:.1f}-{100 * ci[1]:.1f})"  # noqa: E731
     r = result
-    text = (f"{mode}, {n} circuits of {neurons} neurons:\n"
-            f"  active (Beer's criterion)       {pct(r['active_fraction'], r['active_ci95'])}\n"
-            f"  periodic (measured limit cycle) {pct(r['periodic_fraction'], r['periodic_ci95'])}, "
-            f"median period {r['median_period']}\n"
-            f"  controller window: active       {pct(r['controller_active_fraction'], r['controller_active_ci95'])}\n"
-            f"  controller window: periodic     "
-            f"{pct(r['controller_periodic_fraction'], r['controller_periodic_ci95'])}\n"
-            f"  controller window: o_0 - o_N/2 alternating (>= 4 sign changes) "
-            f"{pct(r['controller_alternating_fraction'], r['controller_alternating_ci95'])}")
+    text = (
+        f"{mode}, {n} circuits of {neurons} neurons:\n"
+        f"  active (Beer's criterion)       {pct(r['active_fraction'], r['active_ci95'])}\n"
+        f"  periodic (measured limit cycle) {pct(r['periodic_fraction'], r['periodic_ci95'])}, "
+        f"median period {r['median_period']}\n"
+        f"  controller window: active       {pct(r['controller_active_fraction'], r['controller_active_ci95'])}\n"
+        f"  controller window: periodic     "
+        f"{pct(r['controller_periodic_fraction'], r['controller_periodic_ci95'])}\n"
+        f"  controller window: o_0 - o_N/2 alternating (>= 4 sign changes) "
+        f"{pct(r['controller_alternating_fraction'], r['controller_alternating_ci95'])}"
+    )
     emit(result, as_json, text)
 
 
 @main.command("phase")
-@click.option("--genome", "genome_file", type=click.Path(path_type=Path), default=None,
-              help="A genome file (its weights and taus); default: a random center-crossing network.")
+@click.option(
+    "--genome",
+    "genome_file",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="A genome file (its weights and taus); default: a random center-crossing network.",
+)
 @click.option("--k", type=click.IntRange(2, 1000), default=20, show_default=True, help="Initial states.")
 @click.option("--neurons", nargs=2, type=int, default=(0, 1), show_default=True, help="The two plotted neurons.")
 @click.option("--steps", type=click.IntRange(100, 10**6), default=3000, show_default=True)
@@ -59,11 +74,14 @@ def phase_cmd(genome_file, k, neurons, steps, coef, seed, db, as_json):
     against adaptive biases, and the fraction of initial states ending on the same attractor."""
     g = genome_mod.load(genome_file) if genome_file is not None else None
     with Store(db) as store:
-        r = phase.run(store, g, k=k, neurons=neurons, steps=steps, coef=coef, seed=seed,
-                      genome_file=str(genome_file or ""))
-    text = "\n".join(f"{mode:<16} same attractor {100 * m['same_attractor_fraction']:5.1f} % of {k} initial states, "
-                     f"{m['attractors']} attractors, {100 * m['fraction_on_cycles']:.0f} % moving at the end"
-                     for mode, m in r["modes"].items())
+        r = phase.run(
+            store, g, k=k, neurons=neurons, steps=steps, coef=coef, seed=seed, genome_file=str(genome_file or "")
+        )
+    text = "\n".join(
+        f"{mode:<16} same attractor {100 * m['same_attractor_fraction']:5.1f} % of {k} initial states, "
+        f"{m['attractors']} attractors, {100 * m['fraction_on_cycles']:.0f} % moving at the end"
+        for mode, m in r["modes"].items()
+    )
     emit(r, as_json, text)
 
 
@@ -88,22 +106,34 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
         period = "-" if r["period"] is None else f"{r['period']:.2f} s"
         stride_period = "-" if r["stride_period"] is None else f"{r['stride_period']:.2f} s"
         stride = "-" if r["stride_length"] is None else f"{r['stride_length']:.2f} m"
-        lines.append(f"{r['backend']:<7} stride period {stride_period:<8} hip period {period:<8} speed "
-                     f"{r['speed']:6.3f} m/s  stride {stride:<7} "
-                     f"duty {duty}  flight {r['flight']:.2f}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}")
+        lines.append(
+            f"{r['backend']:<7} stride period {stride_period:<8} hip period {period:<8} speed "
+            f"{r['speed']:6.3f} m/s  stride {stride:<7} "
+            f"duty {duty}  flight {r['flight']:.2f}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}"
+        )
     if len(out) > 1:  # each pair once, in the engines' order
-        pairs = [(a["backend"], b["backend"], a["parted_from"][b["backend"]]) for i, a in enumerate(out)
-                 for b in out[i + 1:]]
-        lines.append(f"parted (a joint {out[0]['part_tolerance']} rad apart): " + ", ".join(
-            f"{a}-{b} {'never' if t is None else f'{t:.2f} s'}" for a, b, t in pairs))
+        pairs = [
+            (a["backend"], b["backend"], a["parted_from"][b["backend"]])
+            for i, a in enumerate(out)
+            for b in out[i + 1 :]
+        ]
+        lines.append(
+            f"parted (a joint {out[0]['part_tolerance']} rad apart): "
+            + ", ".join(f"{a}-{b} {'never' if t is None else f'{t:.2f} s'}" for a, b, t in pairs)
+        )
     emit(out if backend == "all" else out[0], as_json, "\n".join(lines))
 
 
 @main.command("coef-sweep")
 @click.argument("genome_file", type=click.Path(path_type=Path))
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, or all.")
-@click.option("--coef", "coefs", type=FINITE_UNIT, multiple=True,
-              help="Repeatable; default 0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05.")
+@click.option(
+    "--coef",
+    "coefs",
+    type=FINITE_UNIT,
+    multiple=True,
+    help="Repeatable; default 0, 0.001, 0.0025, 0.005, 0.01, 0.02, 0.05.",
+)
 @db_option()
 @click.option("--json", "as_json", is_flag=True)
 def coef_sweep_cmd(genome_file, backend, coefs, db, as_json):
@@ -120,16 +150,24 @@ def coef_sweep_cmd(genome_file, backend, coefs, db, as_json):
         for r in sweep["rows"]:
             period = "-" if r["period"] is None else f"{r['period']:.2f} s"
             net = "-" if r["network_period"] is None else f"{r['network_period']:.2f} s"
-            lines.append(f"{sweep['backend']:<7} coef {r['coef']:<7g} gait period {period:<9} network period "
-                         f"{net:<9} speed {r['speed']:6.3f} m/s  fell={r['fell']!s:<5} walker={r['walker']}")
-    emit([{"backend": s["backend"], "rows": s["rows"]} for s in out] if backend == "all"
-         else {"backend": out[0]["backend"], "rows": out[0]["rows"]}, as_json, "\n".join(lines))
+            lines.append(
+                f"{sweep['backend']:<7} coef {r['coef']:<7g} gait period {period:<9} network period "
+                f"{net:<9} speed {r['speed']:6.3f} m/s  fell={r['fell']!s:<5} walker={r['walker']}"
+            )
+    emit(
+        [{"backend": s["backend"], "rows": s["rows"]} for s in out]
+        if backend == "all"
+        else {"backend": out[0]["backend"], "rows": out[0]["rows"]},
+        as_json,
+        "\n".join(lines),
+    )
 
 
 @main.command("report")
 @db_option(None)
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=Path("results") / "report.html",
-              show_default=True)
+@click.option(
+    "--out", type=click.Path(dir_okay=False, path_type=Path), default=Path("results") / "report.html", show_default=True
+)
 @click.option("--run", "run_ids", type=int, multiple=True, help="Only these runs (repeatable).")
 def report_cmd(db, out, run_ids):
     """Render the store into one self-contained HTML page (no network needed to read it)."""
@@ -145,30 +183,3 @@ def report_cmd(db, out, run_ids):
         fail(f"--run {', '.join(map(str, unknown))}: no such run in {db}")
     path = write(study, out)
     click.echo(f"report: {path} ({path.stat().st_size / 1e6:.2f} MB)")
-
-
-@main.command("robustness")
-@click.argument("genome_file", type=click.Path(path_type=Path))
-@click.option("--backend", default="all", show_default=True, help="An engine, several joined by ',', or all.")
-@click.option("--perturb", "names", multiple=True, type=click.Choice(list(robustness.PERTURBATIONS)),
-              help="Repeatable; default: all of them.")
-@click.option("--trials", type=click.IntRange(1, 10000), default=20, show_default=True,
-              help="Seeded trials per level (perturbations with a random part).")
-@click.option("--seed", type=int, default=1, show_default=True)
-@db_option()
-@click.option("--json", "as_json", is_flag=True)
-def robustness_cmd(genome_file, backend, names, trials, seed, db, as_json):
-    """Sweep a genome through perturbations on each engine: the fraction of trials still
-    walking and standing per level, and the tolerance (where walking falls below 50 %).
-    Stored; a repeated command reuses the stored sweeps."""
-    engines = check_engine_list(backend)
-    g, cfg = load_genome(genome_file)
-    with Store(db) as store:
-        r = robustness.run(g, str(genome_file), engines, names, cfg, trials, seed, store)
-    lines = [f"{'engine':<8}{'perturbation':<14}{'low':>12}{'high':>12}  unit"]
-    for t in r["tolerance"]:
-        side = lambda k: f"{'>' if t[k + '_censored'] else ''}{t[k]:.3g}"  # noqa: E731
-        lines.append(f"{t['backend']:<8}{t['perturbation']:<14}{side('low'):>12}{side('high'):>12}  {t['unit']}")
-    none = [x for x in r["rows"] if x["perturbation"] == "none"]
-    lines += [f"{x['backend']}: nominal walker={bool(x['walking'])}, fitness {x['fitness'][0]:.3f}" for x in none]
-    emit(r, as_json, "\n".join(lines))

@@ -3,12 +3,13 @@
 ``from_dict`` rejects unknown keys naming their section; ``to_dict`` gives the
 resolved configuration stored with every run and every genome file.
 """
+
 from __future__ import annotations
 
 import dataclasses
-import re
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -62,8 +63,10 @@ class ControllerConfig:
     def __post_init__(self):
         if not all(isinstance(v, str) for v in self.invert_outputs):
             raise ConfigError(f"controller.invert_outputs must be joint names, got {self.invert_outputs!r}")
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 100
-                   for v in self.initial_state):
+        if not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 100
+            for v in self.initial_state
+        ):
             raise ConfigError(f"controller.initial_state must be finite numbers in +-100, got {self.initial_state!r}")
         if self.sensors not in ("none", "proprio", "proprio+contact"):
             raise ConfigError(f"controller.sensors must be none, proprio or proprio+contact, got {self.sensors!r}")
@@ -72,14 +75,18 @@ class ControllerConfig:
         if not 0 < self.network_dt <= 1:
             raise ConfigError(f"controller.network_dt must be in (0, 1], got {self.network_dt}")
         if not (isinstance(self.physics_per_network_step, int) and self.physics_per_network_step >= 1):
-            raise ConfigError(f"controller.physics_per_network_step must be an integer >= 1, "
-                              f"got {self.physics_per_network_step}")
+            raise ConfigError(
+                f"controller.physics_per_network_step must be an integer >= 1, got {self.physics_per_network_step}"
+            )
         if not self.reach_time > 0:
             raise ConfigError(f"controller.reach_time must be > 0, got {self.reach_time}")
         if not self.spring_band > 0:
             raise ConfigError(f"controller.spring_band must be > 0, got {self.spring_band}")
-        if not (isinstance(self.soft_start, (int, float)) and not isinstance(self.soft_start, bool)
-                and 0 <= self.soft_start <= 60):
+        if not (
+            isinstance(self.soft_start, (int, float))
+            and not isinstance(self.soft_start, bool)
+            and 0 <= self.soft_start <= 60
+        ):
             raise ConfigError(f"controller.soft_start must be in [0, 60] s, got {self.soft_start!r}")
 
 
@@ -182,17 +189,20 @@ class EvalConfig:
 
     def __post_init__(self):
         if self.fitness_version != FITNESS_VERSION:
-            raise ConfigError(f"fitness_version {self.fitness_version!r} was computed by another version of the "
-                              f"fitness; this harness computes version {FITNESS_VERSION}")
+            raise ConfigError(
+                f"fitness_version {self.fitness_version!r} was computed by another version of the "
+                f"fitness; this harness computes version {FITNESS_VERSION}"
+            )
         if self.walker_rule != WALKER_RULE_VERSION:
-            raise ConfigError(f"walker_rule {self.walker_rule!r}: this harness classifies walkers with rule "
-                              f"version {WALKER_RULE_VERSION}")
+            raise ConfigError(
+                f"walker_rule {self.walker_rule!r}: this harness classifies walkers with rule "
+                f"version {WALKER_RULE_VERSION}"
+            )
         if not 0 < self.duration <= 600:
             raise ConfigError(f"duration must be in (0, 600] s, got {self.duration}")
         steps = self.duration / self.world.dt
         if abs(steps - round(steps)) > 1e-6:
-            raise ConfigError(f"duration {self.duration} s is not a whole number of physics steps "
-                              f"of {self.world.dt} s")
+            raise ConfigError(f"duration {self.duration} s is not a whole number of physics steps of {self.world.dt} s")
 
     @property
     def physics_steps(self) -> int:
@@ -247,8 +257,10 @@ class SelectRule(NamedTuple):
     suffix: str  # its genome file name's suffix (champion-on-ENGINES{suffix}.json)
 
 
-SELECT_RULES = {"fitness": SelectRule("{combine}", ""),
-                "walkers": SelectRule("walkers first, then {combine}", "-walkers")}
+SELECT_RULES = {
+    "fitness": SelectRule("{combine}", ""),
+    "walkers": SelectRule("walkers first, then {combine}", "-walkers"),
+}
 SELECT_BY = tuple(SELECT_RULES)
 
 
@@ -316,8 +328,10 @@ def _typed(value, default, where: str):
     """``value`` as the type of the field's default: a number is never a string or a bool, an
     integer never 1.5; a tuple of strings comes as a list of strings (JSON). Ranges are the
     dataclasses' own checks."""
+
     def bad(expected: str):
         return ConfigError(f"{where}: expected {expected}, got {type(value).__name__} {value!r:.60}")
+
     if isinstance(default, bool):
         if not isinstance(value, bool):
             raise bad("true or false")
@@ -335,8 +349,9 @@ def _typed(value, default, where: str):
             raise bad("a string")
     elif isinstance(default, tuple):  # names, or numbers (the dataclass checks which)
         if not isinstance(value, (list, tuple)) or not (
-                all(isinstance(v, str) for v in value)
-                or all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            all(isinstance(v, str) for v in value)
+            or all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
             raise bad("a list of names or a list of numbers")
         value = tuple(value)
     return value
@@ -368,8 +383,9 @@ def override(cfg, settings, option: str = "--set"):
             last = i == len(parts) - 1
             if part not in node or (last and isinstance(here, dict)) or (not last and not isinstance(here, dict)):
                 choices = sorted(k if not isinstance(v, dict) else k + "." for k, v in node.items())
-                raise ConfigError(f"{option} {key}: no such setting; {'.'.join(parts[:i]) or 'top level'} has "
-                                  f"{', '.join(choices)}")
+                raise ConfigError(
+                    f"{option} {key}: no such setting; {'.'.join(parts[:i]) or 'top level'} has {', '.join(choices)}"
+                )
             if last:
                 node[part] = value
             else:

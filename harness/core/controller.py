@@ -3,6 +3,7 @@
 The network needs no sensors, so a whole population's command sequences are
 computed first, batched in numpy, and the physics rolls them out afterwards.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ class MotorMap:
     ramp: int = 0  # control steps
 
     @classmethod
-    def build(cls, model: str, limits, cfg: ControllerConfig, names=(), dt: float | None = None) -> "MotorMap":
+    def build(cls, model: str, limits, cfg: ControllerConfig, names=(), dt: float | None = None) -> MotorMap:
         """``names``: the joints' (for ControllerConfig.invert_outputs: those joints take 1 - o);
         ``dt``: the control step (s), needed for a soft start."""
         lower = np.array([l[0] for l in limits])
@@ -39,15 +40,21 @@ class MotorMap:
             offset, scale = lo, hi - lo
         unknown = [n for n in cfg.invert_outputs if n not in list(names)]
         if unknown:
-            raise ConfigError(f"controller.invert_outputs: {', '.join(unknown)} not actuated joints "
-                              f"(actuated: {', '.join(names) or 'none given'})")
+            raise ConfigError(
+                f"controller.invert_outputs: {', '.join(unknown)} not actuated joints "
+                f"(actuated: {', '.join(names) or 'none given'})"
+            )
         flip = np.array([n in cfg.invert_outputs for n in names], dtype=bool) if len(names) else False
         rest = np.zeros_like(offset) if model == "velocity" else np.clip(0.0, offset, offset + scale)
         if cfg.soft_start and dt is None:
             raise ValueError("MotorMap.build: a soft start needs the control step dt")
         ramp = int(round(cfg.soft_start / dt)) if cfg.soft_start else 0
-        return cls(np.where(flip, offset + scale, offset), np.where(flip, -scale, scale),  # offset + scale (1 - o)
-                   rest, ramp)
+        return cls(
+            np.where(flip, offset + scale, offset),
+            np.where(flip, -scale, scale),  # offset + scale (1 - o)
+            rest,
+            ramp,
+        )
 
     def __call__(self, outputs: np.ndarray) -> np.ndarray:
         return self.offset + self.scale * outputs
@@ -73,19 +80,24 @@ class Networks:
     coef: float
 
     @classmethod
-    def of_genome(cls, genome) -> "Networks":
+    def of_genome(cls, genome) -> Networks:
         """A batch of one: the decoded network of a Genome (harness.core.genome)."""
         return cls.of_genomes([genome])
 
     @classmethod
-    def of_genomes(cls, genomes) -> "Networks":
+    def of_genomes(cls, genomes) -> Networks:
         """One batch of the decoded networks of Genomes that share a bias mode and coef (Eq. 3)."""
         kinds = {(g.bias_mode, g.coef) for g in genomes}
         if len(kinds) != 1:
             raise ValueError(f"one batch needs one bias mode and coef; got {sorted(kinds)}")
-        (mode, coef), = kinds
-        return cls(np.stack([g.weights for g in genomes]), np.stack([g.biases for g in genomes]),
-                   np.stack([g.taus for g in genomes]), mode, coef)
+        ((mode, coef),) = kinds
+        return cls(
+            np.stack([g.weights for g in genomes]),
+            np.stack([g.biases for g in genomes]),
+            np.stack([g.taus for g in genomes]),
+            mode,
+            coef,
+        )
 
     @property
     def batch(self) -> int:
@@ -95,8 +107,16 @@ class Networks:
 def network_outputs(nets: Networks, cfg: ControllerConfig, physics_steps: int):
     """Run warm-up plus the episode for every network: CTRNNTrajectory (S+1, B, N)."""
     net_steps = cfg.warmup + -(-physics_steps // cfg.physics_per_network_step)
-    return simulate(nets.weights, nets.biases, nets.taus, initial_state(cfg, nets.weights.shape[-1]), net_steps,
-                    dt=cfg.network_dt, bias_mode=nets.bias_mode, coef=nets.coef)
+    return simulate(
+        nets.weights,
+        nets.biases,
+        nets.taus,
+        initial_state(cfg, nets.weights.shape[-1]),
+        net_steps,
+        dt=cfg.network_dt,
+        bias_mode=nets.bias_mode,
+        coef=nets.coef,
+    )
 
 
 def initial_state(cfg: ControllerConfig, n: int) -> np.ndarray:
@@ -130,11 +150,28 @@ class ClosedLoopPolicy:
     exactly. ``outputs`` (T, B, N) holds what each network gave (in this process). ``noise``
     (B, T, J): added to each control step's commands (motor noise, as on the open loop's table)."""
 
-    def __init__(self, nets: Networks, sensor_weights: np.ndarray, cfg: ControllerConfig, motor: MotorMap,
-                 sensors, dt: float, steps: int, noise: np.ndarray | None = None):
+    def __init__(
+        self,
+        nets: Networks,
+        sensor_weights: np.ndarray,
+        cfg: ControllerConfig,
+        motor: MotorMap,
+        sensors,
+        dt: float,
+        steps: int,
+        noise: np.ndarray | None = None,
+    ):
         n = nets.weights.shape[-1]
-        warm = simulate(nets.weights, nets.biases, nets.taus, initial_state(cfg, n), cfg.warmup, dt=cfg.network_dt,
-                        bias_mode=nets.bias_mode, coef=nets.coef)
+        warm = simulate(
+            nets.weights,
+            nets.biases,
+            nets.taus,
+            initial_state(cfg, n),
+            cfg.warmup,
+            dt=cfg.network_dt,
+            bias_mode=nets.bias_mode,
+            coef=nets.coef,
+        )
         self.w, self.rate, self.v = nets.weights, cfg.network_dt / nets.taus, np.asarray(sensor_weights)
         self.y, self.theta, self.o = warm.states[-1].copy(), warm.biases[-1].copy(), warm.outputs[-1].copy()
         self.coef = nets.coef if nets.bias_mode == "adaptive" else None
@@ -148,13 +185,14 @@ class ClosedLoopPolicy:
         s, self.pitch[i] = self.sensors.read(sample, self.pitch[i], self.dt)
         if t % self.cfg.physics_per_network_step == 0:
             ext = np.einsum("bs,bsn->bn", s, self.v[i])
-            self.y[i], self.theta[i], self.o[i] = euler_step(self.w[i], self.y[i], self.theta[i], self.o[i],
-                                                             self.rate[i], ext, self.coef)
+            self.y[i], self.theta[i], self.o[i] = euler_step(
+                self.w[i], self.y[i], self.theta[i], self.o[i], self.rate[i], ext, self.coef
+            )
         self.outputs[t, i] = self.o[i]
         command = self.motor.at(self.o[i], t)
         return command if self.noise is None else command + self.noise[i, t]
 
-    def subset(self, indices) -> "ClosedLoopPolicy":
+    def subset(self, indices) -> ClosedLoopPolicy:
         i = np.asarray(indices)
         sub = object.__new__(ClosedLoopPolicy)
         sub.__dict__.update(self.__dict__)

@@ -4,6 +4,7 @@ Eq. numbers are Campo & Santos (2010).
 Convention: ``weights[..., j, i]`` is w_ji, the weight from neuron j to neuron i.
 Shapes: weights (*batch, N, N); biases, taus, y0 (*batch, N) (broadcast allowed).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -36,8 +37,9 @@ class CTRNNTrajectory(NamedTuple):
     biases: np.ndarray
 
 
-def simulate(weights, biases, taus, y0, steps: int, dt: float = 0.1, bias_mode: str = "fixed",
-             coef: float = 0.0, inputs=None) -> CTRNNTrajectory:
+def simulate(
+    weights, biases, taus, y0, steps: int, dt: float = 0.1, bias_mode: str = "fixed", coef: float = 0.0, inputs=None
+) -> CTRNNTrajectory:
     """Integrate Eq. 1 with synchronous Euler steps of ``dt``.
 
     bias_mode 'fixed' uses ``biases`` as given; 'center-crossing' replaces them by

@@ -12,6 +12,7 @@ a gait must work on every engine, and the conditions are a noise envelope whose 
 fitness counts; with one condition it is ``min``, with one engine ``mean``).
 A single engine without randomisation is the Evaluator's own scores, unchanged.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -33,8 +34,12 @@ COMBINES = ("min", "mean", "blend", "min-of-means")
 # name -> (allowed range, unit): friction is the Coulomb coefficient itself, mass a factor
 # drawn for each link independently, slope degrees uphill along +x, soft_start the seconds over
 # which the commands rise from standing (ControllerConfig.soft_start: the start itself randomised).
-RANDOMIZABLE = {"friction": ((0.05, 5.0), ""), "mass": ((0.1, 10.0), "x per link"), "slope": ((-20.0, 20.0), "deg"),
-                "soft_start": ((0.0, 60.0), "s")}
+RANDOMIZABLE = {
+    "friction": ((0.05, 5.0), ""),
+    "mass": ((0.1, 10.0), "x per link"),
+    "slope": ((-20.0, 20.0), "deg"),
+    "soft_start": ((0.0, 60.0), "s"),
+}
 
 
 def parse_randomize(text: str) -> tuple:
@@ -73,8 +78,9 @@ def draw_conditions(ranges: tuple, count: int, seed: int, generation: int, links
     for _ in range(count):
         c = {}
         for name, lo, hi in ranges:
-            c[name] = ({link: float(rng.uniform(lo, hi)) for link in links} if name == "mass"
-                       else float(rng.uniform(lo, hi)))
+            c[name] = (
+                {link: float(rng.uniform(lo, hi)) for link in links} if name == "mass" else float(rng.uniform(lo, hi))
+            )
         out.append(c)
     return out
 
@@ -86,8 +92,9 @@ def combine(values: np.ndarray, how: str, engines=None) -> np.ndarray:
         names = list(engines) if engines is not None else [None] * len(values)
         if len(names) != len(values):
             raise ValueError(f"min-of-means: {len(values)} rows of scores, {len(names)} engine names")
-        return np.min([values[[i for i, n in enumerate(names) if n == e]].mean(axis=0) for e in dict.fromkeys(names)],
-                      axis=0)
+        return np.min(
+            [values[[i for i, n in enumerate(names) if n == e]].mean(axis=0) for e in dict.fromkeys(names)], axis=0
+        )
     if how == "min":
         return values.min(axis=0)
     if how == "mean":
@@ -115,16 +122,25 @@ class EnsembleScores:
         self.reasons = [next((x.reasons[i] for x in s if x.reasons[i]), "") for i in range(len(self.fitness))]
 
     @classmethod
-    def concat(cls, parts: list) -> "EnsembleScores":
+    def concat(cls, parts: list) -> EnsembleScores:
         """Ensemble scores of consecutive chunks of one batch, as one."""
-        return cls([(e, k, concat_scores([p.parts[j][2] for p in parts])) for j, (e, k, _) in enumerate(parts[0].parts)],
-                   parts[0].how, parts[0].conditions)
+        return cls(
+            [(e, k, concat_scores([p.parts[j][2] for p in parts])) for j, (e, k, _) in enumerate(parts[0].parts)],
+            parts[0].how,
+            parts[0].conditions,
+        )
 
     def row(self, i: int) -> dict:
-        return {"fitness": float(self.fitness[i]), "combine": self.how, "walker": bool(self.walker[i]),
-                "distance": float(self.distance[i]), "fell": bool(self.fell[i]),
-                "diverged": bool(self.diverged[i]), "status": self.reasons[i] or "ok",
-                "engines": [{"backend": e, "condition": k, **s.row(i)} for e, k, s in self.parts]}
+        return {
+            "fitness": float(self.fitness[i]),
+            "combine": self.how,
+            "walker": bool(self.walker[i]),
+            "distance": float(self.distance[i]),
+            "fell": bool(self.fell[i]),
+            "diverged": bool(self.diverged[i]),
+            "status": self.reasons[i] or "ok",
+            "engines": [{"backend": e, "condition": k, **s.row(i)} for e, k, s in self.parts],
+        }
 
 
 class Ensemble:
@@ -134,8 +150,17 @@ class Ensemble:
     engine has them all once the others are done (MuJoCo + ODE on 2 cores: 1.6x faster
     than one core each)."""
 
-    def __init__(self, engines, cfg: EvalConfig, *, how: str = "min", randomize: tuple = (), conditions: int = 1,
-                 seed: int = 0, threads: int | None = None):
+    def __init__(
+        self,
+        engines,
+        cfg: EvalConfig,
+        *,
+        how: str = "min",
+        randomize: tuple = (),
+        conditions: int = 1,
+        seed: int = 0,
+        threads: int | None = None,
+    ):
         if how not in COMBINES:
             raise ConfigError(f"--combine must be one of {', '.join(COMBINES)}, got {how!r}")
         if not (isinstance(conditions, int) and 1 <= conditions <= 100):
@@ -154,18 +179,23 @@ class Ensemble:
         return len(self.engines) == 1 and not self.randomize
 
     def version(self) -> str:
-        return ", ".join(f"{e} {ev.version()}" if len(self.engines) > 1 else ev.version()
-                         for e, ev in self._nominal.items())
+        return ", ".join(
+            f"{e} {ev.version()}" if len(self.engines) > 1 else ev.version() for e, ev in self._nominal.items()
+        )
 
     def conditions(self, generation: int) -> list[dict]:
         return draw_conditions(self.randomize, self.n_conditions, self.seed, generation, self.robot.subtree)
 
     def condition_config(self, condition: dict) -> EvalConfig:
         cfg = self.cfg
-        world = dataclasses.replace(cfg.world, friction=condition.get("friction", cfg.world.friction),
-                                    slope_deg=condition.get("slope", cfg.world.slope_deg))
-        controller = dataclasses.replace(cfg.controller,
-                                         soft_start=condition.get("soft_start", cfg.controller.soft_start))
+        world = dataclasses.replace(
+            cfg.world,
+            friction=condition.get("friction", cfg.world.friction),
+            slope_deg=condition.get("slope", cfg.world.slope_deg),
+        )
+        controller = dataclasses.replace(
+            cfg.controller, soft_start=condition.get("soft_start", cfg.controller.soft_start)
+        )
         robot = cfg.robot
         if "mass" in condition:
             robot = str(with_masses(cfg.robot_path(), condition["mass"], self._tmp))
@@ -179,20 +209,25 @@ class Ensemble:
         if self._key != generation:
             for ev in self._current.values():
                 ev.close()
-            self._current = {(e, k): Evaluator(e, self.condition_config(c), threads=self.threads)
-                             for k, c in enumerate(conds) for e in self.engines}
+            self._current = {
+                (e, k): Evaluator(e, self.condition_config(c), threads=self.threads)
+                for k, c in enumerate(conds)
+                for e in self.engines
+            }
             self._key = generation
         return [(e, k, ev) for (e, k), ev in self._current.items()], conds
 
-    def evaluate_genes(self, genes: np.ndarray, strategy: str, coef: float,
-                       generation: int | None = None) -> Scores | EnsembleScores:
+    def evaluate_genes(
+        self, genes: np.ndarray, strategy: str, coef: float, generation: int | None = None
+    ) -> Scores | EnsembleScores:
         """Scores under ``generation``'s conditions (None: the nominal ones): a single engine
         without randomisation gives its Evaluator's own Scores, anything else EnsembleScores."""
         scores = self.evaluate_parts(genes, strategy, coef, generation)
         return scores.parts[0][2] if self.single else scores
 
-    def evaluate_parts(self, genes: np.ndarray, strategy: str, coef: float,
-                       generation: int | None = None) -> EnsembleScores:
+    def evaluate_parts(
+        self, genes: np.ndarray, strategy: str, coef: float, generation: int | None = None
+    ) -> EnsembleScores:
         """EnsembleScores under ``generation``'s conditions, one part per (engine, condition),
         whatever their number."""
         pairs, conds = self._evaluators(generation)

@@ -4,6 +4,7 @@ genes -> network parameters -> command sequences -> backend rollout -> trajector
 -> scores. The evaluator owns its simulation (one engine instance, its worker
 threads); close it, or use it as a context manager.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -22,7 +23,6 @@ from .fitness import Scores, concat_scores, score
 from .genome import MAX_NEURONS, Genome, bias_mode_of, decode, split_sensor_genes
 from .sensors import SensorMap
 from .walker import foot_geometry, ground_points
-
 
 # Individuals per engine call when a population is scored (score_genes): memory and the time an
 # interrupt waits are then bounded by this many episodes, whatever the population (MuJoCo
@@ -59,30 +59,43 @@ def setup(cfg: EvalConfig) -> Setup:
     robot = read(urdf)  # validated: one clear error before any engine sees the file
     names = list(robot.actuated)
     if len(names) > MAX_NEURONS:  # the network has one neuron per actuated joint
-        raise ConfigError(f"{urdf}: {len(names)} actuated joints; the network has one neuron per actuated "
-                          f"joint and a genome holds at most {MAX_NEURONS}")
+        raise ConfigError(
+            f"{urdf}: {len(names)} actuated joints; the network has one neuron per actuated "
+            f"joint and a genome holds at most {MAX_NEURONS}"
+        )
     motor = MotorMap.build(cfg.actuator.model, robot.limits, cfg.controller, robot.actuated, dt=cfg.world.dt)
-    feet = tuple(robot.merged[f][0] if f in robot.merged else f
-                 for f in cfg.fitness.foot_links) or default_feet(robot)
+    feet = tuple(robot.merged[f][0] if f in robot.merged else f for f in cfg.fitness.foot_links) or default_feet(robot)
     bad = [f for f in feet if f not in robot.subtree or not robot.shapes(f)]
     if not feet or bad:
-        raise backends.BackendError(f"{urdf}: the walker rule needs foot links with collision shapes "
-                                    f"(fitness.foot_links, default: links named '*foot*', else the ends of the legs); "
-                                    f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}")
+        raise backends.BackendError(
+            f"{urdf}: the walker rule needs foot links with collision shapes "
+            f"(fitness.foot_links, default: links named '*foot*', else the ends of the legs); "
+            f"{'not usable: ' + ', '.join(bad) if bad else 'none found'}"
+        )
     try:
         hips = cfg.fitness.hip_joints or leg_hips(robot, feet)
     except LegError as exc:
         raise ConfigError(str(exc)) from None
     missing = [h for h in hips if h not in names]
     if missing:
-        raise backends.BackendError(f"{urdf}: fitness.hip_joints {missing} are not actuated joints "
-                                    f"(actuated: {', '.join(names)})")
+        raise backends.BackendError(
+            f"{urdf}: fitness.hip_joints {missing} are not actuated joints (actuated: {', '.join(names)})"
+        )
     if cfg.controller.initial_state and len(cfg.controller.initial_state) != len(names):
-        raise ConfigError(f"controller.initial_state has {len(cfg.controller.initial_state)} values; "
-                          f"{urdf} has {len(names)} actuated joints (one neuron each)")
+        raise ConfigError(
+            f"controller.initial_state has {len(cfg.controller.initial_state)} values; "
+            f"{urdf} has {len(names)} actuated joints (one neuron each)"
+        )
     geometry = foot_geometry(robot, feet)
-    return Setup(robot, motor, feet, tuple(names.index(h) for h in hips), alternation_weights(robot, hips),
-                 geometry, SensorMap.build(cfg.controller.sensors, robot, feet, geometry))
+    return Setup(
+        robot,
+        motor,
+        feet,
+        tuple(names.index(h) for h in hips),
+        alternation_weights(robot, hips),
+        geometry,
+        SensorMap.build(cfg.controller.sensors, robot, feet, geometry),
+    )
 
 
 class Evaluator:
@@ -112,9 +125,15 @@ class Evaluator:
     def version(self) -> str:
         return self.backend.version()
 
-    def evaluate_networks(self, nets: Networks, record_links: bool = False,
-                          sensor_weights: np.ndarray | None = None, forces: np.ndarray | None = None,
-                          initial: np.ndarray | None = None, noise: np.ndarray | None = None) -> Evaluation:
+    def evaluate_networks(
+        self,
+        nets: Networks,
+        record_links: bool = False,
+        sensor_weights: np.ndarray | None = None,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+        noise: np.ndarray | None = None,
+    ) -> Evaluation:
         """Episodes end at the fall (the fitness reads nothing after it, so the scores are those
         of the full episodes: tested), unless ``self.early_termination`` is off or
         ``record_links`` asks for the whole episode (drawings). Link frames are always
@@ -124,10 +143,19 @@ class Evaluator:
         to the commands of each control step; in either loop."""
         if self.sensor_map.count:
             T = self.cfg.physics_steps
-            policy = ClosedLoopPolicy(nets, sensor_weights, self.cfg.controller, self.motor, self.sensor_map,
-                                      self.cfg.world.dt, T, noise=noise)
-            traj = self.sim.closed_loop(policy, nets.batch, T, termination=self._termination(record_links),
-                                        forces=forces, initial=initial)
+            policy = ClosedLoopPolicy(
+                nets,
+                sensor_weights,
+                self.cfg.controller,
+                self.motor,
+                self.sensor_map,
+                self.cfg.world.dt,
+                T,
+                noise=noise,
+            )
+            traj = self.sim.closed_loop(
+                policy, nets.batch, T, termination=self._termination(record_links), forces=forces, initial=initial
+            )
             return Evaluation(self._score(traj), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
         if noise is not None:
@@ -135,13 +163,19 @@ class Evaluator:
         scores, traj = self.evaluate_commands(commands, full=record_links, forces=forces, initial=initial)
         return Evaluation(scores, traj, outputs)
 
-    def evaluate_commands(self, commands: np.ndarray, full: bool = False, forces: np.ndarray | None = None,
-                          initial: np.ndarray | None = None):
+    def evaluate_commands(
+        self,
+        commands: np.ndarray,
+        full: bool = False,
+        forces: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ):
         """(B, T, J) joint commands -> (Scores, Trajectory); ``full``: no early termination;
         ``forces`` (B, T, 3): pushes on the base; ``initial`` (B, J): joint angles at t = 0
         (backends.base.Simulation.rollout)."""
-        traj = self.sim.rollout(commands, record_links=True, termination=self._termination(full), forces=forces,
-                                initial=initial)
+        traj = self.sim.rollout(
+            commands, record_links=True, termination=self._termination(full), forces=forces, initial=initial
+        )
         return self._score(traj), traj
 
     def _termination(self, full: bool) -> Termination | None:
@@ -179,8 +213,9 @@ class Evaluator:
         genes = np.asarray(genes)
         if len(genes) <= batch:
             return self.evaluate_genes(genes, strategy, coef).scores
-        return concat_scores([self.evaluate_genes(genes[i:i + batch], strategy, coef).scores
-                              for i in range(0, len(genes), batch)])
+        return concat_scores(
+            [self.evaluate_genes(genes[i : i + batch], strategy, coef).scores for i in range(0, len(genes), batch)]
+        )
 
     def evaluate_genome(self, genome: Genome, record_links: bool = False) -> Evaluation:
         return self.evaluate_genomes([genome], record_links)
@@ -190,15 +225,18 @@ class Evaluator:
         ``disturbances``: evaluate_networks' forces, initial and noise."""
         for genome in genomes:
             if genome.weights.shape[0] != self.n_joints:
-                raise backends.BackendError(f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has "
-                                            f"{self.n_joints} actuated joints")
+                raise backends.BackendError(
+                    f"genome has {genome.weights.shape[0]} neurons but {self.urdf} has {self.n_joints} actuated joints"
+                )
             if tuple(genome.sensors) != self.sensor_names:
                 raise backends.BackendError(
                     f"genome senses {list(genome.sensors) or 'nothing (open loop)'} but the evaluation's sensors "
-                    f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}")
+                    f"({self.cfg.controller.sensors}) are {list(self.sensor_names) or 'none'}"
+                )
         v = None if genomes[0].sensor_weights is None else np.stack([g.sensor_weights for g in genomes])
-        return self.evaluate_networks(Networks.of_genomes(genomes), record_links=record_links, sensor_weights=v,
-                                      **disturbances)
+        return self.evaluate_networks(
+            Networks.of_genomes(genomes), record_links=record_links, sensor_weights=v, **disturbances
+        )
 
     def abort(self) -> None:
         """Abandon a batch in progress (an interrupt, from another thread): worker processes

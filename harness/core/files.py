@@ -2,6 +2,7 @@
 file) goes to a temporary file in the same folder, is flushed to the disk, and is renamed over
 the final name in one step. On any error (a full disk, a read-only folder) the temporary file is
 removed, the previous file is left as it was, and the error names the final path."""
+
 from __future__ import annotations
 
 import os

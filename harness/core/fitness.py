@@ -3,6 +3,7 @@
 Works on read-outs only (base pose, centre of mass, joint angles): no engine API.
 The forward axis is +x of the floor (along the slope when there is one).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -15,7 +16,7 @@ from backends.base import Termination, Trajectory
 from backends.common import arccos, is_down, upright_cosine
 
 from .config import FitnessConfig
-from .walker import TERMS, WalkerRule, foot_stats, failures, sign_changes
+from .walker import TERMS, WalkerRule, failures, foot_stats, sign_changes
 
 ABSURD_POSITION = 1e3  # m: any read-out beyond this is a blow-up
 ABSURD_SPEED = 50.0  # m/s of the base between two samples
@@ -57,20 +58,32 @@ class Scores:
 
     def row(self, i: int) -> dict:
         return {
-            "fitness": float(self.fitness[i]), "distance": float(self.distance[i]), "fell": bool(self.fell[i]),
-            "fall_time": float(self.fall_time[i]), "low_fraction": float(self.low_fraction[i]),
-            "diverged": bool(self.diverged[i]), "status": self.reasons[i] or "ok",
-            "walker": bool(self.walker[i]), "hip_sign_changes": int(self.hip_sign_changes[i]),
+            "fitness": float(self.fitness[i]),
+            "distance": float(self.distance[i]),
+            "fell": bool(self.fell[i]),
+            "fall_time": float(self.fall_time[i]),
+            "low_fraction": float(self.low_fraction[i]),
+            "diverged": bool(self.diverged[i]),
+            "status": self.reasons[i] or "ok",
+            "walker": bool(self.walker[i]),
+            "hip_sign_changes": int(self.hip_sign_changes[i]),
             "half_distances": [float(v) for v in self.half_distances[i]],
             "height_error": float(self.height_error[i]),
             "walker_failures": [t for t, f in zip(TERMS, self.failed[i]) if f],
             "walker_rule": self.rule_version,
             "stance_slip": [None if not np.isfinite(v) else float(v) for v in self.stance_slip[i]],
-            "steps": [int(v) for v in self.steps[i]], "hip_range": [float(v) for v in self.hip_range[i]],
+            "steps": [int(v) for v in self.steps[i]],
+            "hip_range": [float(v) for v in self.hip_range[i]],
             **({} if self.max_tilt is None else {"max_tilt": float(self.max_tilt[i])}),
             **({} if self.antiphase is None else {"antiphase": float(self.antiphase[i])}),
-            **({} if self.duty is None else {"duty_factor": [float(v) for v in self.duty[i]],
-                                             "duty_balance": float(duty_balance(self.duty[i:i + 1])[0])}),
+            **(
+                {}
+                if self.duty is None
+                else {
+                    "duty_factor": [float(v) for v in self.duty[i]],
+                    "duty_balance": float(duty_balance(self.duty[i : i + 1])[0]),
+                }
+            ),
             **({} if self.crossing is None else {"crossing": float(self.crossing[i])}),
             **({} if self.flight is None else {"flight": float(self.flight[i])}),
         }
@@ -90,8 +103,14 @@ def concat_scores(parts: list) -> Scores:
     return Scores(**out)
 
 
-def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarray,
-          rule: WalkerRule = WalkerRule(), hip_weights=None) -> Scores:
+def score(
+    traj: Trajectory,
+    cfg: FitnessConfig,
+    hip_index: tuple,
+    feet: np.ndarray,
+    rule: WalkerRule = WalkerRule(),
+    hip_weights=None,
+) -> Scores:
     """feet (B, T+1, F, 3): each foot's ground point (walker.ground_points); hip_weights:
     the alternation signal is joint_pos[hip_index] @ hip_weights (default: the first hip
     minus the second; robots.legs.alternation_weights for any number of legs).
@@ -105,8 +124,11 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     # Divergence, per sample: non-finite or absurd read-outs (the adapters fill a diverged
     # episode with NaN from the sample where the engine gave up).
     with np.errstate(invalid="ignore"):
-        finite = (np.all(np.isfinite(traj.base_pos), axis=2) & np.all(np.isfinite(traj.com), axis=2)
-                  & np.all(np.isfinite(traj.joint_pos), axis=2))
+        finite = (
+            np.all(np.isfinite(traj.base_pos), axis=2)
+            & np.all(np.isfinite(traj.com), axis=2)
+            & np.all(np.isfinite(traj.joint_pos), axis=2)
+        )
         safe_pos = np.nan_to_num(traj.base_pos, nan=np.inf)
         absurd = np.any(np.abs(safe_pos) > ABSURD_POSITION, axis=2)
         speed = np.linalg.norm(np.diff(safe_pos, axis=1), axis=2) / traj.dt
@@ -121,9 +143,18 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     diverged = first_bad <= np.minimum(fell_at, T)  # a blow-up before (or at) the fall
     fell = ~diverged & (fell_at <= T)
     end = np.where(fell, fell_at, T)  # the last sample that counts
-    reasons = [(traj.reasons[i] if traj.reasons and traj.reasons[i] else
-                "non-finite state" if not finite[i, first_bad[i]] else "absurd state") if diverged[i] else ""
-               for i in range(B)]
+    reasons = [
+        (
+            traj.reasons[i]
+            if traj.reasons and traj.reasons[i]
+            else "non-finite state"
+            if not finite[i, first_bad[i]]
+            else "absurd state"
+        )
+        if diverged[i]
+        else ""
+        for i in range(B)
+    ]
     ok = ~diverged[:, None, None]
     pos = np.where(ok, np.nan_to_num(traj.base_pos), 0.0)
     com = np.where(ok, np.nan_to_num(traj.com), 0.0)
@@ -138,8 +169,11 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     hips = traj.joint_pos[:, :, list(hip_index)] @ weights
     hips = np.where(scored, np.nan_to_num(hips), np.nan_to_num(hips[rows, last])[:, None])  # held after
     changes = sign_changes(hips, rule.hip_deadband)
-    hip_angles = np.where(scored[:, :, None], np.nan_to_num(traj.joint_pos[:, :, list(hip_index)]),
-                          np.nan_to_num(traj.joint_pos[rows, last][:, None, list(hip_index)]))
+    hip_angles = np.where(
+        scored[:, :, None],
+        np.nan_to_num(traj.joint_pos[:, :, list(hip_index)]),
+        np.nan_to_num(traj.joint_pos[rows, last][:, None, list(hip_index)]),
+    )
     hip_range = hip_angles.max(axis=1) - hip_angles.min(axis=1)
     fs = foot_stats(np.where(ok[..., None], np.nan_to_num(feet), 0.0), scored, traj.dt, rule)
     # The walker rule's terms (a walker never falls; after a fall they hold the fall's sample).
@@ -168,12 +202,40 @@ def score(traj: Trajectory, cfg: FitnessConfig, hip_index: tuple, feet: np.ndarr
     max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
     fitness = np.where(diverged, WORST_FITNESS, fitness)
-    failed = failures(rule, diverged=diverged, fell=fell, height_error=height_error,
-                      distance=pos[:, T, 0] - pos[:, 0, 0], halves=halves, hip_changes=changes, feet=fs,
-                      hip_range=hip_range)
-    return Scores(fitness, distance, fell, np.where(fell, end * traj.dt, duration), low_fraction, diverged,
-                  reasons, ~failed.any(axis=1), changes, halves, height_error, failed, fs.slip, fs.steps,
-                  hip_range, rule.version, max_tilt, phase, fs.duty, cross, fs.flight)
+    failed = failures(
+        rule,
+        diverged=diverged,
+        fell=fell,
+        height_error=height_error,
+        distance=pos[:, T, 0] - pos[:, 0, 0],
+        halves=halves,
+        hip_changes=changes,
+        feet=fs,
+        hip_range=hip_range,
+    )
+    return Scores(
+        fitness,
+        distance,
+        fell,
+        np.where(fell, end * traj.dt, duration),
+        low_fraction,
+        diverged,
+        reasons,
+        ~failed.any(axis=1),
+        changes,
+        halves,
+        height_error,
+        failed,
+        fs.slip,
+        fs.steps,
+        hip_range,
+        rule.version,
+        max_tilt,
+        phase,
+        fs.duty,
+        cross,
+        fs.flight,
+    )
 
 
 def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -194,7 +256,7 @@ def antiphase(hip_angles: np.ndarray, scored: np.ndarray, weights: np.ndarray) -
 
     d_mean, vd = moments(hip_angles @ weights)
     _, vs = moments(hip_angles @ np.abs(weights))
-    total = vd + d_mean ** 2 + vs
+    total = vd + d_mean**2 + vs
     return np.divide(vd, total, out=np.zeros_like(vd), where=total > 1e-12)
 
 

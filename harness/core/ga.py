@@ -7,6 +7,7 @@ clip to [-1, 1]; the best ``elites`` individuals are copied unchanged. No crosso
 The whole state (population, generation, best, random generator) is one
 JSON-serialisable record, so a run resumes bit for bit.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,8 +17,14 @@ from .genome import center_crossing_genes, compact_positions, n_genes
 
 
 class GA:
-    def __init__(self, cfg: GAConfig, n_neurons: int, rng: np.random.Generator, extra_genes: int = 0,
-                 index: np.ndarray | None = None):
+    def __init__(
+        self,
+        cfg: GAConfig,
+        n_neurons: int,
+        rng: np.random.Generator,
+        extra_genes: int = 0,
+        index: np.ndarray | None = None,
+    ):
         """``extra_genes``: genes after the network's (the closed loop's sensor weights).
         ``index``: a genotype map (genome.gene_index) when the GA searches fewer genes than
         the network has (bilateral symmetry); ask and tell then speak the compact genes."""
@@ -46,8 +53,10 @@ class GA:
         another run's population); the generator is left as it is."""
         population = np.asarray(population, dtype=np.float64)
         if population.shape != (self.cfg.population, self.n_genes) or not np.all(np.abs(population) <= 1.0):
-            raise ValueError(f"a seed population must be ({self.cfg.population}, {self.n_genes}) genes in "
-                             f"[-1, 1], got {population.shape}")
+            raise ValueError(
+                f"a seed population must be ({self.cfg.population}, {self.n_genes}) genes in "
+                f"[-1, 1], got {population.shape}"
+            )
         self.population = population.copy()
 
     def ask(self) -> np.ndarray:
@@ -60,8 +69,9 @@ class GA:
         fitness = np.asarray(fitness, dtype=np.float64)
         P = self.cfg.population
         if genes.shape != (P, self.n_genes) or fitness.shape != (P,):
-            raise ValueError(f"tell expects genes ({P}, {self.n_genes}) and fitness ({P},), "
-                             f"got {genes.shape} and {fitness.shape}")
+            raise ValueError(
+                f"tell expects genes ({P}, {self.n_genes}) and fitness ({P},), got {genes.shape} and {fitness.shape}"
+            )
         if not np.all(np.isfinite(fitness)):
             raise ValueError("fitness must be finite (score diverged individuals with the worst fitness)")
         order = np.argsort(-fitness, kind="stable")
@@ -102,4 +112,3 @@ class GA:
         self.best_genes = None if state["best_genes"] is None else np.asarray(state["best_genes"])
         self.best_fitness = -np.inf if state["best_fitness"] is None else float(state["best_fitness"])
         self.rng.bit_generator.state = state["rng"]
-

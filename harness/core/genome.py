@@ -4,6 +4,7 @@ Mapping (linear, as in Beer's TSearch): weights and biases = 16 * g, time consta
 = 0.5 + 4.5 * (g + 1) / 2. Gene order: the N*N weights row-major (w_ji at j*N + i),
 then N biases when they are free (bias mode 'fixed'), then N time constants.
 """
+
 from __future__ import annotations
 
 import json
@@ -34,8 +35,9 @@ class GenomeError(ValueError):
 
 def bias_mode_of(strategy: str) -> str:
     """How the network treats biases for a GA strategy."""
-    return {"random": "fixed", "cc-seeded": "fixed", "center-crossing": "center-crossing",
-            "adaptive": "adaptive"}[strategy]
+    return {"random": "fixed", "cc-seeded": "fixed", "center-crossing": "center-crossing", "adaptive": "adaptive"}[
+        strategy
+    ]
 
 
 def n_genes(n_neurons: int, strategy: str) -> int:
@@ -114,9 +116,15 @@ class Genome:
                 "bias_mode": self.bias_mode,
                 "coef": self.coef,
                 "dt": self.dt,
-                **({"sensors": list(self.sensors), "sensor_weights_convention":
-                    "sensor_weights[s][i] is v_si, from sensor s to neuron i",
-                    "sensor_weights": self.sensor_weights.tolist()} if self.sensors else {}),
+                **(
+                    {
+                        "sensors": list(self.sensors),
+                        "sensor_weights_convention": "sensor_weights[s][i] is v_si, from sensor s to neuron i",
+                        "sensor_weights": self.sensor_weights.tolist(),
+                    }
+                    if self.sensors
+                    else {}
+                ),
             },
             "strategy": self.strategy,
             "robot": self.robot,
@@ -218,10 +226,21 @@ def load(path: Path | str) -> Genome:
     world = _field(doc, "world", where, str)
     if world not in WORLDS:
         raise GenomeError(f"{where}.world: must be one of {', '.join(WORLDS)}, got {world!r}")
-    return Genome(weights, biases, taus, bias_mode, float(coef), float(dt), strategy,
-                  str(_field(doc, "robot", where, str)), world,
-                  dict(_field(doc, "evaluation", where, dict)), dict(_field(doc, "provenance", where, dict) if "provenance" in doc else {}), sensors,
-                  sensor_weights)
+    return Genome(
+        weights,
+        biases,
+        taus,
+        bias_mode,
+        float(coef),
+        float(dt),
+        strategy,
+        str(_field(doc, "robot", where, str)),
+        world,
+        dict(_field(doc, "evaluation", where, dict)),
+        dict(_field(doc, "provenance", where, dict) if "provenance" in doc else {}),
+        sensors,
+        sensor_weights,
+    )
 
 
 def split_sensor_genes(genes, n_neurons: int, strategy: str, n_sensors: int):
@@ -230,18 +249,30 @@ def split_sensor_genes(genes, n_neurons: int, strategy: str, n_sensors: int):
     g = np.asarray(genes, dtype=np.float64)
     k = n_genes(n_neurons, strategy)
     if g.shape[-1] != k + n_sensors * n_neurons:
-        raise ValueError(f"{n_sensors} sensors and {n_neurons} neurons need {k + n_sensors * n_neurons} genes, "
-                         f"got {g.shape[-1]}")
+        raise ValueError(
+            f"{n_sensors} sensors and {n_neurons} neurons need {k + n_sensors * n_neurons} genes, got {g.shape[-1]}"
+        )
     v = SENSOR_RANGE * g[..., k:].reshape(g.shape[:-1] + (n_sensors, n_neurons))
     return g[..., :k], v
 
 
-def genome_from_genes(genes, n_neurons: int, strategy: str, coef: float, dt: float, sensors: tuple = (),
-                      **meta) -> Genome:
+def genome_from_genes(
+    genes, n_neurons: int, strategy: str, coef: float, dt: float, sensors: tuple = (), **meta
+) -> Genome:
     net, v = split_sensor_genes(genes, n_neurons, strategy, len(sensors))
     w, b, t = decode(net, n_neurons, strategy)
-    return Genome(w, b, t, bias_mode_of(strategy), float(coef) if strategy == "adaptive" else 0.0, dt,
-                  strategy, sensors=tuple(sensors), sensor_weights=v if sensors else None, **meta)
+    return Genome(
+        w,
+        b,
+        t,
+        bias_mode_of(strategy),
+        float(coef) if strategy == "adaptive" else 0.0,
+        dt,
+        strategy,
+        sensors=tuple(sensors),
+        sensor_weights=v if sensors else None,
+        **meta,
+    )
 
 
 SYMMETRIES = ("none", "bilateral")
@@ -251,8 +282,16 @@ def mirror_of(names) -> list[int]:
     """The left-right mirror of each joint, by name ('left'/'right' or 'l_'/'r_' swapped): a
     permutation m with m[m[i]] == i; a joint with neither in its name is its own mirror."""
     names = list(names)
-    swap = {"left": "right", "right": "left", "Left": "Right", "Right": "Left", "l_": "r_", "r_": "l_",
-            "L_": "R_", "R_": "L_"}
+    swap = {
+        "left": "right",
+        "right": "left",
+        "Left": "Right",
+        "Right": "Left",
+        "l_": "r_",
+        "r_": "l_",
+        "L_": "R_",
+        "R_": "L_",
+    }
     pattern = re.compile(r"left|right|Left|Right|(?:^|(?<=_))[lrLR]_")
     out = []
     for i, n in enumerate(names):

@@ -9,6 +9,7 @@ The same rule on every engine, from what every engine records (``backends.base.S
   rule's: the lowest point of its collision shapes) is within 5 mm of the floor, else -1.
 Every value is clipped to [-1, 1]. They enter Eq. 1 as I_i = sum_s v_si s_s.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ class SensorMap:
     geometry: tuple = ()  # each foot's collision shapes (walker.foot_geometry)
 
     @classmethod
-    def build(cls, kind: str, robot, feet: tuple, geometry: list) -> "SensorMap":
+    def build(cls, kind: str, robot, feet: tuple, geometry: list) -> SensorMap:
         if kind not in SENSOR_SETS:
             raise ValueError(f"sensors must be one of {', '.join(SENSOR_SETS)}, got {kind!r}")
         lo = np.array([l[0] for l in robot.limits])
@@ -48,9 +49,14 @@ class SensorMap:
         contact = kind == "proprio+contact"
         if contact:
             names += [f"contact:{f}" for f in feet]
-        return cls(kind, tuple(names), (lo + hi) / 2, np.maximum((hi - lo) / 2, 1e-9),
-                   tuple(robot.subtree.index(f) for f in feet) if contact else (),
-                   tuple(geometry) if contact else ())
+        return cls(
+            kind,
+            tuple(names),
+            (lo + hi) / 2,
+            np.maximum((hi - lo) / 2, 1e-9),
+            tuple(robot.subtree.index(f) for f in feet) if contact else (),
+            tuple(geometry) if contact else (),
+        )
 
     @property
     def count(self) -> int:
@@ -62,8 +68,11 @@ class SensorMap:
         prev = np.full_like(pitch, np.nan) if previous_pitch is None else previous_pitch
         with np.errstate(invalid="ignore"):
             rate = np.where(np.isfinite(prev), (pitch - prev) / dt, 0.0)  # 0 at the first step
-        parts = [(sample.joint_pos - self.mid) / self.half, (pitch / (np.pi / 2))[:, None],
-                 (rate / PITCH_RATE_SCALE)[:, None]]
+        parts = [
+            (sample.joint_pos - self.mid) / self.half,
+            (pitch / (np.pi / 2))[:, None],
+            (rate / PITCH_RATE_SCALE)[:, None],
+        ]
         if self.feet:
             idx = list(self.feet)
             z = ground_points(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))[..., 2]

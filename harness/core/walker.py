@@ -13,6 +13,7 @@ consecutive stance samples, median over the episode. A step: the ground point ri
 ``step_clearance`` and comes back to stance (hysteresis between the two heights, so a
 buzzing foot in contact counts nothing).
 """
+
 from __future__ import annotations
 
 import warnings
@@ -72,8 +73,12 @@ def foot_geometry(robot, feet) -> list:
     for name in feet:
         shapes = robot.shapes(name)
         pts = [(s.origin[:3, :3] @ s.points.T).T + s.origin[:3, 3] for s in shapes if s.points is not None]
-        out.append(FootGeometry(np.concatenate(pts) if pts else np.zeros((0, 3)),
-                                tuple((s, s.origin) for s in shapes if s.points is None)))
+        out.append(
+            FootGeometry(
+                np.concatenate(pts) if pts else np.zeros((0, 3)),
+                tuple((s, s.origin) for s in shapes if s.points is None),
+            )
+        )
     return out
 
 
@@ -136,8 +141,9 @@ def foot_stats(points: np.ndarray, scored: np.ndarray, dt: float, rule: WalkerRu
     return FootStats(slip, flips // 2, duty, flight)
 
 
-def failures(rule: WalkerRule, *, diverged, fell, height_error, distance, halves, hip_changes, feet: FootStats,
-             hip_range) -> np.ndarray:
+def failures(
+    rule: WalkerRule, *, diverged, fell, height_error, distance, halves, hip_changes, feet: FootStats, hip_range
+) -> np.ndarray:
     """(B, len(TERMS)) bool: which terms of the rule each individual fails."""
     slip = np.nan_to_num(feet.slip, nan=0.0)  # no stance at all fails 'steps', not 'slip'
     cols = {

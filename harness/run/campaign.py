@@ -11,6 +11,7 @@ lost node) is started again once from the run's last stored generation; a second
 the experiment with one line, resumable. Champions are re-walked and written here, as
 ``evolve`` does.
 """
+
 from __future__ import annotations
 
 import sys
@@ -18,7 +19,8 @@ import time
 
 from ..core.config import EvalConfig, GAConfig, RunConfig, from_dict, to_dict
 from ..core.ensemble import Ensemble
-from .evolve import RunSummary, build_ga, ensemble_args, evolve, open_run, steps, summary, write_champion
+from .champion import write_champion
+from .evolve import RunSummary, build_ga, ensemble_args, evolve, open_run, steps, summary
 from .executor import LocalExecutor, connect
 from .store import Store, StoreError
 
@@ -59,14 +61,26 @@ class _Bar:
             self.bar.close()
 
 
-def ray_runs(cfgs: list[RunConfig], store: Store, out_dir, *, run_ids: list | None = None, address: str = "auto",
-             progress: bool = True, allow_code_change: bool = False) -> list[RunSummary]:
+def ray_runs(
+    cfgs: list[RunConfig],
+    store: Store,
+    out_dir,
+    *,
+    run_ids: list | None = None,
+    address: str = "auto",
+    progress: bool = True,
+    allow_code_change: bool = False,
+) -> list[RunSummary]:
     """Evolve every configuration in ``cfgs`` as a Ray task (``run_ids[i]``: a stored run to
     resume or reuse, else None); RunSummary per configuration, in order."""
     ray = connect(address)
     task = ray.remote(num_cpus=1, max_retries=0)(run_task)
-    crashed = (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError, ray.exceptions.ActorDiedError,
-               ray.exceptions.LocalRayletDiedError)
+    crashed = (
+        ray.exceptions.WorkerCrashedError,
+        ray.exceptions.NodeDiedError,
+        ray.exceptions.ActorDiedError,
+        ray.exceptions.LocalRayletDiedError,
+    )
     run_ids = list(run_ids or [None] * len(cfgs))
     started = time.perf_counter()
     versions, pending, done_before, total = [], {}, 0, 0
@@ -94,8 +108,16 @@ def ray_runs(cfgs: list[RunConfig], store: Store, out_dir, *, run_ids: list | No
         t0 = time.perf_counter()
         with Ensemble(**ensemble_args(cfgs[i])) as evaluator:
             path, scores = write_champion(cfgs[i], store, run_ids[i], evaluator, versions[i], out_dir)
-        return summary(cfgs[i], store, run_ids[i], versions[i], path, scores, secs[i] + time.perf_counter() - t0,
-                       evals[i] / secs[i] if secs[i] else 0.0)
+        return summary(
+            cfgs[i],
+            store,
+            run_ids[i],
+            versions[i],
+            path,
+            scores,
+            secs[i] + time.perf_counter() - t0,
+            evals[i] / secs[i] if secs[i] else 0.0,
+        )
 
     try:
         while pending:
@@ -112,18 +134,26 @@ def ray_runs(cfgs: list[RunConfig], store: Store, out_dir, *, run_ids: list | No
             except crashed:
                 del pending[gen]
                 if deaths:
-                    raise StoreError(f"{store.path}: the Ray task of run {run_ids[i]} died twice; finished "
-                                     "generations are stored: run the command again to resume") from None
+                    raise StoreError(
+                        f"{store.path}: the Ray task of run {run_ids[i]} died twice; finished "
+                        "generations are stored: run the command again to resume"
+                    ) from None
                 state = store.run(run_ids[i])["ga_state"]  # again from its last stored generation, once
-                print(f"gaitbench: the Ray task of run {run_ids[i]} died; started again from generation "
-                      f"{state['generation'] if state else 0}", file=sys.stderr)
+                print(
+                    f"gaitbench: the Ray task of run {run_ids[i]} died; started again from generation "
+                    f"{state['generation'] if state else 0}",
+                    file=sys.stderr,
+                )
                 pending[launch(i, state)] = (i, deaths + 1)
                 continue
             store.commit_generation(run_ids[i], generation, genes, scores, state, took)
             evals[i] += len(genes)
             secs[i] += took
-            bar.update(float(scores.fitness.max()), float(scores.fitness.mean()),
-                       sum(evals) / max(time.perf_counter() - started, 1e-9))
+            bar.update(
+                float(scores.fitness.max()),
+                float(scores.fitness.mean()),
+                sum(evals) / max(time.perf_counter() - started, 1e-9),
+            )
     finally:
         bar.close()
         for gen in pending:
@@ -131,10 +161,23 @@ def ray_runs(cfgs: list[RunConfig], store: Store, out_dir, *, run_ids: list | No
     return [out[i] if out[i] is not None else finish(i) for i in range(len(cfgs))]  # finished before: re-walked
 
 
-def seeded_runs(backend: str, strategy, n_runs: int, generations: int, population: int, ev: EvalConfig,
-                store: Store, out_dir, progress: bool = True, symmetry: str = "none", executor: str = "local",
-                address: str = "auto", allow_code_change: bool = False, sources: dict | None = None,
-                **run_options) -> list:
+def seeded_runs(
+    backend: str,
+    strategy,
+    n_runs: int,
+    generations: int,
+    population: int,
+    ev: EvalConfig,
+    store: Store,
+    out_dir,
+    progress: bool = True,
+    symmetry: str = "none",
+    executor: str = "local",
+    address: str = "auto",
+    allow_code_change: bool = False,
+    sources: dict | None = None,
+    **run_options,
+) -> list:
     """Seeds 1..n_runs of a strategy (or of each strategy in a list, strategy by strategy);
     RunSummary per run, in that order. A run already in the store with the same configuration
     is reused (finished) or resumed (interrupted; ``allow_code_change`` as evolve's), so
@@ -144,17 +187,30 @@ def seeded_runs(backend: str, strategy, n_runs: int, generations: int, populatio
     that seed's generation 0 comes from (a curriculum's later stage). ``run_options``:
     RunConfig's combine, randomize, conditions, select_on."""
     cfgs, previous = [], []
-    for name in ([strategy] if isinstance(strategy, str) else list(strategy)):
+    for name in [strategy] if isinstance(strategy, str) else list(strategy):
         for seed in range(1, n_runs + 1):
-            cfg = RunConfig(backend=backend, seed=seed, eval=ev, **run_options,
-                            **({"init_from": sources[seed]} if sources else {}),
-                            ga=GAConfig(strategy=name, generations=generations, population=population,
-                                        symmetry=symmetry))
+            cfg = RunConfig(
+                backend=backend,
+                seed=seed,
+                eval=ev,
+                **run_options,
+                **({"init_from": sources[seed]} if sources else {}),
+                ga=GAConfig(strategy=name, generations=generations, population=population, symmetry=symmetry),
+            )
             cfgs.append(cfg)
             found = store.find_run(to_dict(cfg), resolve=lambda d: to_dict(from_dict(RunConfig, d)))
             previous.append(found and found["id"])
     if executor == "ray":
-        return ray_runs(cfgs, store, out_dir, run_ids=previous, address=address, progress=progress,
-                        allow_code_change=allow_code_change)
-    return [evolve(cfg, store, out_dir, progress=progress, run_id=rid, allow_code_change=allow_code_change)
-            for cfg, rid in zip(cfgs, previous)]
+        return ray_runs(
+            cfgs,
+            store,
+            out_dir,
+            run_ids=previous,
+            address=address,
+            progress=progress,
+            allow_code_change=allow_code_change,
+        )
+    return [
+        evolve(cfg, store, out_dir, progress=progress, run_id=rid, allow_code_change=allow_code_change)
+        for cfg, rid in zip(cfgs, previous)
+    ]

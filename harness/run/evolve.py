@@ -3,12 +3,10 @@
 Randomness: one root SeedSequence per run (the run's seed); the GA's generator is
 its first child. Nothing uses numpy's global generator.
 """
+
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -19,52 +17,11 @@ import numpy as np
 from ..core.config import SELECT_RULES, ConfigError, RunConfig, from_dict, to_dict
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
-from ..core.genome import GenomeError, gene_index, genome_from_genes, load, mirror_of
+from ..core.genome import gene_index, mirror_of
+from .champion import kept_selection, write_champion
 from .executor import LocalExecutor, RayExecutor
-from .select import select_champion
+from .provenance import code_digest, git_commit, robot_digest
 from .store import Store, StoreError
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-CODE = ("harness", "backends", "robots", "pyproject.toml", "setup.py")  # what a result depends on (not the README)
-SOURCE = (".py", ".c", ".h", ".urdf", ".toml", ".json", ".csv")  # the files of CODE read (no caches, no builds)
-
-
-def code_digest(repo: Path = REPO) -> str:
-    """sha256 over the source files under ``CODE`` (paths and contents): what a run's results
-    depend on, so that a documentation commit leaves it unchanged and any code edit, committed
-    or not, changes it. Read from the files themselves: the same in a checkout, an archive or
-    an install."""
-    digest = hashlib.sha256()
-    for part in CODE:
-        root = repo / part
-        files = [root] if root.is_file() else sorted(f for f in root.rglob("*") if f.is_file()
-                                                     and f.suffix in SOURCE and "__pycache__" not in f.parts)
-        for f in files:
-            digest.update(f.relative_to(repo).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
-    return digest.hexdigest()
-
-
-def git_commit(repo: Path = REPO) -> str:
-    """HEAD's commit, with ``+dirty.`` and 12 hex digits of a sha256 over ``git diff HEAD`` and the untracked
-    (not ignored) files under ``CODE`` when the code has uncommitted edits, so that the resume check and a kept
-    selection tell one edit from another; "unknown" outside a git checkout."""
-    def git(*args):
-        return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, timeout=30)
-
-    try:
-        head, diff = git("rev-parse", "HEAD"), git("diff", "HEAD", "--", *CODE)
-        new = git("ls-files", "--others", "--exclude-standard", "-z", "--", *CODE)
-        if head.returncode or diff.returncode or new.returncode:
-            return "unknown"
-        digest = hashlib.sha256(diff.stdout)
-        for name in sorted(filter(None, new.stdout.split(b"\0"))):
-            digest.update(b"\0" + name + b"\0" + (repo / name.decode()).read_bytes())
-    except (OSError, subprocess.SubprocessError, UnicodeDecodeError):
-        return "unknown"
-    commit = head.stdout.decode().strip()
-    return f"{commit}+dirty.{digest.hexdigest()[:12]}" if diff.stdout or new.stdout else commit
 
 
 def genotype(cfg: RunConfig, n: int, evaluator, extra: int):
@@ -72,8 +29,9 @@ def genotype(cfg: RunConfig, n: int, evaluator, extra: int):
     if cfg.ga.symmetry == "none":
         return None
     if n != evaluator.n_joints:
-        raise ConfigError("ga.symmetry needs one neuron per actuated joint (ga.neurons 0): mirrors are found by "
-                          "joint name")
+        raise ConfigError(
+            "ga.symmetry needs one neuron per actuated joint (ga.neurons 0): mirrors are found by joint name"
+        )
     try:
         mirror = mirror_of(evaluator.robot.actuated)
     except ValueError as exc:
@@ -86,21 +44,27 @@ def _check_unchanged(store: Store, run_id: int, rec: dict, cfg: RunConfig, allow
         return  # nothing left to compute: reusing a finished run's stored results mixes nothing
     stored = store.run_meta(run_id).get("robot_sha256")
     if stored is not None and stored != robot_digest(cfg):
-        raise StoreError(f"{store.path}: run {run_id}: the robot file {cfg.eval.robot_path()} changed since the run "
-                         "started (its sha256 differs): the run is not resumed")
+        raise StoreError(
+            f"{store.path}: run {run_id}: the robot file {cfg.eval.robot_path()} changed since the run "
+            "started (its sha256 differs): the run is not resumed"
+        )
     if allow_code_change:
         return
     code = store.run_meta(run_id).get("code_sha256")
     if code is not None:  # the code's own digest: a commit of documentation alone changes nothing
         if code != code_digest():
-            raise StoreError(f"{store.path}: run {run_id}: the harness's code changed since the run started (the "
-                             "sha256 of its source files differs): resume with --allow-code-change to continue it "
-                             "anyway")
+            raise StoreError(
+                f"{store.path}: run {run_id}: the harness's code changed since the run started (the "
+                "sha256 of its source files differs): resume with --allow-code-change to continue it "
+                "anyway"
+            )
         return
     now = git_commit()  # a run stored before the digest was recorded: its commit
     if "unknown" not in (now, rec["git_commit"]) and now != rec["git_commit"]:
-        raise StoreError(f"{store.path}: run {run_id} was started at commit {rec['git_commit'][:10]}, the harness is "
-                         f"at {now[:10]}: resume with --allow-code-change to continue it anyway")
+        raise StoreError(
+            f"{store.path}: run {run_id} was started at commit {rec['git_commit'][:10]}, the harness is "
+            f"at {now[:10]}: resume with --allow-code-change to continue it anyway"
+        )
 
 
 def ga_rng(seed: int) -> np.random.Generator:
@@ -148,15 +112,16 @@ class _Progress:
             self.bar.close()
 
 
-def robot_digest(cfg: RunConfig) -> str:
-    """sha256 of the robot's URDF: a resumed run must walk the robot it started with."""
-    return hashlib.sha256(cfg.eval.robot_path().read_bytes()).hexdigest()
-
-
 def ensemble_args(cfg: RunConfig) -> dict:
     """Ensemble's keyword arguments for a run (its engines, settings and conditions)."""
-    return {"engines": cfg.engines, "cfg": cfg.eval, "how": cfg.combine, "randomize": parse_randomize(cfg.randomize),
-            "conditions": cfg.conditions, "seed": cfg.seed}
+    return {
+        "engines": cfg.engines,
+        "cfg": cfg.eval,
+        "how": cfg.combine,
+        "randomize": parse_randomize(cfg.randomize),
+        "conditions": cfg.conditions,
+        "seed": cfg.seed,
+    }
 
 
 def build_ga(cfg: RunConfig, evaluator: Ensemble):
@@ -186,8 +151,10 @@ def inherited_state(init_from: str, strategy: str | None = None) -> dict:
     if rec["ga_state"] is None:
         raise ConfigError(f"--init-from {init_from}: run {run} has no finished generation")
     if strategy is not None and rec["strategy"] != strategy:
-        raise ConfigError(f"--init-from {init_from}: run {run} was evolved with --strategy {rec['strategy']}, this "
-                          f"run uses {strategy} (its genes would mean something else)")
+        raise ConfigError(
+            f"--init-from {init_from}: run {run} was evolved with --strategy {rec['strategy']}, this "
+            f"run uses {strategy} (its genes would mean something else)"
+        )
     return rec["ga_state"]
 
 
@@ -196,24 +163,35 @@ def inherited_population(init_from: str, strategy: str, population: int, n_genes
     repeated to ``population`` rows."""
     pop = np.asarray(inherited_state(init_from, strategy)["population"], dtype=np.float64)
     if pop.ndim != 2 or pop.shape[1] != n_genes:
-        raise ConfigError(f"--init-from {init_from}: that run's genomes have {pop.shape[-1]} genes, this run's "
-                          f"{n_genes} (the same robot, sensors and symmetry are needed)")
+        raise ConfigError(
+            f"--init-from {init_from}: that run's genomes have {pop.shape[-1]} genes, this run's "
+            f"{n_genes} (the same robot, sensors and symmetry are needed)"
+        )
     return pop[np.arange(population) % len(pop)]
 
 
-def open_run(cfg: RunConfig, store: Store, version: str, run_id: int | None = None,
-             allow_code_change: bool = False) -> tuple[int, dict | None]:
+def open_run(
+    cfg: RunConfig, store: Store, version: str, run_id: int | None = None, allow_code_change: bool = False
+) -> tuple[int, dict | None]:
     """A new run in the store, or the stored run ``run_id`` checked for resuming; (run id,
     its GA state or None)."""
     if run_id is None:
-        return store.create_run(backend=cfg.backend, engine_version=version, seed=cfg.seed,
-                                strategy=cfg.ga.strategy, world=cfg.eval.world.world, git_commit=git_commit(),
-                                config=to_dict(cfg), meta={"robot_sha256": robot_digest(cfg),
-                                                             "code_sha256": code_digest()}), None
+        return store.create_run(
+            backend=cfg.backend,
+            engine_version=version,
+            seed=cfg.seed,
+            strategy=cfg.ga.strategy,
+            world=cfg.eval.world.world,
+            git_commit=git_commit(),
+            config=to_dict(cfg),
+            meta={"robot_sha256": robot_digest(cfg), "code_sha256": code_digest()},
+        ), None
     rec = store.run(run_id)
     if rec["engine_version"] != version:  # a resumed run must not mix two engines' physics
-        raise StoreError(f"{store.path}: run {run_id} was made with {rec['engine_version']}; this machine "
-                         f"has {version}: its results would not be comparable, so it is not resumed")
+        raise StoreError(
+            f"{store.path}: run {run_id} was made with {rec['engine_version']}; this machine "
+            f"has {version}: its results would not be comparable, so it is not resumed"
+        )
     _check_unchanged(store, run_id, rec, cfg, allow_code_change)
     return run_id, rec["ga_state"]
 
@@ -232,9 +210,19 @@ def steps(cfg: RunConfig, ga: GA, index, pool):
         yield generation, full, scores, ga.state(), time.perf_counter() - t0
 
 
-def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = None, progress: bool = True,
-           threads: int | None = None, on_generation=None, allow_code_change: bool = False,
-           executor: str = "local", address: str = "auto") -> RunSummary:
+def evolve(
+    cfg: RunConfig,
+    store: Store,
+    out_dir: Path,
+    *,
+    run_id: int | None = None,
+    progress: bool = True,
+    threads: int | None = None,
+    on_generation=None,
+    allow_code_change: bool = False,
+    executor: str = "local",
+    address: str = "auto",
+) -> RunSummary:
     """Run (or resume, when ``run_id`` is given) an evolution to cfg.ga.generations.
 
     A resume is refused when the engine's version, the robot file's content or (unless
@@ -261,87 +249,75 @@ def evolve(cfg: RunConfig, store: Store, out_dir: Path, *, run_id: int | None = 
                 store.commit_generation(run_id, generation, full, scores, state, secs)
                 evals += len(full)
                 eval_secs += secs
-                bar.update(float(scores.fitness.max()), float(scores.fitness.mean()), evals / eval_secs,
-                           int(scores.walker.sum()))
+                bar.update(
+                    float(scores.fitness.max()),
+                    float(scores.fitness.mean()),
+                    evals / eval_secs,
+                    int(scores.walker.sum()),
+                )
                 if on_generation is not None:
                     on_generation(generation, scores)
         finally:
             bar.close()
         if progress and cfg.select_on:  # one native batch per engine: no bar, but say what the wait is
-            print(f"selecting the champion: walking the candidates on {cfg.select_on} "
-                  f"({SELECT_RULES[cfg.select_by].words.format(combine=cfg.combine)})", file=sys.stderr, flush=True)
+            print(
+                f"selecting the champion: walking the candidates on {cfg.select_on} "
+                f"({SELECT_RULES[cfg.select_by].words.format(combine=cfg.combine)})",
+                file=sys.stderr,
+                flush=True,
+            )
         champion_path, champion_scores = write_champion(cfg, store, run_id, evaluator, version, out_dir)
     finally:
         if pool is not None:
             pool.close()
         evaluator.close()
-    return summary(cfg, store, run_id, version, champion_path, champion_scores, time.perf_counter() - started,
-                   (evals / eval_secs) if eval_secs else 0.0)
-
-
-def summary(cfg: RunConfig, store: Store, run_id: int, version: str, champion_path, champion_scores: dict,
-            seconds: float, evals_per_second: float) -> RunSummary:
-    history = [{"generation": h["generation"], "best": h["best"], "mean": h["mean"]} for h in store.history(run_id)]
-    return RunSummary(run_id, str(store.path), cfg.backend, version, cfg.ga.strategy, cfg.eval.world.world,
-                      cfg.seed, float(champion_scores["fitness"]), str(champion_path), champion_scores, history,
-                      seconds, evals_per_second)
-
-
-def write_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, version: str, out_dir: Path,
-                   name: str = "champion.json", finish: bool = True):
-    """Select the run's champion (harness.run.select), check it against the store, write it to
-    OUT/run-N/``name`` and (``finish``) record it as the run's: (path, its recorded scores)."""
-    best, chosen, selected_by = select_champion(cfg, store, run_id, evaluator, evaluator.threads)
-    # Re-walk the champion under its generation's conditions: it must score exactly what the
-    # store holds (determinism check). Its recorded scores are those it was selected by, if any.
-    genes = best["genes"][None]
-    again = evaluator.evaluate_genes(genes, cfg.ga.strategy, cfg.ga.coef, best["generation"]).row(0)
-    if again["fitness"] != best["fitness"]:
-        raise RuntimeError(f"run {run_id}: champion re-evaluated to {again['fitness']!r}, stored "
-                           f"{best['fitness']!r}: the engine is not deterministic here")
-    scores = again if chosen is None else chosen
-    genome = genome_from_genes(
-        best["genes"], evaluator.n_joints, cfg.ga.strategy, cfg.ga.coef, cfg.eval.controller.network_dt,
-        sensors=evaluator.sensor_names, robot=str(cfg.eval.robot), world=cfg.eval.world.world, evaluation=to_dict(cfg.eval),
-        provenance={"run_id": run_id, "engine": cfg.backend, "engine_version": version, "seed": cfg.seed,
-                    "generation": best["generation"], "idx": best["idx"], "fitness": best["fitness"], "scores": scores,
-                    "combine": cfg.combine, "randomize": cfg.randomize, "conditions": cfg.conditions,
-                    "evolved_scores": again, "git_commit": git_commit(), "code_sha256": code_digest(),
-                    **({"selected_by": selected_by} if selected_by else {}),
-                    **({"selected_on": cfg.select_on} if cfg.select_on else {})},
+    return summary(
+        cfg,
+        store,
+        run_id,
+        version,
+        champion_path,
+        champion_scores,
+        time.perf_counter() - started,
+        (evals / eval_secs) if eval_secs else 0.0,
     )
-    path = Path(out_dir) / f"run-{run_id}" / name
-    check_ours(path, store)
-    genome.provenance["store"] = str(store.path.resolve())
-    path = genome.save(path)
-    if finish:
-        store.finish_run(run_id, str(path))
-    return path, scores
 
 
-def check_ours(path: Path, store: Store) -> None:
-    """Refuse to replace a champion file that another store wrote (two stores given one --out
-    would otherwise share OUT/run-N/): a file whose provenance names another store, or none (a
-    file this check cannot place), is left alone."""
-    path = Path(path)
-    if not path.exists():
-        return
-    try:
-        owner = json.loads(path.read_text()).get("provenance", {}).get("store")
-    except (OSError, ValueError, AttributeError):
-        owner = None
-    if owner != str(store.path.resolve()):
-        raise StoreError(f"--out: {path} holds a champion of {'another store, ' + owner if owner else 'another store'}; "
-                         f"give this store ({store.path}) another --out")
+def summary(
+    cfg: RunConfig,
+    store: Store,
+    run_id: int,
+    version: str,
+    champion_path,
+    champion_scores: dict,
+    seconds: float,
+    evals_per_second: float,
+) -> RunSummary:
+    history = [{"generation": h["generation"], "best": h["best"], "mean": h["mean"]} for h in store.history(run_id)]
+    return RunSummary(
+        run_id,
+        str(store.path),
+        cfg.backend,
+        version,
+        cfg.ga.strategy,
+        cfg.eval.world.world,
+        cfg.seed,
+        float(champion_scores["fitness"]),
+        str(champion_path),
+        champion_scores,
+        history,
+        seconds,
+        evals_per_second,
+    )
 
 
-def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: int | None = None,
-             by: str = "fitness"):
+def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: int | None = None, by: str = "fitness"):
     """A stored run's champion chosen again by a walk on ``engines`` (harness.run.select), ranked
     ``by`` fitness or walkers first, written beside its own as OUT/run-N/champion-on-ENGINES.json
     (ENGINES-walkers.json for walkers first); the run is not changed."""
-    cfg = dataclasses.replace(from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines),
-                              select_by=by)
+    cfg = dataclasses.replace(
+        from_dict(RunConfig, store.run(run_id)["config"]), select_on=",".join(engines), select_by=by
+    )
     name = f"champion-on-{'+'.join(engines)}{SELECT_RULES[by].suffix}.json"
     kept = kept_selection(store, run_id, cfg, Path(out_dir) / f"run-{run_id}" / name)
     if kept is not None:
@@ -350,28 +326,27 @@ def reselect(store: Store, run_id: int, engines: list, out_dir: Path, threads: i
         return write_champion(cfg, store, run_id, evaluator, evaluator.version(), out_dir, name, finish=False)
 
 
-def kept_selection(store: Store, run_id: int, cfg: RunConfig, path: Path):
-    """(path, recorded scores) of a selection already written to ``path`` by this code (its
-    code_digest) from this store's run ``run_id`` under ``cfg`` (its seed, evaluation and engines),
-    so that a re-run census or ``select`` reads it rather than walking every candidate again; else
-    None (and it is walked)."""
-    if not path.is_file():
-        return None
-    try:
-        genome = load(path)
-        p = genome.provenance
-        stored = store.individual(run_id, p["generation"], p["idx"])
-    except (GenomeError, StoreError, KeyError, TypeError):
-        return None
-    same = (p.get("run_id") == run_id and p.get("seed") == cfg.seed and p.get("code_sha256") == code_digest()
-            and p.get("selected_on") == cfg.select_on and p.get("fitness") == stored["fitness"]
-            and genome.evaluation == json.loads(json.dumps(to_dict(cfg.eval))) and isinstance(p.get("scores"), dict))
-    return (path, p["scores"]) if same else None
-
-
-def resume(store: Store, run_id: int, out_dir: Path, *, progress: bool = True, threads=None,
-           allow_code_change: bool = False, executor: str = "local", address: str = "auto") -> RunSummary:
+def resume(
+    store: Store,
+    run_id: int,
+    out_dir: Path,
+    *,
+    progress: bool = True,
+    threads=None,
+    allow_code_change: bool = False,
+    executor: str = "local",
+    address: str = "auto",
+) -> RunSummary:
     rec = store.run(run_id)
     cfg = from_dict(RunConfig, rec["config"])
-    return evolve(cfg, store, out_dir, run_id=run_id, progress=progress, threads=threads,
-                  allow_code_change=allow_code_change, executor=executor, address=address)
+    return evolve(
+        cfg,
+        store,
+        out_dir,
+        run_id=run_id,
+        progress=progress,
+        threads=threads,
+        allow_code_change=allow_code_change,
+        executor=executor,
+        address=address,
+    )

@@ -10,11 +10,11 @@ retried once on a fresh actor; if that fails too the run stops with one line and
 
 Ray is an optional extra: ``pip install -e '.[cluster]'``.
 """
+
 from __future__ import annotations
 
-import socket
-
 import os
+import socket
 
 import numpy as np
 
@@ -58,8 +58,10 @@ def check_reachable(address: str, timeout: float = 3.0) -> None:
     try:
         socket.create_connection((host, int(port)), timeout=timeout).close()
     except OSError as exc:
-        raise StoreError(f"--address {address}: nothing answers there ({exc.strerror or exc}); start a cluster "
-                         f"with 'ray start --head --port {port}'") from None
+        raise StoreError(
+            f"--address {address}: nothing answers there ({exc.strerror or exc}); start a cluster "
+            f"with 'ray start --head --port {port}'"
+        ) from None
 
 
 def connect(address: str = "auto"):
@@ -70,8 +72,10 @@ def connect(address: str = "auto"):
         if not ray.is_initialized():
             ray.init(address=address, log_to_driver=False, configure_logging=False)
     except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise StoreError(f"--address {address}: no Ray cluster there ({' '.join(str(exc).split())[:200]}); "
-                         "start one with 'ray start --head'") from None
+        raise StoreError(
+            f"--address {address}: no Ray cluster there ({' '.join(str(exc).split())[:200]}); "
+            "start one with 'ray start --head'"
+        ) from None
     return ray
 
 
@@ -115,8 +119,9 @@ class RayExecutor:
                 try:
                     parts.append(ray.get(self.actors[i].evaluate.remote(c, strategy, coef, generation)))
                 except ray.exceptions.RayActorError:
-                    raise StoreError("a Ray worker died twice on the same chunk; finished generations are "
-                                     "stored: resume the run") from None
+                    raise StoreError(
+                        "a Ray worker died twice on the same chunk; finished generations are stored: resume the run"
+                    ) from None
         return concat_scores(parts) if not isinstance(parts[0], EnsembleScores) else EnsembleScores.concat(parts)
 
     def close(self) -> None:

@@ -18,6 +18,7 @@
   *Selection on the four engines*); this picks among what evolution found, so the
   engines it selects on no longer test transfer: the census names such a cell 'mujoco~all'.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -30,8 +31,10 @@ from .store import Store, StoreError
 def _bests(store: Store, run_id: int) -> list[dict]:
     bests = store.generation_bests(run_id)
     if not bests:
-        raise StoreError(f"{store.path}: run {run_id} has no stored generation (it was stopped before its first "
-                         f"ended): nothing to select from; 'gaitbench resume {run_id}' goes on with it")
+        raise StoreError(
+            f"{store.path}: run {run_id} has no stored generation (it was stopped before its first "
+            f"ended): nothing to select from; 'gaitbench resume {run_id}' goes on with it"
+        )
     return bests
 
 
@@ -74,15 +77,22 @@ def select_on(cfg: RunConfig, store: Store, run_id: int, engines, threads: int |
     return {**stored, "candidates": len(pool)}, scores.row(k)
 
 
-def select_champion(cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble,
-                    threads: int | None = None) -> tuple[dict, dict | None, str | None]:
+def select_champion(
+    cfg: RunConfig, store: Store, run_id: int, evaluator: Ensemble, threads: int | None = None
+) -> tuple[dict, dict | None, str | None]:
     """(the run's champion as stored, its recorded scores or None for its stored ones, how it
     was selected or None for the default)."""
     if cfg.select_on:
         best, scores = select_on(cfg, store, run_id, cfg.select_on.split(","), threads)
         rule = SELECT_RULES[cfg.select_by].words.format(combine=cfg.combine)
-        return best, scores, (f"walk on {cfg.select_on} ({rule}) of the last generation and each "
-                              f"generation's best ({best['candidates']} candidates)")
+        return (
+            best,
+            scores,
+            (
+                f"walk on {cfg.select_on} ({rule}) of the last generation and each "
+                f"generation's best ({best['candidates']} candidates)"
+            ),
+        )
     bests = _bests(store, run_id)
     if not cfg.randomize:  # the best stored fitness (earliest on ties)
         return bests[int(np.argmax([b["fitness"] for b in bests]))], None, None
@@ -98,5 +108,8 @@ def walker_counts(store: Store, run_id: int, engines: str) -> dict:
     by = {}
     for w in walks:
         by.setdefault((w["generation"], w["idx"]), {})[w["backend"]] = bool(w["walker"])
-    return {"candidates": len(by), "walkers": {e: sum(v.get(e, False) for v in by.values()) for e in names},
-            "walkers_on_all": sum(all(v.get(e, False) for e in names) for v in by.values())}
+    return {
+        "candidates": len(by),
+        "walkers": {e: sum(v.get(e, False) for v in by.values()) for e in names},
+        "walkers_on_all": sum(all(v.get(e, False) for e in names) for v in by.values()),
+    }

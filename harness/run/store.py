@@ -5,9 +5,11 @@ GA state after the last finished generation), ``generations`` (best, mean, std,
 walkers, diverged, seconds per generation), ``individuals`` (genes as float64
 bytes, fitness and its terms) and, for runs over several engines or conditions,
 ``engine_scores`` (each individual's score on each engine and condition), ``selection_walks``
-(the candidates walked to choose a champion on other engines, harness.run.select). Each generation is one transaction: a killed run
-loses at most the generation in progress, and resumes from the stored GA state.
+(the candidates walked to choose a champion on other engines, harness.run.select). Each
+generation is one transaction: a killed run loses at most the generation in progress, and
+resumes from the stored GA state.
 """
+
 from __future__ import annotations
 
 import json
@@ -117,8 +119,7 @@ class Store:
             self.conn.executescript(SCHEMA)  # idempotent: adds tables a store made by an older version lacks
             if fresh:
                 with self.conn:
-                    self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
-                                      (str(SCHEMA_VERSION),))
+                    self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path}: not a gaitbench SQLite store ({exc})") from None
 
@@ -136,51 +137,94 @@ class Store:
         row = self.conn.execute("SELECT seq FROM sqlite_sequence WHERE name = 'runs'").fetchone()
         return (row[0] if row else 0) + 1
 
-    def create_run(self, *, backend, engine_version, seed, strategy, world, git_commit, config: dict,
-                   meta: dict | None = None) -> int:
+    def create_run(
+        self, *, backend, engine_version, seed, strategy, world, git_commit, config: dict, meta: dict | None = None
+    ) -> int:
         with self.conn:
             cur = self.conn.execute(
                 "INSERT INTO runs (created, status, backend, engine_version, seed, strategy, world, git_commit, config)"
                 " VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?)",
-                (time.strftime("%Y-%m-%dT%H:%M:%S%z"), backend, engine_version, seed, strategy, world, git_commit,
-                 json.dumps(config)),
+                (
+                    time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                    backend,
+                    engine_version,
+                    seed,
+                    strategy,
+                    world,
+                    git_commit,
+                    json.dumps(config),
+                ),
             )
-            self.conn.executemany("INSERT INTO run_meta VALUES (?, ?, ?)",
-                                  [(cur.lastrowid, k, str(v)) for k, v in (meta or {}).items()])
+            self.conn.executemany(
+                "INSERT INTO run_meta VALUES (?, ?, ?)", [(cur.lastrowid, k, str(v)) for k, v in (meta or {}).items()]
+            )
         return int(cur.lastrowid)
 
     def run_meta(self, run_id: int) -> dict:
         return dict(self.conn.execute("SELECT key, value FROM run_meta WHERE run_id = ?", (run_id,)).fetchall())
 
-    def commit_generation(self, run_id: int, generation: int, genes: np.ndarray, scores, ga_state: dict,
-                          seconds: float) -> None:
+    def commit_generation(
+        self, run_id: int, generation: int, genes: np.ndarray, scores, ga_state: dict, seconds: float
+    ) -> None:
         """Write one generation (summary, individuals, GA state after tell) atomically."""
         f = scores.fitness
         rows = [
-            (run_id, generation, i, np.asarray(genes[i], dtype="<f8").tobytes(), float(f[i]),
-             float(scores.distance[i]), int(scores.fell[i]), int(scores.diverged[i]), int(scores.walker[i]),
-             scores.reasons[i] or "ok")
+            (
+                run_id,
+                generation,
+                i,
+                np.asarray(genes[i], dtype="<f8").tobytes(),
+                float(f[i]),
+                float(scores.distance[i]),
+                int(scores.fell[i]),
+                int(scores.diverged[i]),
+                int(scores.walker[i]),
+                scores.reasons[i] or "ok",
+            )
             for i in range(len(f))
         ]
         try:
             self._commit_generation(run_id, generation, genes, scores, ga_state, seconds, rows, f)
         except sqlite3.IntegrityError:
-            raise StoreError(f"{self.path}: run {run_id} already has generation {generation}: is it being "
-                             "resumed elsewhere at the same time?") from None
+            raise StoreError(
+                f"{self.path}: run {run_id} already has generation {generation}: is it being "
+                "resumed elsewhere at the same time?"
+            ) from None
 
     def _commit_generation(self, run_id, generation, genes, scores, ga_state, seconds, rows, f) -> None:
         with self.conn:
             self.conn.execute(
                 "INSERT INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                (run_id, generation, float(f.max()), float(f.mean()), float(f.std()), int(scores.walker.sum()),
-                 int(scores.diverged.sum()), float(seconds)),
+                (
+                    run_id,
+                    generation,
+                    float(f.max()),
+                    float(f.mean()),
+                    float(f.std()),
+                    int(scores.walker.sum()),
+                    int(scores.diverged.sum()),
+                    float(seconds),
+                ),
             )
             self.conn.executemany("INSERT INTO individuals VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
             for backend, condition, part in getattr(scores, "parts", ()):
                 self.conn.executemany(
                     "INSERT INTO engine_scores VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    [(run_id, generation, i, backend, condition, float(part.fitness[i]), float(part.distance[i]),
-                      int(part.fell[i]), int(part.walker[i])) for i in range(len(f))])
+                    [
+                        (
+                            run_id,
+                            generation,
+                            i,
+                            backend,
+                            condition,
+                            float(part.fitness[i]),
+                            float(part.distance[i]),
+                            int(part.fell[i]),
+                            int(part.walker[i]),
+                        )
+                        for i in range(len(f))
+                    ],
+                )
             self.conn.execute("UPDATE runs SET ga_state = ? WHERE id = ?", (json.dumps(ga_state), run_id))
 
     def finish_run(self, run_id: int, champion: str) -> None:
@@ -223,47 +267,57 @@ class Store:
 
     def experiment(self, kind: str, config: dict) -> dict | None:
         """The stored result of an experiment with exactly this configuration, if any."""
-        row = self.conn.execute("SELECT result FROM experiments WHERE kind = ? AND config = ?",
-                                (kind, json.dumps(config, sort_keys=True))).fetchone()
+        row = self.conn.execute(
+            "SELECT result FROM experiments WHERE kind = ? AND config = ?", (kind, json.dumps(config, sort_keys=True))
+        ).fetchone()
         return None if row is None else json.loads(row[0])
 
     def save_experiment(self, kind: str, config: dict, result: dict) -> None:
         with self.conn:
-            self.conn.execute("INSERT OR REPLACE INTO experiments (kind, created, config, result) VALUES (?, ?, ?, ?)",
-                              (kind, time.strftime("%Y-%m-%dT%H:%M:%S%z"), json.dumps(config, sort_keys=True),
-                               json.dumps(result)))
+            self.conn.execute(
+                "INSERT OR REPLACE INTO experiments (kind, created, config, result) VALUES (?, ?, ?, ?)",
+                (kind, time.strftime("%Y-%m-%dT%H:%M:%S%z"), json.dumps(config, sort_keys=True), json.dumps(result)),
+            )
 
     def experiments(self, kind: str) -> list[tuple[dict, dict]]:
         """Every stored (config, result) of ``kind``, oldest first."""
-        rows = self.conn.execute("SELECT config, result FROM experiments WHERE kind = ? ORDER BY id", (kind,)).fetchall()
+        rows = self.conn.execute(
+            "SELECT config, result FROM experiments WHERE kind = ? ORDER BY id", (kind,)
+        ).fetchall()
         return [(json.loads(c), json.loads(r)) for c, r in rows]
 
     def runs(self) -> list[dict]:
         cur = self.conn.execute(
             "SELECT r.id, r.created, r.status, r.backend, r.strategy, r.world, r.seed, "
             "(SELECT COUNT(*) FROM generations g WHERE g.run_id = r.id), "
-            "(SELECT MAX(best) FROM generations g WHERE g.run_id = r.id) FROM runs r ORDER BY r.id")
+            "(SELECT MAX(best) FROM generations g WHERE g.run_id = r.id) FROM runs r ORDER BY r.id"
+        )
         keys = ("id", "created", "status", "backend", "strategy", "world", "seed", "generations", "best")
         return [dict(zip(keys, row)) for row in cur.fetchall()]
 
     def history(self, run_id: int) -> list[dict]:
         cur = self.conn.execute(
             "SELECT generation, best, mean, std, walkers, diverged, seconds FROM generations WHERE run_id = ? "
-            "ORDER BY generation", (run_id,))
+            "ORDER BY generation",
+            (run_id,),
+        )
         keys = ("generation", "best", "mean", "std", "walkers", "diverged", "seconds")
         return [dict(zip(keys, row)) for row in cur.fetchall()]
 
     def genes(self, run_id: int, generation: int) -> np.ndarray:
         """(population, genes) of one stored generation, in index order."""
-        rows = self.conn.execute("SELECT genes FROM individuals WHERE run_id = ? AND generation = ? ORDER BY idx",
-                                 (run_id, generation)).fetchall()
+        rows = self.conn.execute(
+            "SELECT genes FROM individuals WHERE run_id = ? AND generation = ? ORDER BY idx", (run_id, generation)
+        ).fetchall()
         return np.array([np.frombuffer(r[0], dtype="<f8") for r in rows])
 
     def engine_scores(self, run_id: int, generation: int) -> list[dict]:
         """Each individual's score on each engine and condition of one generation."""
         cur = self.conn.execute(
             "SELECT idx, backend, condition, fitness, distance, fell, walker FROM engine_scores "
-            "WHERE run_id = ? AND generation = ? ORDER BY idx, backend, condition", (run_id, generation))
+            "WHERE run_id = ? AND generation = ? ORDER BY idx, backend, condition",
+            (run_id, generation),
+        )
         keys = ("idx", "backend", "condition", "fitness", "distance", "fell", "walker")
         return [dict(zip(keys, row)) for row in cur.fetchall()]
 
@@ -272,31 +326,52 @@ class Store:
         rows = self.conn.execute(
             "SELECT generation, idx, genes, fitness FROM (SELECT generation, idx, genes, fitness, ROW_NUMBER() "
             "OVER (PARTITION BY generation ORDER BY fitness DESC, idx ASC) AS rank FROM individuals "
-            "WHERE run_id = ?) WHERE rank = 1 ORDER BY generation", (run_id,)).fetchall()
-        return [{"generation": g, "idx": i, "genes": np.frombuffer(b, dtype="<f8").copy(), "fitness": f}
-                for g, i, b, f in rows]
+            "WHERE run_id = ?) WHERE rank = 1 ORDER BY generation",
+            (run_id,),
+        ).fetchall()
+        return [
+            {"generation": g, "idx": i, "genes": np.frombuffer(b, dtype="<f8").copy(), "fitness": f}
+            for g, i, b, f in rows
+        ]
 
     def save_selection(self, run_id: int, engines: str, pool: list, parts: list) -> None:
         """One transaction: each candidate's (``pool``: dicts of generation, idx) walk on each
         engine (``parts``: [(engine, condition, Scores)]) of a selection on ``engines``."""
-        rows = [(run_id, engines, c["generation"], c["idx"], e, float(s.fitness[i]), float(s.distance[i]),
-                 int(s.fell[i]), int(s.walker[i]), int(s.hip_sign_changes[i]), float(s.max_tilt[i]))
-                for e, _, s in parts for i, c in enumerate(pool)]
+        rows = [
+            (
+                run_id,
+                engines,
+                c["generation"],
+                c["idx"],
+                e,
+                float(s.fitness[i]),
+                float(s.distance[i]),
+                int(s.fell[i]),
+                int(s.walker[i]),
+                int(s.hip_sign_changes[i]),
+                float(s.max_tilt[i]),
+            )
+            for e, _, s in parts
+            for i, c in enumerate(pool)
+        ]
         with self.conn:
             self.conn.executemany("INSERT OR REPLACE INTO selection_walks VALUES (?,?,?,?,?,?,?,?,?,?,?)", rows)
 
     def selection_walks(self, run_id: int, engines: str) -> list[dict]:
-        keys = ("generation", "idx", "backend", "fitness", "distance", "fell", "walker", "hip_sign_changes",
-                "max_tilt")
-        cur = self.conn.execute(f"SELECT {', '.join(keys)} FROM selection_walks WHERE run_id = ? AND engines = ? "
-                                "ORDER BY generation, idx, backend", (run_id, engines))
+        keys = ("generation", "idx", "backend", "fitness", "distance", "fell", "walker", "hip_sign_changes", "max_tilt")
+        cur = self.conn.execute(
+            f"SELECT {', '.join(keys)} FROM selection_walks WHERE run_id = ? AND engines = ? "
+            "ORDER BY generation, idx, backend",
+            (run_id, engines),
+        )
         return [dict(zip(keys, row)) for row in cur.fetchall()]
 
     _INDIVIDUAL = ("generation", "idx", "genes", "fitness", "distance", "fell", "diverged", "walker", "status")
 
     def _individual(self, where: str, args: tuple) -> dict | None:
-        row = self.conn.execute(f"SELECT {', '.join(self._INDIVIDUAL)} FROM individuals WHERE {where} LIMIT 1",
-                                args).fetchone()
+        row = self.conn.execute(
+            f"SELECT {', '.join(self._INDIVIDUAL)} FROM individuals WHERE {where} LIMIT 1", args
+        ).fetchone()
         if row is None:
             return None
         rec = dict(zip(self._INDIVIDUAL, row))

@@ -9,6 +9,7 @@ step (REFERENCE_DT: self-consistency), worst over the episodes; the cross-engine
 the mean over the other engines of the same difference at the same h. A diverged episode
 has an infinite error. Steps per second are physics steps over wall time.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -34,16 +35,19 @@ def _episodes(genome=None, genome_cfg: EvalConfig | None = None) -> dict:
     """name -> (urdf, WorldSpec without substeps, ActuatorSpec, commands (1, T, J))."""
     J = 6
     eps = {
-        "hanging": (urdf_path("3d"), WorldSpec(world="fixed", drop=1.0), ActuatorSpec(),
-                    hanging_commands(J, "spring")),
+        "hanging": (urdf_path("3d"), WorldSpec(world="fixed", drop=1.0), ActuatorSpec(), hanging_commands(J, "spring")),
         "standing": (urdf_path("planar"), WorldSpec(world="planar"), ActuatorSpec(), np.zeros((1, 200, J))),
     }
     if genome is not None:  # its commands: the network does not depend on the engine
         cfg = genome_cfg or EvalConfig()
         robot = read(cfg.robot_path())
         motor = MotorMap.build(cfg.actuator.model, robot.limits, cfg.controller, robot.actuated, dt=cfg.world.dt)
-        eps["genome"] = (cfg.robot_path(), cfg.world, cfg.actuator,
-                         command_sequences(Networks.of_genome(genome), cfg.controller, motor, cfg.physics_steps)[0])
+        eps["genome"] = (
+            cfg.robot_path(),
+            cfg.world,
+            cfg.actuator,
+            command_sequences(Networks.of_genome(genome), cfg.controller, motor, cfg.physics_steps)[0],
+        )
     return eps
 
 
@@ -77,11 +81,22 @@ def run_curve(engines, genome=None, genome_cfg=None, dts=PHYSICS_DTS) -> dict:
     for e in engines:
         for h in dts:
             per = {n: _rms(traj[e, n, h], ref[e, n]) for n in eps}
-            cross = {n: float(np.mean([_rms(traj[e, n, h], traj[o, n, h]) for o in engines if o != e]))
-                     if len(engines) > 1 else None for n in eps}
-            rows.append({"backend": e, "physics_dt": h, "error": max(per.values()),
-                         "cross_engine_error": None if len(engines) < 2 else max(cross.values()),
-                         "steps_per_s": float(np.median(rate[e, h])), "episodes": per})
+            cross = {
+                n: float(np.mean([_rms(traj[e, n, h], traj[o, n, h]) for o in engines if o != e]))
+                if len(engines) > 1
+                else None
+                for n in eps
+            }
+            rows.append(
+                {
+                    "backend": e,
+                    "physics_dt": h,
+                    "error": max(per.values()),
+                    "cross_engine_error": None if len(engines) < 2 else max(cross.values()),
+                    "steps_per_s": float(np.median(rate[e, h])),
+                    "episodes": per,
+                }
+            )
     return {"reference_dt": REFERENCE_DT, "control_dt": CONTROL_DT, "episodes": list(eps), "rows": rows}
 
 

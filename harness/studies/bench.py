@@ -3,6 +3,7 @@
 Figures are physics steps per second (B individuals x T steps per call); the
 ratio is what the harness keeps of the engine's own batch speed.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -28,8 +29,15 @@ def _median_rate(fn, steps: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str = "adaptive",
-          threads: int | None = None, cfg: EvalConfig = EvalConfig(), sensors: str = "none") -> dict:
+def bench(
+    backend: str,
+    population: int = 100,
+    repeats: int = 5,
+    strategy: str = "adaptive",
+    threads: int | None = None,
+    cfg: EvalConfig = EvalConfig(),
+    sensors: str = "none",
+) -> dict:
     """Median steps/s of the bare engine and of the full evaluation, same model and controls.
 
     Bare: MuJoCo's rollout with no read-out processing; Bullet and DART their own Python
@@ -68,20 +76,36 @@ def bench(backend: str, population: int = 100, repeats: int = 5, strategy: str =
             closed = _median_rate(lambda: cl.evaluate_genes(cgenes, strategy, coef), steps, repeats)
     k = cfg.world.substeps  # rates below are control steps per second; physics steps are k times as many
     cores = threads or os.cpu_count() or 1
-    return {"backend": backend, "engine_version": version, "population": population, "steps": T,
-            "substeps": k, "bare_physics_steps_per_s": bare * k, "evaluation_physics_steps_per_s": full * k,
-            "repeats": repeats, "bare_steps_per_s": bare, "evaluation_steps_per_s": full,
-            "ratio": full / bare, "network_steps_per_s": net,
-            "early_termination_steps_per_s": early, "termination_speedup": early / full,
-            "steps_after_fall": float(1.0 - (np.asarray(ended) + 1).sum() / (population * (T + 1))),
-            "populations_per_s": early / steps, "sensors": sensors,
-            "closed_loop_steps_per_s": closed, "closed_loop_ratio": None if closed is None else closed / full,
-            "cores": cores, "sim_s_per_wall_s_per_core": full * cfg.world.dt / cores,
-            "physics_steps_per_s_per_core": full * k / cores, "physics_dt": cfg.world.physics_dt}
+    return {
+        "backend": backend,
+        "engine_version": version,
+        "population": population,
+        "steps": T,
+        "substeps": k,
+        "bare_physics_steps_per_s": bare * k,
+        "evaluation_physics_steps_per_s": full * k,
+        "repeats": repeats,
+        "bare_steps_per_s": bare,
+        "evaluation_steps_per_s": full,
+        "ratio": full / bare,
+        "network_steps_per_s": net,
+        "early_termination_steps_per_s": early,
+        "termination_speedup": early / full,
+        "steps_after_fall": float(1.0 - (np.asarray(ended) + 1).sum() / (population * (T + 1))),
+        "populations_per_s": early / steps,
+        "sensors": sensors,
+        "closed_loop_steps_per_s": closed,
+        "closed_loop_ratio": None if closed is None else closed / full,
+        "cores": cores,
+        "sim_s_per_wall_s_per_core": full * cfg.world.dt / cores,
+        "physics_steps_per_s_per_core": full * k / cores,
+        "physics_dt": cfg.world.physics_dt,
+    }
 
 
-def scaling(backend: str, population: int = 100, repeats: int = 3, strategy: str = "adaptive",
-            cfg: EvalConfig = EvalConfig()) -> dict:
+def scaling(
+    backend: str, population: int = 100, repeats: int = 3, strategy: str = "adaptive", cfg: EvalConfig = EvalConfig()
+) -> dict:
     """The local executor's scaling: full-episode evaluation with 1 worker and with every core
     (threads for MuJoCo, worker processes for the others), measured back to back; efficiency
     = rate_n / (n rate_1)."""
@@ -92,14 +116,25 @@ def scaling(backend: str, population: int = 100, repeats: int = 3, strategy: str
         with Evaluator(backend, cfg, threads=workers, early_termination=False) as ev:
             genes = rng.uniform(-1, 1, (population, n_genes(ev.n_joints, strategy)))
             ev.evaluate_genes(genes, strategy, GAConfig().coef)  # warm-up (pool start)
-            rates[workers] = _median_rate(lambda: ev.evaluate_genes(genes, strategy, GAConfig().coef),
-                                          population * cfg.physics_steps, repeats)
-    return {"backend": backend, "workers": n, "steps_per_s": {str(k): v for k, v in rates.items()},
-            "efficiency": rates[n] / (n * rates[1])}
+            rates[workers] = _median_rate(
+                lambda: ev.evaluate_genes(genes, strategy, GAConfig().coef), population * cfg.physics_steps, repeats
+            )
+    return {
+        "backend": backend,
+        "workers": n,
+        "steps_per_s": {str(k): v for k, v in rates.items()},
+        "efficiency": rates[n] / (n * rates[1]),
+    }
 
 
-def ray_scaling(backend: str, address: str, population: int = 100, repeats: int = 3, strategy: str = "adaptive",
-                cfg: EvalConfig = EvalConfig()) -> dict:
+def ray_scaling(
+    backend: str,
+    address: str,
+    population: int = 100,
+    repeats: int = 3,
+    strategy: str = "adaptive",
+    cfg: EvalConfig = EvalConfig(),
+) -> dict:
     """The Ray executor's scaling on the cluster at ``address``: a population evaluated as the
     executor does it in a run (episodes end at the fall) with 1 actor and with one per cluster
     CPU, back to back; evaluations per second and efficiency = rate_n / (n rate_1)."""
@@ -116,12 +151,18 @@ def ray_scaling(backend: str, address: str, population: int = 100, repeats: int 
         try:
             genes = rng.uniform(-1, 1, (population, n_genes(len(read(cfg.robot_path()).actuated), strategy)))
             pool.evaluate(genes, strategy, GAConfig().coef, 0)  # warm-up (actors load their engine)
-            rates[workers] = _median_rate(lambda: pool.evaluate(genes, strategy, GAConfig().coef, 0), population,
-                                          repeats)
+            rates[workers] = _median_rate(
+                lambda: pool.evaluate(genes, strategy, GAConfig().coef, 0), population, repeats
+            )
         finally:
             pool.close()
-    return {"backend": backend, "address": address, "workers": n,
-            "evaluations_per_s": {str(k): v for k, v in rates.items()}, "efficiency": rates[n] / (n * rates[1])}
+    return {
+        "backend": backend,
+        "address": address,
+        "workers": n,
+        "evaluations_per_s": {str(k): v for k, v in rates.items()},
+        "efficiency": rates[n] / (n * rates[1]),
+    }
 
 
 def peer(seconds: float = 3.0) -> dict | None:
@@ -129,6 +170,7 @@ def peer(seconds: float = 3.0) -> dict | None:
     core, reset at termination): simulated seconds per wall second. None without Gymnasium."""
     try:
         import gymnasium as gym
+
         env = gym.make("Walker2d-v5")
     except Exception:  # gymnasium, or its MuJoCo extra, missing  # noqa: BLE001
         return None
@@ -143,26 +185,51 @@ def peer(seconds: float = 3.0) -> dict | None:
     wall = time.perf_counter() - t0
     dt, physics_dt = env.unwrapped.dt, env.unwrapped.model.opt.timestep
     env.close()
-    return {"env": "Walker2d-v5", "gymnasium": gym.__version__, "steps": n, "dt": dt, "physics_dt": physics_dt,
-            "cores": 1, "sim_s_per_wall_s_per_core": n * dt / wall,
-            "physics_steps_per_s_per_core": n * round(dt / physics_dt) / wall}
+    return {
+        "env": "Walker2d-v5",
+        "gymnasium": gym.__version__,
+        "steps": n,
+        "dt": dt,
+        "physics_dt": physics_dt,
+        "cores": 1,
+        "sim_s_per_wall_s_per_core": n * dt / wall,
+        "physics_steps_per_s_per_core": n * round(dt / physics_dt) / wall,
+    }
 
 
-def run(names, population: int, repeats: int, store, threads: int | None = None, sensors: str = "none",
-        with_scaling: bool = False, address: str | None = None) -> list[dict]:
+def run(
+    names,
+    population: int,
+    repeats: int,
+    store,
+    threads: int | None = None,
+    sensors: str = "none",
+    with_scaling: bool = False,
+    address: str | None = None,
+) -> list[dict]:
     """``bench`` on each engine (with ``with_scaling``, the 1-worker against all-cores scaling,
     and the Ray executor's on the cluster at ``address`` when given), and the Gymnasium peer
     measured in the same run; stored."""
     rows = [bench(name, population, repeats, threads=threads, sensors=sensors) for name in names]
     for r in rows:
         r["scaling"] = scaling(r["backend"], population, repeats) if with_scaling else None
-        r["ray_scaling"] = (ray_scaling(r["backend"], address, population, repeats)
-                            if with_scaling and address else None)
+        r["ray_scaling"] = ray_scaling(r["backend"], address, population, repeats) if with_scaling and address else None
     walker2d = peer()
     for r in rows:
         r["peer"] = walker2d
-        r["lead_over_peer"] = None if walker2d is None else r["sim_s_per_wall_s_per_core"] / walker2d["sim_s_per_wall_s_per_core"]
-    store.save_experiment("bench", {"backends": list(names), "population": population, "repeats": repeats,
-                                    "sensors": sensors, "scaling": with_scaling, "address": address},
-                          {"rows": rows})
+        r["lead_over_peer"] = (
+            None if walker2d is None else r["sim_s_per_wall_s_per_core"] / walker2d["sim_s_per_wall_s_per_core"]
+        )
+    store.save_experiment(
+        "bench",
+        {
+            "backends": list(names),
+            "population": population,
+            "repeats": repeats,
+            "sensors": sensors,
+            "scaling": with_scaling,
+            "address": address,
+        },
+        {"rows": rows},
+    )
     return rows

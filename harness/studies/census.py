@@ -12,16 +12,18 @@ warm-up, then the episode; there, *alternating*: o_0 - o_{N/2} (the biped's two 
 N = 6) changes sign as often as the walker rule asks of the hips (4 times, 0.05 dead band
 on the outputs): a network-level prior for stepping, before any physics.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..core.config import EvalConfig
 from ..core.ctrnn import center_crossing_biases, euler_step, sigmoid
 from ..core.genome import bias_mode_of, decode, neurons_for
+from ..core.stats import wilson_interval
 from ..core.walker import WalkerRule, sign_changes
-from .stats import wilson_interval
 
 MODES = ("random", "center-crossing", "adaptive")
 
@@ -99,16 +101,33 @@ def census(cfg: CensusConfig) -> dict:
         n = min(cfg.chunk, cfg.n - start)
         w, b, tau = _sample(cfg, rng, n)
         y0 = rng.uniform(-16, 16, (n, K, N))
-        act, per = run_circuits(w[:, None], b[:, None], tau[:, None], y0, int(round(cfg.transient / cfg.dt)),
-                        int(round(cfg.window / cfg.dt)), cfg, int(round(cfg.max_period / cfg.dt)))
+        act, per = run_circuits(
+            w[:, None],
+            b[:, None],
+            tau[:, None],
+            y0,
+            int(round(cfg.transient / cfg.dt)),
+            int(round(cfg.window / cfg.dt)),
+            cfg,
+            int(round(cfg.max_period / cfg.dt)),
+        )
         is_active = (act > cfg.threshold).any(axis=(-1, -2))
         is_periodic = (~np.isnan(per)).any(axis=-1)
         active += int(is_active.sum())
         periodic += int(is_periodic.sum())
         periods += [float(np.nanmin(p)) for p in per[is_periodic]]
         # The controller's window: y = 0, warm-up, then the episode.
-        res = run_circuits(w, b, tau, np.zeros((n, N)), cfg.controller_warmup, cfg.controller_steps, cfg,
-                           cfg.controller_steps, pair=pair if N > 1 else None)
+        res = run_circuits(
+            w,
+            b,
+            tau,
+            np.zeros((n, N)),
+            cfg.controller_warmup,
+            cfg.controller_steps,
+            cfg,
+            cfg.controller_steps,
+            pair=pair if N > 1 else None,
+        )
         act_c, per_c = res[:2]
         flips = res[2] if N > 1 else np.zeros(n)
         c_alternating += int((flips >= need).sum())
@@ -116,8 +135,13 @@ def census(cfg: CensusConfig) -> dict:
         c_periodic += int((~np.isnan(per_c)).sum())
     frac = lambda k: (k / cfg.n, wilson_interval(k, cfg.n))  # noqa: E731
     out = {"mode": cfg.mode, "n": cfg.n, "neurons": N, "config": asdict(cfg)}
-    for key, k in (("active", active), ("periodic", periodic), ("controller_active", c_active),
-                   ("controller_periodic", c_periodic), ("controller_alternating", c_alternating)):
+    for key, k in (
+        ("active", active),
+        ("periodic", periodic),
+        ("controller_active", c_active),
+        ("controller_periodic", c_periodic),
+        ("controller_alternating", c_alternating),
+    ):
         out[f"{key}_fraction"], out[f"{key}_ci95"] = frac(k)
     out["median_period"] = float(np.median(periods)) if periods else None
     return out

@@ -1,4 +1,5 @@
 """One row of a conformance table: a measured value against a limit chosen from physics."""
+
 from __future__ import annotations
 
 
@@ -6,8 +7,13 @@ def row(name: str, backend: str, value, limit, passed: bool | None = None, note:
     """{name, backends, value, limit, passed[, note]}; passed is value <= limit unless given; a
     note says why a check could not measure (its value is then NaN and it fails)."""
     v = float(value)
-    out = {"name": name, "backends": backend, "value": v, "limit": float(limit),
-           "passed": bool(v <= limit) if passed is None else bool(passed)}
+    out = {
+        "name": name,
+        "backends": backend,
+        "value": v,
+        "limit": float(limit),
+        "passed": bool(v <= limit) if passed is None else bool(passed),
+    }
     if note:
         out["note"] = note
     return out

@@ -10,6 +10,7 @@ raised coef's fraction against the evolved coef's (two-sided; pairs with no diff
 dropped, scipy's default). Each (champion, engine) is stored as kind 'coef-slope-part' and
 reused.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -18,20 +19,26 @@ import numpy as np
 
 from ..core.config import EvalConfig, to_dict
 from ..core.evaluate import Evaluator
+from ..core.stats import wilcoxon
 from .rhythm import coef_sweep
 from .robustness import PERTURBATIONS
-from .stats import wilcoxon
 
 MULTIPLIERS = (1.0, 2.0, 5.0, 10.0)
 SLOPES = tuple(level for level in PERTURBATIONS["slope"].levels if level != 0.0)
 
 
-def walk(genome, genome_key: str, engine: str, cfg: EvalConfig, store, slopes=SLOPES,
-         multipliers=MULTIPLIERS) -> list[dict]:
+def walk(
+    genome, genome_key: str, engine: str, cfg: EvalConfig, store, slopes=SLOPES, multipliers=MULTIPLIERS
+) -> list[dict]:
     """Rows {slope, multiplier, coef, walker, standing, fitness, distance} of one champion on
     one engine (stored and reused)."""
-    key = {"genome": genome_key, "backend": engine, "slopes": list(slopes), "multipliers": list(multipliers),
-           "eval": to_dict(cfg)}
+    key = {
+        "genome": genome_key,
+        "backend": engine,
+        "slopes": list(slopes),
+        "multipliers": list(multipliers),
+        "eval": to_dict(cfg),
+    }
     part = store.experiment("coef-slope-part", key)
     if part is not None:
         return part["rows"]
@@ -40,8 +47,17 @@ def walk(genome, genome_key: str, engine: str, cfg: EvalConfig, store, slopes=SL
     for slope in slopes:
         with Evaluator(engine, dataclasses.replace(cfg, world=dataclasses.replace(cfg.world, slope_deg=slope))) as ev:
             for m, r in zip(multipliers, coef_sweep(genome, ev, coefs)):
-                rows.append({"slope": slope, "multiplier": m, "coef": r["coef"], "walker": r["walker"],
-                             "standing": not r["fell"], "fitness": r["fitness"], "distance": r["distance"]})
+                rows.append(
+                    {
+                        "slope": slope,
+                        "multiplier": m,
+                        "coef": r["coef"],
+                        "walker": r["walker"],
+                        "standing": not r["fell"],
+                        "fitness": r["fitness"],
+                        "distance": r["distance"],
+                    }
+                )
     store.save_experiment("coef-slope-part", key, {"rows": rows})
     return rows
 
@@ -51,8 +67,10 @@ def fractions(rows: list[dict], multipliers=MULTIPLIERS) -> dict:
     out = {}
     for m in multipliers:
         mine = [r for r in rows if r["multiplier"] == m]
-        out[str(m)] = {"walking": float(np.mean([r["walker"] for r in mine])),
-                       "standing": float(np.mean([r["standing"] for r in mine]))}
+        out[str(m)] = {
+            "walking": float(np.mean([r["walker"] for r in mine])),
+            "standing": float(np.mean([r["standing"] for r in mine])),
+        }
     return out
 
 
@@ -66,7 +84,18 @@ def compare(per: list[dict], engines, multipliers=MULTIPLIERS) -> list[dict]:
             a = [c["fractions"][e][base][measure] for c in per for e in engines]
             b = [c["fractions"][e][str(m)][measure] for c in per for e in engines]
             stat, p = wilcoxon(b, a)
-            out.append({"multiplier": m, "measure": measure, "pairs": len(a), "test": "Wilcoxon signed-rank",
-                        "statistic": stat, "p": p, "mean_evolved": float(np.mean(a)), "mean_raised": float(np.mean(b)),
-                        "better": int(sum(y > x for x, y in zip(a, b))), "worse": int(sum(y < x for x, y in zip(a, b)))})
+            out.append(
+                {
+                    "multiplier": m,
+                    "measure": measure,
+                    "pairs": len(a),
+                    "test": "Wilcoxon signed-rank",
+                    "statistic": stat,
+                    "p": p,
+                    "mean_evolved": float(np.mean(a)),
+                    "mean_raised": float(np.mean(b)),
+                    "better": int(sum(y > x for x, y in zip(a, b))),
+                    "worse": int(sum(y < x for x, y in zip(a, b))),
+                }
+            )
     return out

@@ -3,6 +3,7 @@
 Each check returns rows {name, backends, value, limit, passed}; tolerances are written
 next to each check with their reason, and are not loosened to make an engine pass.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -18,9 +19,9 @@ import numpy as np
 
 import backends
 from backends.base import ActuatorSpec, WorldSpec
+from backends.common import SERVO_STABILITY, servo_stability
 from robots import probe
 from robots.biped import box_inertia, urdf_path
-from backends.common import SERVO_STABILITY, servo_stability
 from robots.model import read
 from robots.rigid import rigid_model
 
@@ -78,8 +79,11 @@ def _urdf_reference(urdf: Path):
     links = {n: l for n, l in robot.links.items() if l.mass > 0}
     masses = {n: l.mass for n, l in links.items()}
     inertias = {n: np.sort(np.linalg.eigvalsh(l.inertia)) for n, l in links.items()}
-    joints = {j.name: (j.axis, j.lower, j.upper, j.effort, j.type == "continuous") for j in robot.joints
-              if j.name in robot.actuated}
+    joints = {
+        j.name: (j.axis, j.lower, j.upper, j.effort, j.type == "continuous")
+        for j in robot.joints
+        if j.name in robot.actuated
+    }
     return masses, inertias, joints
 
 
@@ -116,8 +120,14 @@ def servo(urdf3d: Path):
     robot = read(urdf3d)
     index = servo_stability(rigid_model(robot), robot.actuated, ActuatorSpec(model="spring"), WorldSpec())
     k = int(np.argmax(index))
-    return [row(f"spring servo: (kd h + kp h^2/2) / M, worst joint '{robot.actuated[k]}'", "all", float(index[k]),
-                SERVO_STABILITY)]
+    return [
+        row(
+            f"spring servo: (kd h + kp h^2/2) / M, worst joint '{robot.actuated[k]}'",
+            "all",
+            float(index[k]),
+            SERVO_STABILITY,
+        )
+    ]
 
 
 def free_fall(engines, urdf3d: Path):
@@ -174,8 +184,7 @@ def hanging(engines, urdf3d: Path, model: str = "velocity"):
     rows = []
     for a, b in itertools.combinations(engines, 2):
         rms = np.sqrt(np.mean((traj[a] - traj[b]) ** 2))
-        rows.append(row(f"hanging open loop, {model} law: joint RMS difference (rad)", f"{a}-{b}", rms,
-                         HANGING_LIMIT))
+        rows.append(row(f"hanging open loop, {model} law: joint RMS difference (rad)", f"{a}-{b}", rms, HANGING_LIMIT))
     return rows, traj
 
 
@@ -216,11 +225,23 @@ def stop_impact(engines) -> list[dict]:
                 sim.close()
             hit = int(np.argmax(q <= probe.STOP + 1e-3))  # the first sample at the stop
             approach = (q[hit - 2] - q[hit - 1]) / world.dt  # the last full step before it
-            rebound = max(float(np.max(np.diff(q[hit:hit + 101]))) / world.dt, 0.0)  # away from the stop: +
-            rows.append(row(f"stop impact: approach rate against energy conservation ({impact:.2f} rad/s), "
-                            f"|err| / rate", name, abs(approach - impact) / impact, STOP_APPROACH_REL))
-            rows.append(row(f"stop impact: pendulum into its stop at {impact:.2f} rad/s, rebound rate / impact "
-                            f"rate", name, rebound / impact, STOP_RESTITUTION))
+            rebound = max(float(np.max(np.diff(q[hit : hit + 101]))) / world.dt, 0.0)  # away from the stop: +
+            rows.append(
+                row(
+                    f"stop impact: approach rate against energy conservation ({impact:.2f} rad/s), |err| / rate",
+                    name,
+                    abs(approach - impact) / impact,
+                    STOP_APPROACH_REL,
+                )
+            )
+            rows.append(
+                row(
+                    f"stop impact: pendulum into its stop at {impact:.2f} rad/s, rebound rate / impact rate",
+                    name,
+                    rebound / impact,
+                    STOP_RESTITUTION,
+                )
+            )
     return rows
 
 
@@ -235,10 +256,20 @@ def standing(engines, urdf: Path, world: str = "planar", robot_scaled: bool = Fa
         finally:
             sim.close()
         clearance = 1e-3
-        limit = (clearance + (STANDING_SINK - clearance) * max(z[0], 0.0) / BIPED_BASE_HEIGHT if robot_scaled
-                 else STANDING_SINK)
-        rows.append(row(f"standing 2 s: base sink (m), final height {z[-1]:.4f}", name, z[0] - z[-1],
-                         limit, passed=abs(z[0] - z[-1]) <= limit))
+        limit = (
+            clearance + (STANDING_SINK - clearance) * max(z[0], 0.0) / BIPED_BASE_HEIGHT
+            if robot_scaled
+            else STANDING_SINK
+        )
+        rows.append(
+            row(
+                f"standing 2 s: base sink (m), final height {z[-1]:.4f}",
+                name,
+                z[0] - z[-1],
+                limit,
+                passed=abs(z[0] - z[-1]) <= limit,
+            )
+        )
     return rows
 
 
@@ -249,8 +280,14 @@ def fresh_process_fitness(path: Path, backend: str, cwd) -> tuple:
     root = str(Path(__file__).resolve().parents[2])
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH", "")]))}
     try:
-        out = subprocess.run([sys.executable, "-P", "-m", "harness.cli", "eval", str(path), "--backend", backend, "--json"],
-                             capture_output=True, text=True, timeout=600, cwd=cwd, env=env)
+        out = subprocess.run(
+            [sys.executable, "-P", "-m", "harness.cli", "eval", str(path), "--backend", backend, "--json"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            cwd=cwd,
+            env=env,
+        )
     except (OSError, subprocess.TimeoutExpired) as exc:
         return float("nan"), f"the fresh process failed: {exc}"
     if out.returncode != 0:
@@ -266,8 +303,17 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
     rng = np.random.default_rng(12345)
     n = len(read(cfg.robot_path()).actuated)
     genes = rng.uniform(-1, 1, n_genes(n, "adaptive"))
-    genome = genome_from_genes(genes, n, "adaptive", 0.005, cfg.controller.network_dt, robot=cfg.robot,
-                               world=cfg.world.world, evaluation=to_dict(cfg), provenance={})
+    genome = genome_from_genes(
+        genes,
+        n,
+        "adaptive",
+        0.005,
+        cfg.controller.network_dt,
+        robot=cfg.robot,
+        world=cfg.world.world,
+        evaluation=to_dict(cfg),
+        provenance={},
+    )
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         path = genome.save(Path(tmp) / "probe.json")
@@ -282,13 +328,34 @@ def determinism(engines, cfg: EvalConfig = EvalConfig()):
             f3, note = fresh_process_fitness(path, name, tmp)
             same = f1 == f2 == f3 == f4 and drift == 0.0
             value = float("nan") if note else max(abs(f1 - f2), abs(f1 - f3), abs(f1 - f4), drift)
-            rows.append(row("determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
-                             name, value, 0.0, passed=same, note=note))
+            rows.append(
+                row(
+                    "determinism: max |f - f'| and joint drift: twice, last in a batch, fresh process",
+                    name,
+                    value,
+                    0.0,
+                    passed=same,
+                    note=note,
+                )
+            )
     return rows
 
 
-CHECKS = ("parity", "servo", "free-fall", "hanging", "hanging-spring", "limits", "stop-impact", "standing", "rest",
-          "sliding", "static-friction", "landing", "determinism")
+CHECKS = (
+    "parity",
+    "servo",
+    "free-fall",
+    "hanging",
+    "hanging-spring",
+    "limits",
+    "stop-impact",
+    "standing",
+    "rest",
+    "sliding",
+    "static-friction",
+    "landing",
+    "determinism",
+)
 
 
 def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
@@ -315,8 +382,14 @@ def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
         rows += standing(engines, planar) if robot is None else standing(engines, urdf3d, "3d", robot_scaled=True)
     rows += contacts.checks(engines, names)
     if "determinism" in names:
-        rows += determinism(engines) if robot is None else determinism(
-            engines, EvalConfig(robot=str(Path(robot).resolve()), world=dataclasses.replace(WorldSpec(), world="3d")))
+        rows += (
+            determinism(engines)
+            if robot is None
+            else determinism(
+                engines,
+                EvalConfig(robot=str(Path(robot).resolve()), world=dataclasses.replace(WorldSpec(), world="3d")),
+            )
+        )
     return rows
 
 

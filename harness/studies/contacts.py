@@ -17,6 +17,7 @@
   solution. A heel strike is an event of this kind; Bullet's plane contact turned the box 61 % too
   far (its floor is now a box, as DART's).
 """
+
 from __future__ import annotations
 
 import math
@@ -73,8 +74,9 @@ def rest(engines, box: Path) -> list[dict]:
         tr = _box_rollout(e, box, WorldSpec(world="3d", drop=0.1), 150)
         bottom = tr.base_pos[0, :, 2] - probe.SIZE[2] / 2
         landed = int(np.argmax(bottom < 2e-3))
-        rows.append(row("rest: box dropped 0.1 m, penetration at rest (m)", e, max(0.0, -bottom[-20:].min()),
-                         REST_PENETRATION))
+        rows.append(
+            row("rest: box dropped 0.1 m, penetration at rest (m)", e, max(0.0, -bottom[-20:].min()), REST_PENETRATION)
+        )
         rows.append(row("rest: box dropped 0.1 m, rebound (m)", e, max(0.0, bottom[landed:].max()), REST_BOUNCE))
     return rows
 
@@ -88,8 +90,14 @@ def sliding(engines, box: Path) -> list[dict]:
         t = np.arange(tr.steps + 1) * tr.dt
         late = t >= 0.5  # after the drop onto the slope has settled
         fitted = 2 * np.polyfit(t[late], tr.base_pos[0, late, 0], 2)[0]
-        rows.append(row(f"sliding: box on {SLIDING_SLOPE:g} deg, mu {SLIDING_MU:g}, |a - g(sin - mu cos)| / |a|",
-                         e, abs(fitted - expected) / abs(expected), SLIDING_REL))
+        rows.append(
+            row(
+                f"sliding: box on {SLIDING_SLOPE:g} deg, mu {SLIDING_MU:g}, |a - g(sin - mu cos)| / |a|",
+                e,
+                abs(fitted - expected) / abs(expected),
+                SLIDING_REL,
+            )
+        )
     return rows
 
 
@@ -98,10 +106,15 @@ def static_friction(engines, box: Path) -> list[dict]:
     for e in engines:
         for slope in (-10.0, 10.0):
             tr = _box_rollout(e, box, WorldSpec(world="3d", slope_deg=slope), 200)
-            rows.append(row(f"static friction: box facing {slope:+g} deg, mu 1, slide in 2 s (m)", e,
-                             abs(tr.base_pos[0, -1, 0] - tr.base_pos[0, 0, 0]), STATIC_SLIDE))
-        sim = backends.get(e).load(urdf_path("3d"), WorldSpec(world="3d", slope_deg=-10.0), ActuatorSpec(),
-                                   threads=1)
+            rows.append(
+                row(
+                    f"static friction: box facing {slope:+g} deg, mu 1, slide in 2 s (m)",
+                    e,
+                    abs(tr.base_pos[0, -1, 0] - tr.base_pos[0, 0, 0]),
+                    STATIC_SLIDE,
+                )
+            )
+        sim = backends.get(e).load(urdf_path("3d"), WorldSpec(world="3d", slope_deg=-10.0), ActuatorSpec(), threads=1)
         try:
             tr = sim.rollout(np.zeros((1, 200, len(sim.joint_names))), record_links=True)
         finally:
@@ -109,10 +122,15 @@ def static_friction(engines, box: Path) -> list[dict]:
         names = list(tr.link_names)
         feet = [i for i, n in enumerate(names) if "foot" in n]
         creep = max(abs(tr.link_pos[0, -1, f, 0] - tr.link_pos[0, 0, f, 0]) for f in feet)
-        rows.append(row("static friction: biped facing -10 deg, mu 1, pelvis slide in 2 s (m)", e,
-                         abs(tr.base_pos[0, -1, 0] - tr.base_pos[0, 0, 0]), STATIC_SLIDE))
-        rows.append(row("static friction: biped facing -10 deg, mu 1, feet creep in 2 s (m)", e, creep,
-                         STATIC_SLIDE))
+        rows.append(
+            row(
+                "static friction: biped facing -10 deg, mu 1, pelvis slide in 2 s (m)",
+                e,
+                abs(tr.base_pos[0, -1, 0] - tr.base_pos[0, 0, 0]),
+                STATIC_SLIDE,
+            )
+        )
+        rows.append(row("static friction: biped facing -10 deg, mu 1, feet creep in 2 s (m)", e, creep, STATIC_SLIDE))
     return rows
 
 
@@ -129,8 +147,9 @@ def pivot_rotation(size: tuple, mass: float, slope_deg: float, gap: float, t_end
     omega = mass * v * (math.sin(s) * z / 2 - math.cos(s) * w / 2) / inertia
     phi0 = s - math.atan2(w, z)
     k = mass * G * r / inertia
-    sol = integrate.solve_ivp(lambda _, y: (y[1], k * math.sin(y[0])), (touchdown, t_end), (phi0, omega),
-                              rtol=1e-10, atol=1e-12)
+    sol = integrate.solve_ivp(
+        lambda _, y: (y[1], k * math.sin(y[0])), (touchdown, t_end), (phi0, omega), rtol=1e-10, atol=1e-12
+    )
     return float(sol.y[0, -1] - phi0)
 
 
@@ -141,10 +160,18 @@ def landing(engines, tall: Path) -> list[dict]:
     for e in engines:
         tr = _box_rollout(e, tall, world, steps)
         turned = abs(float(pitch_of(tr.base_quat[0, -1])))  # the edge is along y
-        expected = pivot_rotation(probe.TALL, probe.MASS, LANDING_SLOPE, tr.base_pos[0, 0, 2] - probe.TALL[2] / 2,
-                                  LANDING_T)
-        rows.append(row(f"landing: tall box onto {LANDING_SLOPE:g} deg, mu 1, rotation at {LANDING_T:g} s "
-                        f"against the rigid pivot, |err| / rigid", e, abs(turned - expected) / expected, LANDING_REL))
+        expected = pivot_rotation(
+            probe.TALL, probe.MASS, LANDING_SLOPE, tr.base_pos[0, 0, 2] - probe.TALL[2] / 2, LANDING_T
+        )
+        rows.append(
+            row(
+                f"landing: tall box onto {LANDING_SLOPE:g} deg, mu 1, rotation at {LANDING_T:g} s "
+                f"against the rigid pivot, |err| / rigid",
+                e,
+                abs(turned - expected) / expected,
+                LANDING_REL,
+            )
+        )
     return rows
 
 

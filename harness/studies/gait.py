@@ -14,6 +14,7 @@ signal crosses zero only on some steps, and this period reads long). Poses are s
 first differ by more than PART_TOLERANCE rad at some actuated joint (parting_time), the time the
 engines agree on one gait.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -77,27 +78,46 @@ def analyse(evaluation, evaluator, *, every=5) -> dict:
         stride = float(np.mean(np.diff(down)) * dt) if len(down) >= 2 else None
         if stride is not None:
             strides.append(stride)
-        result["feet"][name] = {"duty_factor": float(stance.mean()), "phases": phases(stance, dt),
-                                "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])), "steps": int(sc.steps[0, f]),
-                                "stance_slip": float(slip) if np.isfinite(slip) else None, "stride_period": stride}
+        result["feet"][name] = {
+            "duty_factor": float(stance.mean()),
+            "phases": phases(stance, dt),
+            "touchdowns": int(np.sum(stance[1:] & ~stance[:-1])),
+            "steps": int(sc.steps[0, f]),
+            "stance_slip": float(slip) if np.isfinite(slip) else None,
+            "stride_period": stride,
+        }
     period = hip_period(evaluator.alternation(tr.joint_pos[0]), dt)
     stride_period = float(np.mean(strides)) if strides else None
     duration = float(sc.fall_time[0])
     speed = float(sc.distance[0] / duration) if duration > 0 else 0.0
     outs = evaluation.outputs[:, 0]  # (T, N)
-    traces = {n: outs[::every, k].round(4).tolist() for k, n in enumerate(joint_names)
-              if "hip" in n.lower() or "knee" in n.lower() or k in hip_index}  # the legs' hips by structure too
-    result.update({
-        "period": period, "stride_period": stride_period, "speed": speed,
-        "stride_length": None if stride_period is None else speed * stride_period,
-        "flight": float((~stances.any(axis=1)).mean()),
-        "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
-        "walker_failures": sc.row(0)["walker_failures"], "walker_rule": sc.row(0)["walker_rule"],
-        "hip_range": sc.row(0)["hip_range"],
-        "fitness": float(sc.fitness[0]), "dt": dt, "every": every, "output_traces": traces,
-        "link_names": names, "link_parents": list(robot.parents),
-        "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])
-    })
+    traces = {
+        n: outs[::every, k].round(4).tolist()
+        for k, n in enumerate(joint_names)
+        if "hip" in n.lower() or "knee" in n.lower() or k in hip_index
+    }  # the legs' hips by structure too
+    result.update(
+        {
+            "period": period,
+            "stride_period": stride_period,
+            "speed": speed,
+            "stride_length": None if stride_period is None else speed * stride_period,
+            "flight": float((~stances.any(axis=1)).mean()),
+            "distance": float(sc.distance[0]),
+            "fell": bool(sc.fell[0]),
+            "walker": bool(sc.walker[0]),
+            "walker_failures": sc.row(0)["walker_failures"],
+            "walker_rule": sc.row(0)["walker_rule"],
+            "hip_range": sc.row(0)["hip_range"],
+            "fitness": float(sc.fitness[0]),
+            "dt": dt,
+            "every": every,
+            "output_traces": traces,
+            "link_names": names,
+            "link_parents": list(robot.parents),
+            "poses": links[::every][:, :, [0, 2]].round(4).tolist(),  # (S, L, [x, z])
+        }
+    )
     return result
 
 
@@ -126,8 +146,11 @@ def run(genome, genome_file: str, engines, cfg, terrain: str, store) -> list[dic
         angles[name] = np.asarray(evaluation.trajectory.joint_pos[0], dtype=float)
         r["backend"], r["terrain"] = name, terrain
         out.append(r)
-    parted = {frozenset((a, b)): parting_time(angles[a], angles[b], cfg.world.dt)  # symmetric: once per pair
-              for i, a in enumerate(engines) for b in engines[i + 1:]}
+    parted = {
+        frozenset((a, b)): parting_time(angles[a], angles[b], cfg.world.dt)  # symmetric: once per pair
+        for i, a in enumerate(engines)
+        for b in engines[i + 1 :]
+    }
     for r in out:
         if len(engines) > 1:
             r["parted_from"] = {o: parted[frozenset((r["backend"], o))] for o in engines if o != r["backend"]}

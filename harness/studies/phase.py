@@ -5,6 +5,7 @@ and the fraction of initial states that end on the same attractor. Two initial
 states share an attractor when the final point of one lies within ``tol`` (max-norm,
 output space) of the other's late trajectory; the fraction is the largest group over K.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,8 +27,17 @@ def attractor_groups(late: np.ndarray, tol: float) -> np.ndarray:
     return labels
 
 
-def phase(weights, taus, k: int = 20, neurons=(0, 1), steps: int = 3000, coef: float = 0.005,
-          seed: int = 1, tol: float = 0.01, dt: float = 0.1) -> dict:
+def phase(
+    weights,
+    taus,
+    k: int = 20,
+    neurons=(0, 1),
+    steps: int = 3000,
+    coef: float = 0.005,
+    seed: int = 1,
+    tol: float = 0.01,
+    dt: float = 0.1,
+) -> dict:
     w, tau = np.asarray(weights, float), np.asarray(taus, float)
     n = w.shape[0]
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
@@ -36,7 +46,7 @@ def phase(weights, taus, k: int = 20, neurons=(0, 1), steps: int = 3000, coef: f
     out = {"neurons": list(neurons), "k": k, "steps": steps, "coef": coef, "modes": {}}
     for mode in ("center-crossing", "adaptive"):
         tr = simulate(np.broadcast_to(w, (k, n, n)), theta, tau, y0, steps, dt=dt, bias_mode=mode, coef=coef)
-        late = tr.outputs[-steps // 4:]
+        late = tr.outputs[-steps // 4 :]
         labels = attractor_groups(late, tol)
         counts = np.bincount(labels, minlength=k)
         moving = np.ptp(late, axis=0).max(axis=-1) > 10 * tol
@@ -54,14 +64,26 @@ def random_center_crossing(n: int, seed: int):
     return rng.uniform(-16, 16, (n, n)), rng.uniform(0.5, 5, n)
 
 
-def run(store, genome=None, *, k: int = 20, neurons=(0, 1), steps: int = 3000, coef: float = 0.005,
-        seed: int = 1, genome_file: str = "") -> dict:
+def run(
+    store,
+    genome=None,
+    *,
+    k: int = 20,
+    neurons=(0, 1),
+    steps: int = 3000,
+    coef: float = 0.005,
+    seed: int = 1,
+    genome_file: str = "",
+) -> dict:
     """Fig. 1 for ``genome`` (a Genome; default a random center-crossing network), stored."""
     w, tau = (genome.weights, genome.taus) if genome is not None else random_center_crossing(6, seed)
     for i in neurons:
         if not 0 <= i < w.shape[0]:
             raise ConfigError(f"--neurons: {i} is not a neuron of a {w.shape[0]}-neuron network")
     r = phase(w, tau, k=k, neurons=neurons, steps=steps, coef=coef, seed=seed)
-    store.save_experiment("phase", {"genome": genome_file, "k": k, "neurons": list(neurons), "steps": steps,
-                                    "coef": coef, "seed": seed}, r)
+    store.save_experiment(
+        "phase",
+        {"genome": genome_file, "k": k, "neurons": list(neurons), "steps": steps, "coef": coef, "seed": seed},
+        r,
+    )
     return r

@@ -6,6 +6,7 @@ counted with the walker rule's hysteresis; None with fewer than two changes. The
 network's own period is the same measure on the left hip neuron's output about its
 episode mean, so the rhythm is seen even when the body fails to follow it.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -31,21 +32,42 @@ def hip_period(hips: np.ndarray, dt: float, deadband: float = WalkerRule().hip_d
 def coef_sweep(genome: Genome, evaluator: Evaluator, coefs) -> list[dict]:
     if genome.bias_mode != "adaptive":
         raise ValueError(f"coef-sweep needs an adaptive genome; this one's bias mode is {genome.bias_mode!r}")
-    nets = Networks(np.repeat(genome.weights[None], len(coefs), 0), np.repeat(genome.biases[None], len(coefs), 0),
-                    np.repeat(genome.taus[None], len(coefs), 0), "adaptive", 0.0)
+    nets = Networks(
+        np.repeat(genome.weights[None], len(coefs), 0),
+        np.repeat(genome.biases[None], len(coefs), 0),
+        np.repeat(genome.taus[None], len(coefs), 0),
+        "adaptive",
+        0.0,
+    )
     rows = []
     for k, coef in enumerate(coefs):
-        ev = evaluator.evaluate_networks(dataclasses.replace(nets, weights=nets.weights[k:k + 1],
-                                                             biases=nets.biases[k:k + 1], taus=nets.taus[k:k + 1],
-                                                             coef=float(coef)))
+        ev = evaluator.evaluate_networks(
+            dataclasses.replace(
+                nets,
+                weights=nets.weights[k : k + 1],
+                biases=nets.biases[k : k + 1],
+                taus=nets.taus[k : k + 1],
+                coef=float(coef),
+            )
+        )
         tr, sc = ev.trajectory, ev.scores
         period = hip_period(evaluator.alternation(tr.joint_pos[0]), tr.dt)
         hip = ev.outputs[:, 0, evaluator.hip_index[0]]
         net_period = hip_period(hip - hip.mean(), tr.dt)
         duration = tr.steps * tr.dt
-        rows.append({"coef": float(coef), "period": period, "network_period": net_period, "speed": float(sc.distance[0] / sc.fall_time[0]),
-                     "distance": float(sc.distance[0]), "fell": bool(sc.fell[0]), "walker": bool(sc.walker[0]),
-                     "fitness": float(sc.fitness[0]), "duration": duration})
+        rows.append(
+            {
+                "coef": float(coef),
+                "period": period,
+                "network_period": net_period,
+                "speed": float(sc.distance[0] / sc.fall_time[0]),
+                "distance": float(sc.distance[0]),
+                "fell": bool(sc.fell[0]),
+                "walker": bool(sc.walker[0]),
+                "fitness": float(sc.fitness[0]),
+                "duration": duration,
+            }
+        )
     return rows
 
 

@@ -16,21 +16,21 @@ perturbation on the standing area averaged over the engines:
   engine is most and least forgiving of the same gaits).
 Stored as kind "robustness-experiment".
 """
+
 from __future__ import annotations
 
 import hashlib
 import itertools
 import json
-
 from pathlib import Path
 
 import numpy as np
 
 from ..core import genome as genome_mod
 from ..core.config import ConfigError, EvalConfig, from_dict
+from ..core.stats import friedman, kruskal, mann_whitney
 from . import coef_control as coef_control_mod
 from . import robustness
-from .stats import friedman, kruskal, mann_whitney
 
 DEFAULT_PERTURBATIONS = ("slope", "push")
 
@@ -56,8 +56,17 @@ def champions(store, cells=(), strategies=(), runs_per_group: int | None = None,
                 if c["run_id"] in seen:
                     continue
                 seen.add(c["run_id"])
-                out.append({"group": group, "cell": row["cell"], "strategy": row["strategy"], "settings": settings,
-                            "seed": c["seed"], "run_id": c["run_id"], "path": c["champion"]})
+                out.append(
+                    {
+                        "group": group,
+                        "cell": row["cell"],
+                        "strategy": row["strategy"],
+                        "settings": settings,
+                        "seed": c["seed"],
+                        "run_id": c["run_id"],
+                        "path": c["champion"],
+                    }
+                )
     if runs_per_group is not None:
         kept = []
         for g in dict.fromkeys(c["group"] for c in out):
@@ -71,11 +80,14 @@ def summarise(rows: list[dict], engine: str, name: str) -> dict:
     levels = [r for r in rows if r["backend"] == engine and r["perturbation"] == name]
     nominal = next(r for r in rows if r["backend"] == engine and r["perturbation"] == "none")["fitness"][0]
     kept = [np.mean(r["fitness"]) / nominal if nominal > 0 else np.nan for r in levels]
-    return {"standing": float(np.mean([r["standing"] for r in levels])),
-            "walking": float(np.mean([r["walking"] for r in levels])),
-            "kept": float(np.nanmean(kept)) if np.any(np.isfinite(kept)) else None,
-            "nominal_walker": bool(next(r for r in rows if r["backend"] == engine and r["perturbation"] == "none")
-                                   ["walking"])}
+    return {
+        "standing": float(np.mean([r["standing"] for r in levels])),
+        "walking": float(np.mean([r["walking"] for r in levels])),
+        "kept": float(np.nanmean(kept)) if np.any(np.isfinite(kept)) else None,
+        "nominal_walker": bool(
+            next(r for r in rows if r["backend"] == engine and r["perturbation"] == "none")["walking"]
+        ),
+    }
 
 
 def compare(per: list[dict], engines, names) -> list[dict]:
@@ -92,36 +104,68 @@ def compare(per: list[dict], engines, names) -> list[dict]:
                 groups.setdefault(c["strategy"], []).append(mean[c["run_id"]])
             if len(groups) >= 2:
                 h, p = kruskal(list(groups.values()))
-                out.append({"question": "strategies", "perturbation": name, "within": f"{cell} {list(settings)}",
-                            "test": "Kruskal-Wallis", "statistic": h, "p": p,
-                            "medians": {k: float(np.median(v)) for k, v in groups.items()},
-                            "n": {k: len(v) for k, v in groups.items()}})
+                out.append(
+                    {
+                        "question": "strategies",
+                        "perturbation": name,
+                        "within": f"{cell} {list(settings)}",
+                        "test": "Kruskal-Wallis",
+                        "statistic": h,
+                        "p": p,
+                        "medians": {k: float(np.median(v)) for k, v in groups.items()},
+                        "n": {k: len(v) for k, v in groups.items()},
+                    }
+                )
                 for a, b in itertools.combinations(sorted(groups), 2):
                     u, pu = mann_whitney(groups[a], groups[b])
-                    out.append({"question": "strategies", "perturbation": name, "within": f"{cell} {list(settings)}",
-                                "test": f"Mann-Whitney {a} vs {b}", "statistic": u, "p": pu,
-                                "medians": {a: float(np.median(groups[a])), b: float(np.median(groups[b]))},
-                                "n": {a: len(groups[a]), b: len(groups[b])}})
+                    out.append(
+                        {
+                            "question": "strategies",
+                            "perturbation": name,
+                            "within": f"{cell} {list(settings)}",
+                            "test": f"Mann-Whitney {a} vs {b}",
+                            "statistic": u,
+                            "p": pu,
+                            "medians": {a: float(np.median(groups[a])), b: float(np.median(groups[b]))},
+                            "n": {a: len(groups[a]), b: len(groups[b])},
+                        }
+                    )
         by_strategy = {}
         for c in per:
             by_strategy.setdefault((c["strategy"], tuple(c["settings"])), {}).setdefault(c["cell"], []).append(
-                mean[c["run_id"]])
+                mean[c["run_id"]]
+            )
         for (strategy, settings), cells in by_strategy.items():
             if len(cells) >= 2:
                 h, p = kruskal(list(cells.values()))
-                out.append({"question": "engines of origin", "perturbation": name,
-                            "within": f"{strategy} {list(settings)}",
-                            "test": "Kruskal-Wallis", "statistic": h, "p": p,
-                            "medians": {k: float(np.median(v)) for k, v in cells.items()},
-                            "n": {k: len(v) for k, v in cells.items()}})
+                out.append(
+                    {
+                        "question": "engines of origin",
+                        "perturbation": name,
+                        "within": f"{strategy} {list(settings)}",
+                        "test": "Kruskal-Wallis",
+                        "statistic": h,
+                        "p": p,
+                        "medians": {k: float(np.median(v)) for k, v in cells.items()},
+                        "n": {k: len(v) for k, v in cells.items()},
+                    }
+                )
         if len(engines) >= 3 and len(per) >= 2:
             columns = [[c["areas"][e][name]["standing"] for c in per] for e in engines]
             chi2, p = friedman(columns)
-            out.append({"question": "engines as judges", "perturbation": name, "within": "all champions",
-                        "test": "Friedman", "statistic": chi2, "p": p,
-                        "medians": {e: float(np.median(col)) for e, col in zip(engines, columns)},
-                        "means": {e: float(np.mean(col)) for e, col in zip(engines, columns)},
-                        "n": {e: len(per) for e in engines}})
+            out.append(
+                {
+                    "question": "engines as judges",
+                    "perturbation": name,
+                    "within": "all champions",
+                    "test": "Friedman",
+                    "statistic": chi2,
+                    "p": p,
+                    "medians": {e: float(np.median(col)) for e, col in zip(engines, columns)},
+                    "means": {e: float(np.mean(col)) for e, col in zip(engines, columns)},
+                    "n": {e: len(per) for e in engines},
+                }
+            )
     return out
 
 
@@ -159,42 +203,85 @@ def prefetch_on_ray(store, chosen, engines, names, trials: int, seed: int, addre
     return total
 
 
-def run(store, engines, names=DEFAULT_PERTURBATIONS, trials: int = 20, seed: int = 1, cells=(), strategies=(),
-        runs_per_group: int | None = None, progress=None, groups=(), coef_control: bool = False,
-        address: str | None = None) -> dict:
+def run(
+    store,
+    engines,
+    names=DEFAULT_PERTURBATIONS,
+    trials: int = 20,
+    seed: int = 1,
+    cells=(),
+    strategies=(),
+    runs_per_group: int | None = None,
+    progress=None,
+    groups=(),
+    coef_control: bool = False,
+    address: str | None = None,
+) -> dict:
     """The sweeps of every selected champion and the comparisons, stored. ``coef_control``:
     also each adaptive champion's slopes at raised coef (harness.studies.coef_control).
     ``address``: the sweeps computed first as Ray tasks on that cluster (same results)."""
     names = robustness.check_names(names)
     chosen = champions(store, cells, strategies, runs_per_group, groups)
     if not chosen:
-        raise ConfigError(f"{store.path}: no walker census champions to sweep (run gaitbench experiment walkers "
-                          f"into this store first)" + (" matching --cell/--strategy" if cells or strategies else ""))
+        raise ConfigError(
+            f"{store.path}: no walker census champions to sweep (run gaitbench experiment walkers "
+            f"into this store first)" + (" matching --cell/--strategy" if cells or strategies else "")
+        )
     if address is not None:
         prefetch_on_ray(store, chosen, engines, names, trials, seed, address)
     per, adaptive = [], []
     for k, c in enumerate(chosen):
         path, g, cfg, key = _load(store, c)
         sweep = robustness.sweep(g, key, engines, names, cfg, trials, seed, store)
-        per.append({**c, "path": str(path),
-                    "areas": {e: {n: summarise(sweep["rows"], e, n) for n in names} for e in engines},
-                    "tolerance": sweep["tolerance"]})
+        per.append(
+            {
+                **c,
+                "path": str(path),
+                "areas": {e: {n: summarise(sweep["rows"], e, n) for n in names} for e in engines},
+                "tolerance": sweep["tolerance"],
+            }
+        )
         if coef_control and g.bias_mode == "adaptive":
-            adaptive.append({"run_id": c["run_id"], "group": c["group"], "coef": g.coef,
-                             "fractions": {e: coef_control_mod.fractions(coef_control_mod.walk(g, key, e, cfg, store))
-                                           for e in engines}})
+            adaptive.append(
+                {
+                    "run_id": c["run_id"],
+                    "group": c["group"],
+                    "coef": g.coef,
+                    "fractions": {
+                        e: coef_control_mod.fractions(coef_control_mod.walk(g, key, e, cfg, store)) for e in engines
+                    },
+                }
+            )
         if progress:
             progress(k + 1, len(chosen), c)
-    result = {"engines": list(engines), "perturbations": names, "trials": trials, "seed": seed,
-              "champions": per, "comparisons": compare(per, engines, names)}
+    result = {
+        "engines": list(engines),
+        "perturbations": names,
+        "trials": trials,
+        "seed": seed,
+        "champions": per,
+        "comparisons": compare(per, engines, names),
+    }
     if coef_control:
-        result["coef_control"] = {"slopes": list(coef_control_mod.SLOPES),
-                                  "multipliers": list(coef_control_mod.MULTIPLIERS), "champions": adaptive,
-                                  "comparisons": coef_control_mod.compare(adaptive, engines) if adaptive else []}
-    store.save_experiment("robustness-experiment", {"engines": list(engines), "perturbations": names,
-                                                    "trials": trials, "seed": seed, "cells": list(cells),
-                                                    "strategies": list(strategies),
-                                                    "runs_per_group": runs_per_group, "groups": list(groups),
-                                                    **({"coef_control": True} if coef_control else {})},
-                          result)
+        result["coef_control"] = {
+            "slopes": list(coef_control_mod.SLOPES),
+            "multipliers": list(coef_control_mod.MULTIPLIERS),
+            "champions": adaptive,
+            "comparisons": coef_control_mod.compare(adaptive, engines) if adaptive else [],
+        }
+    store.save_experiment(
+        "robustness-experiment",
+        {
+            "engines": list(engines),
+            "perturbations": names,
+            "trials": trials,
+            "seed": seed,
+            "cells": list(cells),
+            "strategies": list(strategies),
+            "runs_per_group": runs_per_group,
+            "groups": list(groups),
+            **({"coef_control": True} if coef_control else {}),
+        },
+        result,
+    )
     return result

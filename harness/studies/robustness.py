@@ -11,6 +11,7 @@ below 50 %, interpolated linearly between the last level at or above it and the 
 below; the range's end when it never falls below ("censored"); the nominal value when the
 genome does not walk there. Intervals: a bootstrap over each level's trials.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -31,7 +32,7 @@ from robots.variants import with_masses
 
 from ..core.config import ConfigError, EvalConfig, to_dict
 from ..core.evaluate import Evaluator
-from .stats import wilson_interval
+from ..core.stats import wilson_interval
 
 
 @dataclass(frozen=True)
@@ -44,29 +45,86 @@ class Perturbation:
     doc: str
 
 
-PERTURBATIONS = {p.name: p for p in (
-    Perturbation("friction", "Coulomb coefficient", (0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.2, 1.5), 1.0, False,
-                 "robot-floor friction coefficient"),
-    Perturbation("mass", "x nominal", (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3), 1.0, True,
-                 "every link's mass and inertia times level x U(0.95, 1.05), drawn for each link"),
-    Perturbation("slope", "degrees", (-8.0, -6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0, 8.0), 0.0, False,
-                 "ground slope, uphill along +x (as --terrain slope:DEG)"),
-    Perturbation("motor_noise", "fraction of the joint's command range", (0.0, 0.02, 0.05, 0.1, 0.2, 0.3), 0.0,
-                 True, "Gaussian noise added to every command at every control step"),
-    Perturbation("torque", "x URDF effort", (0.5, 0.6, 0.7, 0.85, 1.0, 1.2), 1.0, False,
-                 "every joint's torque cap times level"),
-    Perturbation("physics_step", "ms", (0.5, 1.0, 2.0, 2.5, 5.0), 1.0, False,
-                 "the engine's physics step (the control step stays 10 ms)"),
-    Perturbation("pose", "rad (standard deviation)", (0.0, 0.02, 0.05, 0.1, 0.2, 0.3), 0.0, True,
-                 "every actuated joint starts at a Gaussian angle of this standard deviation, kept inside its "
-                 "limits (at rest, lifted to stand 1 mm above the floor)"),
-    Perturbation("soft_start", "s", (0.0, 0.05, 0.1, 0.2, 0.3, 0.5), 0.0, False,
-                 "the commands rise from the standing command over this many seconds (controller.soft_start): "
-                 "whether the gait needs the network's first command as a step to get going"),
-    Perturbation("push", "N s (+: forward)", (-30.0, -20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0, 30.0), 0.0, True,
-                 "a horizontal impulse on the pelvis: level / 0.1 s along x for 0.1 s, starting at a time "
-                 "drawn uniformly in [1, 7] s (a random phase of the gait)"),
-)}
+PERTURBATIONS = {
+    p.name: p
+    for p in (
+        Perturbation(
+            "friction",
+            "Coulomb coefficient",
+            (0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.2, 1.5),
+            1.0,
+            False,
+            "robot-floor friction coefficient",
+        ),
+        Perturbation(
+            "mass",
+            "x nominal",
+            (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3),
+            1.0,
+            True,
+            "every link's mass and inertia times level x U(0.95, 1.05), drawn for each link",
+        ),
+        Perturbation(
+            "slope",
+            "degrees",
+            (-8.0, -6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0, 8.0),
+            0.0,
+            False,
+            "ground slope, uphill along +x (as --terrain slope:DEG)",
+        ),
+        Perturbation(
+            "motor_noise",
+            "fraction of the joint's command range",
+            (0.0, 0.02, 0.05, 0.1, 0.2, 0.3),
+            0.0,
+            True,
+            "Gaussian noise added to every command at every control step",
+        ),
+        Perturbation(
+            "torque",
+            "x URDF effort",
+            (0.5, 0.6, 0.7, 0.85, 1.0, 1.2),
+            1.0,
+            False,
+            "every joint's torque cap times level",
+        ),
+        Perturbation(
+            "physics_step",
+            "ms",
+            (0.5, 1.0, 2.0, 2.5, 5.0),
+            1.0,
+            False,
+            "the engine's physics step (the control step stays 10 ms)",
+        ),
+        Perturbation(
+            "pose",
+            "rad (standard deviation)",
+            (0.0, 0.02, 0.05, 0.1, 0.2, 0.3),
+            0.0,
+            True,
+            "every actuated joint starts at a Gaussian angle of this standard deviation, kept inside its "
+            "limits (at rest, lifted to stand 1 mm above the floor)",
+        ),
+        Perturbation(
+            "soft_start",
+            "s",
+            (0.0, 0.05, 0.1, 0.2, 0.3, 0.5),
+            0.0,
+            False,
+            "the commands rise from the standing command over this many seconds (controller.soft_start): "
+            "whether the gait needs the network's first command as a step to get going",
+        ),
+        Perturbation(
+            "push",
+            "N s (+: forward)",
+            (-30.0, -20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0, 30.0),
+            0.0,
+            True,
+            "a horizontal impulse on the pelvis: level / 0.1 s along x for 0.1 s, starting at a time "
+            "drawn uniformly in [1, 7] s (a random phase of the gait)",
+        ),
+    )
+}
 PUSH_SECONDS = 0.1  # the push's duration: 10 control steps
 
 
@@ -102,15 +160,18 @@ def _level_config(p: Perturbation, level: float, cfg: EvalConfig, tmp: str, mass
     return cfg
 
 
-def level_trials(genome, engine: str, p: Perturbation, index: int, cfg: EvalConfig, trials: int, seed: int,
-                 tmp: str) -> list[dict]:
+def level_trials(
+    genome, engine: str, p: Perturbation, index: int, cfg: EvalConfig, trials: int, seed: int, tmp: str
+) -> list[dict]:
     """The trials of one level on one engine: a list of Scores rows."""
     level = p.levels[index]
     rng = _trial_rng(seed, p.name, index)
     if p.name == "mass":  # a robot per trial: the trials spread over the cores, one engine load each
         links = read(cfg.robot_path()).subtree
-        configs = [_level_config(p, level, cfg, tmp, {link: level * float(rng.uniform(0.95, 1.05)) for link in links})
-                   for _ in range(trials)]
+        configs = [
+            _level_config(p, level, cfg, tmp, {link: level * float(rng.uniform(0.95, 1.05)) for link in links})
+            for _ in range(trials)
+        ]
         workers = min(trials, os.cpu_count() or 1)
         if workers == 1:
             return [_one_trial(engine, c, genome) for c in configs]
@@ -147,7 +208,7 @@ def push_forces(impulse: float, trials: int, cfg: EvalConfig, rng: np.random.Gen
     starts = np.round(rng.uniform(1.0, 7.0, trials) / dt).astype(int)
     forces = np.zeros((trials, T, 3))
     for i, s in enumerate(np.minimum(starts, T - n)):
-        forces[i, s:s + n, 0] = impulse / (n * dt)
+        forces[i, s : s + n, 0] = impulse / (n * dt)
     return forces
 
 
@@ -182,8 +243,10 @@ def tolerance(p: Perturbation, rows: list, rng: np.random.Generator, n_boot: int
     out = {}
     for side in ("low", "high"):
         value, censored = crossing(levels, [o.mean() for o in outcomes], p.nominal, side)
-        boot = [crossing(levels, [rng.choice(o, len(o)).mean() for o in outcomes], p.nominal, side)[0]
-                for _ in range(n_boot)]
+        boot = [
+            crossing(levels, [rng.choice(o, len(o)).mean() for o in outcomes], p.nominal, side)[0]
+            for _ in range(n_boot)
+        ]
         out[side] = value
         out[f"{side}_ci"] = [float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))]
         out[f"{side}_censored"] = censored
@@ -219,8 +282,15 @@ def sweep(genome, genome_key: str, engines, names, cfg: EvalConfig, trials: int,
 
 def part_key(genome_key: str, engine: str, name: str, cfg: EvalConfig, trials: int, seed: int) -> dict:
     """What one (engine, perturbation) sweep of a genome is stored under (kind 'robustness-part')."""
-    return {"genome": genome_key, "backend": engine, "perturbation": name, "levels": list(PERTURBATIONS[name].levels),
-            "trials": trials, "seed": seed, "eval": to_dict(cfg)}
+    return {
+        "genome": genome_key,
+        "backend": engine,
+        "perturbation": name,
+        "levels": list(PERTURBATIONS[name].levels),
+        "trials": trials,
+        "seed": seed,
+        "eval": to_dict(cfg),
+    }
 
 
 def compute_part(genome, engine: str, name: str, cfg: EvalConfig, trials: int, seed: int, tmp: str | None = None):
@@ -229,8 +299,12 @@ def compute_part(genome, engine: str, name: str, cfg: EvalConfig, trials: int, s
     tmp = tmp or tempfile.mkdtemp(prefix="gaitbench-robustness-")
     try:
         p = PERTURBATIONS[name]
-        return {"rows": [_row(engine, name, level, level_trials(genome, engine, p, k, cfg, trials, seed, tmp))
-                         for k, level in enumerate(p.levels)]}
+        return {
+            "rows": [
+                _row(engine, name, level, level_trials(genome, engine, p, k, cfg, trials, seed, tmp))
+                for k, level in enumerate(p.levels)
+            ]
+        }
     finally:
         if own:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -239,17 +313,34 @@ def compute_part(genome, engine: str, name: str, cfg: EvalConfig, trials: int, s
 def _row(engine, name, level, trial_rows) -> dict:
     n = len(trial_rows)
     walking = sum(int(r["walker"]) for r in trial_rows)
-    return {"backend": engine, "perturbation": name, "level": level, "trials": n,
-            "walking": walking / n, "walking_ci": wilson_interval(walking, n),
-            "standing": sum(int(not r["fell"] and not r["diverged"]) for r in trial_rows) / n,
-            "fitness": [r["fitness"] for r in trial_rows], "walkers": [bool(r["walker"]) for r in trial_rows],
-            "failures": sorted({t for r in trial_rows for t in r["walker_failures"]})}
+    return {
+        "backend": engine,
+        "perturbation": name,
+        "level": level,
+        "trials": n,
+        "walking": walking / n,
+        "walking_ci": wilson_interval(walking, n),
+        "standing": sum(int(not r["fell"] and not r["diverged"]) for r in trial_rows) / n,
+        "fitness": [r["fitness"] for r in trial_rows],
+        "walkers": [bool(r["walker"]) for r in trial_rows],
+        "failures": sorted({t for r in trial_rows for t in r["walker_failures"]}),
+    }
 
 
 def run(genome, genome_file: str, engines, names, cfg: EvalConfig, trials: int, seed: int, store) -> dict:
     """The sweep of ``genome`` (keyed by the file's content), stored as kind 'robustness'."""
     key = hashlib.sha256(json.dumps(genome.to_json()["network"], sort_keys=True).encode()).hexdigest()[:16]
     result = {"genome": genome_file, **sweep(genome, key, engines, names, cfg, trials, seed, store)}
-    store.save_experiment("robustness", {"genome": key, "backends": list(engines), "perturb": check_names(names),
-                                         "trials": trials, "seed": seed, "eval": to_dict(cfg)}, result)
+    store.save_experiment(
+        "robustness",
+        {
+            "genome": key,
+            "backends": list(engines),
+            "perturb": check_names(names),
+            "trials": trials,
+            "seed": seed,
+            "eval": to_dict(cfg),
+        },
+        result,
+    )
     return result

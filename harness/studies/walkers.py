@@ -20,6 +20,7 @@ For each cell: the fraction of runs whose champion walks on its own engine(s), o
 the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
 reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,11 +36,11 @@ from ..core import genome as genome_mod
 from ..core.config import ConfigError, EvalConfig, differences, override, parse_setting, to_dict
 from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
+from ..core.stats import wilson_interval
 from ..core.walker import TERMS
 from ..run.campaign import seeded_runs
 from ..run.evolve import RunSummary, reselect
 from ..run.store import Store
-from .stats import wilson_interval
 
 DEFAULT_CELLS = ("mujoco", "ode", "mujoco,ode", "ode,bullet", "mujoco,ode@friction=0.6:1.2,mass=0.9:1.1")
 
@@ -48,6 +49,7 @@ class Stage(NamedTuple):
     """One stage of a cell, in canonical form: engines 'a,b', randomisation 'k=lo:hi,...'
     ('' none), settings 'section.field=JSON;...' sorted by field ('' none), the engines its
     champion is selected on ('' its own fitness)."""
+
     engines: str
     randomize: str = ""
     settings: str = ""
@@ -78,8 +80,10 @@ def _engines(names: str, text: str) -> str:
         names = list(backends.known())
     unknown = [n for n in names if n not in backends.known()]
     if unknown or len(set(names)) != len(names):
-        raise ConfigError(f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE][{{SETTINGS}}][~ENGINES] with "
-                          f"engines among {', '.join(backends.known())}, each once")
+        raise ConfigError(
+            f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE][{{SETTINGS}}][~ENGINES] with "
+            f"engines among {', '.join(backends.known())}, each once"
+        )
     return ",".join(names)
 
 
@@ -89,18 +93,26 @@ def parse_cell(text: str) -> Stage:
     cut = text.rfind("~")
     select = ""
     if cut > text.rfind("}"):
-        text, select = text[:cut], _engines(text[cut + 1:], text)
+        text, select = text[:cut], _engines(text[cut + 1 :], text)
     body, brace, inner = text.partition("{")
     if brace and not inner.rstrip().endswith("}"):
         raise ConfigError(f"--cell {text!r}: settings go in braces at the stage's end, {{SECTION.FIELD=VALUE;...}}")
     engines, _, randomize = body.strip().partition("@")
-    return Stage(_engines(engines, text), randomize_text(parse_randomize(randomize)),
-                 _settings_text(inner.rstrip()[:-1], text) if brace else "", select)
+    return Stage(
+        _engines(engines, text),
+        randomize_text(parse_randomize(randomize)),
+        _settings_text(inner.rstrip()[:-1], text) if brace else "",
+        select,
+    )
 
 
 def cell_name(stage: Stage) -> str:
-    return stage.engines + (f"@{stage.randomize}" if stage.randomize else "") + (
-        f"{{{stage.settings}}}" if stage.settings else "") + (f"~{stage.select}" if stage.select else "")
+    return (
+        stage.engines
+        + (f"@{stage.randomize}" if stage.randomize else "")
+        + (f"{{{stage.settings}}}" if stage.settings else "")
+        + (f"~{stage.select}" if stage.select else "")
+    )
 
 
 def parse_stages(text: str) -> list[Stage]:
@@ -150,18 +162,45 @@ def later_generations(cells, generations: int, stage_generations: int | None) ->
     return stage_generations if curriculum and stage_generations not in (None, generations) else None
 
 
-def curriculum_runs(stages, strategy, n_runs: int, generations: int, stage_generations: int, population: int,
-                    ev: EvalConfig, store: Store, out_dir, combine: str, progress: bool, symmetry: str,
-                    where: dict | None, conditions: int = 1, select_by: str = "fitness") -> tuple[list, list]:
+def curriculum_runs(
+    stages,
+    strategy,
+    n_runs: int,
+    generations: int,
+    stage_generations: int,
+    population: int,
+    ev: EvalConfig,
+    store: Store,
+    out_dir,
+    combine: str,
+    progress: bool,
+    symmetry: str,
+    where: dict | None,
+    conditions: int = 1,
+    select_by: str = "fitness",
+) -> tuple[list, list]:
     """Seeds 1..n_runs through every stage, each stage's run of seed S starting from the
     previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids).
     ``select_by`` ranks a '~ENGINES' stage's selection (evolve --select-by)."""
     sources, ids = None, []
     for k, stage in enumerate(stages):
-        runs = seeded_runs(stage.engines, strategy, n_runs, generations if k == 0 else stage_generations, population,
-                           stage.eval_config(ev), store, out_dir, progress, symmetry=symmetry, combine=combine,
-                           randomize=stage.randomize, conditions=conditions if stage.randomize else 1,
-                           sources=sources, **(where or {}))
+        runs = seeded_runs(
+            stage.engines,
+            strategy,
+            n_runs,
+            generations if k == 0 else stage_generations,
+            population,
+            stage.eval_config(ev),
+            store,
+            out_dir,
+            progress,
+            symmetry=symmetry,
+            combine=combine,
+            randomize=stage.randomize,
+            conditions=conditions if stage.randomize else 1,
+            sources=sources,
+            **(where or {}),
+        )
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
         ids.append([s.run_id for s in runs])
     if stages[-1].select:
@@ -175,9 +214,23 @@ def selected(store: Store, run: RunSummary, engines: list, by: str, out_dir) -> 
     return dataclasses.replace(run, champion=str(path), champion_scores=scores, best_fitness=float(scores["fitness"]))
 
 
-def census(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
-           combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
-           stage_generations: int | None = None, conditions: int = 1, select_by: str = "fitness") -> list[dict]:
+def census(
+    cells,
+    strategies,
+    n_runs: int,
+    generations: int,
+    population: int,
+    ev: EvalConfig,
+    store: Store,
+    out_dir,
+    combine: str = "min",
+    progress: bool = True,
+    symmetry: str = "none",
+    where: dict | None = None,
+    stage_generations: int | None = None,
+    conditions: int = 1,
+    select_by: str = "fitness",
+) -> list[dict]:
     """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all.
     ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
     ``stage_generations``: a curriculum's later stages' generations (default ``generations``);
@@ -190,29 +243,50 @@ def census(cells, strategies, n_runs: int, generations: int, population: int, ev
             stages = parse_stages(text)
             own = stages[-1].engines.split(",")
             for strategy in strategies:
-                runs, stage_ids = curriculum_runs(stages, strategy, n_runs, generations,
-                                                  stage_generations or generations, population, ev, store, out_dir,
-                                                  combine, progress, symmetry, where, conditions, select_by)
+                runs, stage_ids = curriculum_runs(
+                    stages,
+                    strategy,
+                    n_runs,
+                    generations,
+                    stage_generations or generations,
+                    population,
+                    ev,
+                    store,
+                    out_dir,
+                    combine,
+                    progress,
+                    symmetry,
+                    where,
+                    conditions,
+                    select_by,
+                )
                 champions = [genome_mod.load(s.champion) for s in runs]
                 rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
                 walked = [{j: rows[j][k] for j in judges} for k in range(len(runs))]
-                table.append({**_row(cell_name_of(stages), own, strategy, runs, walked, judges),
-                              **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
-                              "sensors": ev.controller.sensors,
-                              "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by)})
+                table.append(
+                    {
+                        **_row(cell_name_of(stages), own, strategy, runs, walked, judges),
+                        **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
+                        "sensors": ev.controller.sensors,
+                        "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by),
+                    }
+                )
     return table
 
 
-def _run_settings(ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list,
-                  select_by: str = "fitness") -> list[str]:
+def _run_settings(
+    ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list, select_by: str = "fitness"
+) -> list[str]:
     """What this row's runs changed from the defaults, besides the cell and sensors (in the report)."""
     several = any(len(st.engines.split(",")) > 1 for st in stages)
     randomised = any(st.randomize for st in stages)
-    return ([d for d in differences(ev, EvalConfig()) if not d.startswith("controller.sensors=")]
-            + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])
-            + ([f"combine={combine}"] if combine != "min" and (several or (randomised and conditions > 1)) else [])
-            + ([f"conditions={conditions}"] if randomised and conditions > 1 else [])
-            + ([f"select_by={select_by}"] if select_by != "fitness" and stages[-1].select else []))
+    return (
+        [d for d in differences(ev, EvalConfig()) if not d.startswith("controller.sensors=")]
+        + ([f"ga.symmetry={symmetry}"] if symmetry != "none" else [])
+        + ([f"combine={combine}"] if combine != "min" and (several or (randomised and conditions > 1)) else [])
+        + ([f"conditions={conditions}"] if randomised and conditions > 1 else [])
+        + ([f"select_by={select_by}"] if select_by != "fitness" and stages[-1].select else [])
+    )
 
 
 def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) -> dict:
@@ -221,19 +295,48 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
     own_n = sum(int(all(w[j]["walker"] for j in own)) for w in walked)
     all_n = sum(int(all(w[j]["walker"] for j in judges)) for w in walked)
     failures = {j: {t: sum(int(t in w[j]["walker_failures"]) for w in walked) for t in TERMS} for j in judges}
-    return {"cell": cell, "strategy": strategy, "runs": n,
-            "own": own_n, "own_ci": wilson_interval(own_n, n),
-            "all": all_n, "all_ci": wilson_interval(all_n, n),
-            "on": on, "on_ci": {j: wilson_interval(on[j], n) for j in judges},
-            "failures": failures,
-            "median_best": float(np.median([s.best_fitness for s in runs])),
-            "run_ids": [s.run_id for s in runs],
-            "champions": [{"seed": s.seed, "run_id": s.run_id, "champion": s.champion,
-                           "scores": {j: {k: w[j].get(k) for k in ("fitness", "distance", "walker", "walker_failures",
-                                                                   "stance_slip", "steps", "hip_sign_changes",
-                                                                   "max_tilt", "duty_factor", "duty_balance",
-                                                                   "crossing", "flight")}
-                                      for j in judges}} for s, w in zip(runs, walked)]}
+    return {
+        "cell": cell,
+        "strategy": strategy,
+        "runs": n,
+        "own": own_n,
+        "own_ci": wilson_interval(own_n, n),
+        "all": all_n,
+        "all_ci": wilson_interval(all_n, n),
+        "on": on,
+        "on_ci": {j: wilson_interval(on[j], n) for j in judges},
+        "failures": failures,
+        "median_best": float(np.median([s.best_fitness for s in runs])),
+        "run_ids": [s.run_id for s in runs],
+        "champions": [
+            {
+                "seed": s.seed,
+                "run_id": s.run_id,
+                "champion": s.champion,
+                "scores": {
+                    j: {
+                        k: w[j].get(k)
+                        for k in (
+                            "fitness",
+                            "distance",
+                            "walker",
+                            "walker_failures",
+                            "stance_slip",
+                            "steps",
+                            "hip_sign_changes",
+                            "max_tilt",
+                            "duty_factor",
+                            "duty_balance",
+                            "crossing",
+                            "flight",
+                        )
+                    }
+                    for j in judges
+                },
+            }
+            for s, w in zip(runs, walked)
+        ],
+    }
 
 
 def check_selection(cells, select_by: str) -> None:
@@ -242,21 +345,60 @@ def check_selection(cells, select_by: str) -> None:
         raise ConfigError(f"--select-by {select_by} ranks a selection: no --cell ends in '~ENGINES'")
 
 
-def run(cells, strategies, n_runs: int, generations: int, population: int, ev: EvalConfig, store: Store, out_dir,
-        combine: str = "min", progress: bool = True, symmetry: str = "none", where: dict | None = None,
-        stage_generations: int | None = None, conditions: int = 1, select_by: str = "fitness") -> list[dict]:
+def run(
+    cells,
+    strategies,
+    n_runs: int,
+    generations: int,
+    population: int,
+    ev: EvalConfig,
+    store: Store,
+    out_dir,
+    combine: str = "min",
+    progress: bool = True,
+    symmetry: str = "none",
+    where: dict | None = None,
+    stage_generations: int | None = None,
+    conditions: int = 1,
+    select_by: str = "fitness",
+) -> list[dict]:
     """The census, stored with its configuration (``conditions`` there only when above 1,
     ``select_by`` only when not fitness, so a census stored before the option existed is found again)."""
     cells = [stages_name(c) for c in cells]
     check_selection(cells, select_by)
     later = later_generations(cells, generations, stage_generations)
-    table = census(cells, strategies, n_runs, generations, population, ev, store, out_dir, combine, progress, symmetry,
-                   where, later, conditions, select_by)
-    store.save_experiment("walkers", {"cells": cells, "strategies": list(strategies), "runs": n_runs,
-                                      "generations": generations, "population": population, "combine": combine,
-                                      "eval": to_dict(ev), **({"symmetry": symmetry} if symmetry != "none" else {}),
-                                      **({"stage_generations": later} if later else {}),
-                                      **({"conditions": conditions} if conditions > 1 else {}),
-                                      **({"select_by": select_by} if select_by != "fitness" else {})},
-                          {"cells": cells, "judges": list(backends.known()), "rows": table})
+    table = census(
+        cells,
+        strategies,
+        n_runs,
+        generations,
+        population,
+        ev,
+        store,
+        out_dir,
+        combine,
+        progress,
+        symmetry,
+        where,
+        later,
+        conditions,
+        select_by,
+    )
+    store.save_experiment(
+        "walkers",
+        {
+            "cells": cells,
+            "strategies": list(strategies),
+            "runs": n_runs,
+            "generations": generations,
+            "population": population,
+            "combine": combine,
+            "eval": to_dict(ev),
+            **({"symmetry": symmetry} if symmetry != "none" else {}),
+            **({"stage_generations": later} if later else {}),
+            **({"conditions": conditions} if conditions > 1 else {}),
+            **({"select_by": select_by} if select_by != "fitness" else {}),
+        },
+        {"cells": cells, "judges": list(backends.known()), "rows": table},
+    )
     return table

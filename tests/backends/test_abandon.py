@@ -1,6 +1,7 @@
 """An aborted in-process batch stops at its next control step (``Evaluator.abort`` from
 another thread, what an interrupted ensemble does: its engines' threads must not finish
 their batches first), and after ``rearm`` the evaluator scores the next batch as before."""
+
 import dataclasses
 import threading
 
@@ -50,5 +51,7 @@ def test_an_abort_stops_a_running_batch_and_rearm_runs_the_next(name, cfg):
             ev.evaluate_genes(_genes(ev, 2), "center-crossing", 0.005)
         ev.rearm()  # ... until rearmed (Ensemble does it before each generation)
         genes = np.random.default_rng(2).uniform(-1, 1, _genes(ev, 3).shape)
-        np.testing.assert_array_equal(ev.evaluate_genes(genes, "center-crossing", 0.005).scores.fitness,
-                                      fresh.evaluate_genes(genes, "center-crossing", 0.005).scores.fitness)
+        np.testing.assert_array_equal(
+            ev.evaluate_genes(genes, "center-crossing", 0.005).scores.fitness,
+            fresh.evaluate_genes(genes, "center-crossing", 0.005).scores.fitness,
+        )

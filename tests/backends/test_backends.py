@@ -3,7 +3,9 @@
 Findings (an engine outside a tolerance chosen from physics) are strict xfails: the
 test documents the finding and fails loudly if the engine starts to conform.
 """
+
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -18,8 +20,9 @@ from conftest import ENGINES, kill_when_busy, require
 
 
 def _load(engine, world="planar", **kw):
-    return backends.get(engine).load(urdf_path("planar" if world == "planar" else "3d"), WorldSpec(world=world),
-                                     ActuatorSpec(**kw))
+    return backends.get(engine).load(
+        urdf_path("planar" if world == "planar" else "3d"), WorldSpec(world=world), ActuatorSpec(**kw)
+    )
 
 
 def test_protocol_shapes(engine):
@@ -74,7 +77,7 @@ def hanging_rows(request):
     return {row["backends"]: row for row in rows}
 
 
-@pytest.mark.parametrize("pair", [f"{a}-{b}" for i, a in enumerate(ENGINES) for b in ENGINES[i + 1:]])
+@pytest.mark.parametrize("pair", [f"{a}-{b}" for i, a in enumerate(ENGINES) for b in ENGINES[i + 1 :]])
 def test_hanging_open_loop(pair, hanging_rows):
     """One torque law on every engine: the same commands give the same joint trajectories
     (the spring law, without contacts: within 2e-5 rad RMS, measured)."""
@@ -84,24 +87,6 @@ def test_hanging_open_loop(pair, hanging_rows):
 def test_determinism(engine):
     (row,) = C.determinism([engine])
     assert row["passed"], row
-
-
-@pytest.mark.parametrize("engine_name", ["bullet", "dart", "ode"])
-def test_stepping_path_matches_rollout(engine_name):
-    require(engine_name)
-    sim = _load(engine_name)
-    try:
-        t = np.arange(80) * 0.01
-        cmd = (0.3 * np.sin(2 * np.pi * t))[None, :, None] * np.ones((1, 1, 6))
-        tr = sim.rollout(cmd)
-        obs = [sim.reset()] + [sim.step(cmd[0, k]) for k in range(80)]
-        stepped = np.array([o.joint_pos for o in obs])
-        if engine_name == "dart":  # reading poses between steps refreshes DART's lazily cached kinematics in
-            np.testing.assert_allclose(stepped, tr.joint_pos[0], rtol=0, atol=1e-6)  # another order: 3.6e-7 rad
-        else:  # Bullet and ODE: bit for bit
-            np.testing.assert_array_equal(stepped, tr.joint_pos[0])
-    finally:
-        sim.close()
 
 
 def test_world_mismatch_names_the_file(engine):
@@ -176,10 +161,13 @@ def test_the_torque_law_is_the_documented_one():
 
     eff, kv = np.array([80.0, 40.0]), np.array([3.0, 5.0])
     spring, velocity = ActuatorSpec(), ActuatorSpec(model="velocity")
-    np.testing.assert_array_equal(joint_torque(spring, np.array([0.1, -2.0]), np.zeros(2), np.array([1.0, 0.0]),
-                                               eff, kv), [200 * 0.1 - 10 * 1.0, -40.0])
-    np.testing.assert_array_equal(joint_torque(velocity, np.array([2.0, 100.0]), np.zeros(2), np.array([1.0, 0.0]),
-                                               eff, kv), [3.0, 40.0])
+    np.testing.assert_array_equal(
+        joint_torque(spring, np.array([0.1, -2.0]), np.zeros(2), np.array([1.0, 0.0]), eff, kv),
+        [200 * 0.1 - 10 * 1.0, -40.0],
+    )
+    np.testing.assert_array_equal(
+        joint_torque(velocity, np.array([2.0, 100.0]), np.zeros(2), np.array([1.0, 0.0]), eff, kv), [3.0, 40.0]
+    )
 
 
 @pytest.mark.parametrize("check", ["rest", "sliding", "static-friction", "landing"])
@@ -210,6 +198,33 @@ def test_ode_shim_checks_its_model():
     finally:
         motors[:] = saved
     assert sim._lib.gb_check(ctypes.byref(m)) == 0
+    sim.close()
+
+
+def test_odes_model_info_is_read_back_from_the_world_the_shim_built():
+    """Import parity compares what each engine built: ODE's masses, inertias, axes and stops come
+    from its bodies and joints (gb_info), so a model the shim is handed after loading (a pelvis
+    of 7 kg, a left hip without stops) is what model_info reports, not the harness's own model."""
+    require("ode")
+    from backends.ode import OdeSimulation
+
+    sim = OdeSimulation(EvalConfig().robot_path(), WorldSpec(), ActuatorSpec())
+    r, m = sim.rigid, sim._model
+    before = sim.model_info()
+    assert before.link_masses == {n: float(v) for n, v in zip(r.body_names, r.body_mass)}
+    masses = np.ctypeslib.as_array(m.body_mass, shape=(m.nbody,))
+    limited = np.ctypeslib.as_array(m.joint_limited, shape=(m.njoint,))
+    pelvis, hip = r.body_names.index("pelvis"), r.joint_names.index("left_hip")
+    saved = masses[pelvis], limited[hip]
+    try:
+        masses[pelvis], limited[hip] = 7.0, 0
+        after = sim.model_info()
+    finally:
+        masses[pelvis], limited[hip] = saved
+    assert after.link_masses["pelvis"] == 7.0 and r.body_mass[pelvis] == 6.0
+    left_hip = next(j for j in after.joints if j.name == "left_hip")
+    assert (left_hip.lower, left_hip.upper) == (-math.inf, math.inf)
+    assert next(j for j in before.joints if j.name == "left_hip").lower == pytest.approx(-math.pi / 6)
     sim.close()
 
 
@@ -290,6 +305,7 @@ def test_a_posed_start_reads_its_angles_and_stands_where_the_kinematics_say(worl
     exactly the zero pose, and the engines' trajectories from the pose agree."""
     from robots.model import read
     from robots.rigid import pose_lift, rigid_model
+
     urdf = urdf_path(world)
     robot = read(urdf)
     angles = np.array([[0.3, -0.6, -0.2, -0.2, -0.3, -0.1], [0.0, -0.2, 0.0, 0.1, 0.0, -0.3]])
@@ -306,8 +322,12 @@ def test_a_posed_start_reads_its_angles_and_stands_where_the_kinematics_say(worl
         finally:
             sim.close()
         np.testing.assert_allclose(posed.joint_pos[:, 0], angles, atol=1e-12)
-        np.testing.assert_allclose(posed.base_pos[:, 0, 2] - plain.base_pos[:, 0, 2], rise, atol=1e-9 if name != "bullet" else 1e-7,
-                                   err_msg=name)  # Bullet: its planar carriage reads back to 5e-8 m
+        np.testing.assert_allclose(
+            posed.base_pos[:, 0, 2] - plain.base_pos[:, 0, 2],
+            rise,
+            atol=1e-9 if name != "bullet" else 1e-7,
+            err_msg=name,
+        )  # Bullet: its planar carriage reads back to 5e-8 m
         assert np.array_equal(zeros.joint_pos, plain.joint_pos) and np.array_equal(zeros.com, plain.com)
         assert not posed.diverged.any()
         q[name] = posed.joint_pos

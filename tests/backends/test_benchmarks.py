@@ -4,12 +4,14 @@ Each engine's population evaluation is measured beside its bare engine loop on t
 same model and controls; `gaitbench bench --backend all` prints the ratios.
 Run only these: pytest tests/test_benchmarks.py --benchmark-only
 """
+
 import numpy as np
 import pytest
 
-from conftest import ENGINES, require
 from harness.core.config import EvalConfig
 from harness.core.evaluate import Evaluator
+
+from conftest import ENGINES, require
 
 POP = {"mujoco": 100, "ode": 20, "bullet": 4, "dart": 4}  # the Python-loop engines get small batches
 

@@ -1,19 +1,20 @@
 """A blow-up is an outcome on every engine: status 'diverged', the worst fitness, never a
 crash or a silent NaN; and MuJoCo's threaded rollout does not depend on the thread count or
 on an episode's position in the batch."""
+
 import dataclasses
 import re
 
 import numpy as np
-import pytest
 
 import backends
 from backends.base import ActuatorSpec, WorldSpec
-from conftest import require
 from harness.core.config import EvalConfig
 from harness.core.evaluate import Evaluator
 from harness.core.fitness import WORST_FITNESS
 from robots.biped import urdf_path
+
+from conftest import require
 
 
 def _strong_robot(tmp_path):

@@ -1,4 +1,5 @@
 """The closed-loop path of every engine: a policy that replays fixed commands is exactly rollout."""
+
 import numpy as np
 import pytest
 

@@ -1,5 +1,6 @@
 """Episodes end at the fall on every engine (a dm_control-style termination) and score
 exactly what the full episodes score; the samples after the end repeat the last one."""
+
 import dataclasses
 
 import numpy as np
@@ -27,6 +28,7 @@ def test_early_termination_scores_equal_the_full_episodes(engine):
     np.testing.assert_array_equal(full.trajectory.ended, T)
     for b in np.flatnonzero(fell):  # held after the end; the same up to it
         e = ended[b]
-        np.testing.assert_array_equal(cut.trajectory.base_pos[b, e:], np.broadcast_to(cut.trajectory.base_pos[b, e],
-                                                                                       (T + 1 - e, 3)))
-        np.testing.assert_array_equal(cut.trajectory.joint_pos[b, :e + 1], full.trajectory.joint_pos[b, :e + 1])
+        np.testing.assert_array_equal(
+            cut.trajectory.base_pos[b, e:], np.broadcast_to(cut.trajectory.base_pos[b, e], (T + 1 - e, 3))
+        )
+        np.testing.assert_array_equal(cut.trajectory.joint_pos[b, : e + 1], full.trajectory.joint_pos[b, : e + 1])

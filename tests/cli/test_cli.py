@@ -1,4 +1,5 @@
 """The command line as a user runs it: JSON outputs and one-line errors with exit status 2."""
+
 import json
 import os
 import sqlite3
@@ -9,16 +10,36 @@ import pytest
 
 
 def gaitbench(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 @pytest.fixture(scope="module")
 def evolved(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cli")
-    r = gaitbench("evolve", "--preset", "open-loop", "--backend", "mujoco", "--strategy", "cc-seeded", "--world", "planar",
-                  "--generations", "3", "--population", "20", "--seed", "5", "--db", str(tmp / "db.sqlite"),
-                  "--out", str(tmp), "--json")
+    r = gaitbench(
+        "evolve",
+        "--preset",
+        "open-loop",
+        "--backend",
+        "mujoco",
+        "--strategy",
+        "cc-seeded",
+        "--world",
+        "planar",
+        "--generations",
+        "3",
+        "--population",
+        "20",
+        "--seed",
+        "5",
+        "--db",
+        str(tmp / "db.sqlite"),
+        "--out",
+        str(tmp),
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     return tmp, json.loads(r.stdout)
 
@@ -148,8 +169,13 @@ def test_conformance_json_and_exit_status():
     checks = json.loads(r.stdout)["checks"]
     assert {"name", "backends", "value", "limit", "passed"} <= set(checks[0])
     names = {c["name"].split(":")[0] for c in checks}
-    assert {"import parity (max rel. error)", "hanging open loop, velocity law", "hanging open loop, spring law",
-            "limits", "determinism"} <= names
+    assert {
+        "import parity (max rel. error)",
+        "hanging open loop, velocity law",
+        "hanging open loop, spring law",
+        "limits",
+        "determinism",
+    } <= names
     assert all(c["passed"] for c in checks), [c for c in checks if not c["passed"]]  # every engine conforms
     assert r.returncode == 0
 
@@ -164,11 +190,14 @@ def test_a_bad_robot_leaves_no_store(tmp_path):
     assert gaitbench("check-urdf", str(fifo)).returncode == 1  # refused at once: a FIFO is never opened
 
 
-@pytest.mark.parametrize("args,word", [
-    (["--backend", "mujoco,nope"], "unknown backend 'nope'"),
-    (["--backend", "ode,ode"], "twice"),
-    (["--randomize", "friction=2:1"], "--randomize"),
-])
+@pytest.mark.parametrize(
+    "args,word",
+    [
+        (["--backend", "mujoco,nope"], "unknown backend 'nope'"),
+        (["--backend", "ode,ode"], "twice"),
+        (["--randomize", "friction=2:1"], "--randomize"),
+    ],
+)
 def test_evolve_refuses_bad_engine_lists_and_ranges(tmp_path, args, word):
     db = tmp_path / "db.sqlite"
     r = gaitbench("evolve", *args, "--generations", "1", "--population", "4", "--db", str(db), "--quiet")
@@ -176,18 +205,21 @@ def test_evolve_refuses_bad_engine_lists_and_ranges(tmp_path, args, word):
     assert not db.exists()
 
 
-@pytest.mark.parametrize("args,word", [
-    (["evolve", "--generations", "0"], "--generations"),
-    (["evolve", "--threads", "-3"], "--threads"),
-    (["evolve", "--coef", "nan"], "--coef"),
-    (["bench", "--population", "0"], "--population"),
-    (["bench", "--population", "-1"], "--population"),
-    (["bench", "--repeats", "0"], "--repeats"),
-    (["coef-sweep", "x.json", "--coef", "nan"], "--coef"),
-    (["experiment", "walkers", "--runs", "0"], "--runs"),
-    (["experiment", "transfer", "--backends", "mujoco,havok"], "--backends: unknown backend 'havok'"),
-    (["experiment", "transfer", "--backends", "ode,ode"], "--backends 'ode,ode' names an engine twice"),
-])
+@pytest.mark.parametrize(
+    "args,word",
+    [
+        (["evolve", "--generations", "0"], "--generations"),
+        (["evolve", "--threads", "-3"], "--threads"),
+        (["evolve", "--coef", "nan"], "--coef"),
+        (["bench", "--population", "0"], "--population"),
+        (["bench", "--population", "-1"], "--population"),
+        (["bench", "--repeats", "0"], "--repeats"),
+        (["coef-sweep", "x.json", "--coef", "nan"], "--coef"),
+        (["experiment", "walkers", "--runs", "0"], "--runs"),
+        (["experiment", "transfer", "--backends", "mujoco,havok"], "--backends: unknown backend 'havok'"),
+        (["experiment", "transfer", "--backends", "ode,ode"], "--backends 'ode,ode' names an engine twice"),
+    ],
+)
 def test_out_of_range_options_exit_2_naming_the_option(tmp_path, args, word):
     db = tmp_path / "db.sqlite"
     r = gaitbench(*args, "--db", str(db))
@@ -213,17 +245,35 @@ def test_genome_path_a_directory_or_nested_too_deeply(tmp_path):
 
 def test_set_changes_any_evaluation_setting_and_is_checked(tmp_path):
     db = tmp_path / "db.sqlite"
-    r = gaitbench("evolve", "--preset", "open-loop", "--set", "fitness.alternation_power=3", "--set", "controller.spring_band=0.8",
-                  "--generations", "1", "--population", "4", "--db", str(db), "--out", str(tmp_path), "--json",
-                  "--no-report")
+    r = gaitbench(
+        "evolve",
+        "--preset",
+        "open-loop",
+        "--set",
+        "fitness.alternation_power=3",
+        "--set",
+        "controller.spring_band=0.8",
+        "--generations",
+        "1",
+        "--population",
+        "4",
+        "--db",
+        str(db),
+        "--out",
+        str(tmp_path),
+        "--json",
+        "--no-report",
+    )
     assert r.returncode == 0, r.stderr
     with sqlite3.connect(db) as conn:
         cfg = json.loads(conn.execute("SELECT config FROM runs").fetchone()[0])["eval"]
     assert (cfg["fitness"]["alternation_power"], cfg["controller"]["spring_band"]) == (3.0, 0.8)
-    for setting, words in [("fitness.nope=1", ("--set fitness.nope", "alternation_power")),
-                           ("controller.warmup=1.5", ("controller.warmup", "integer")),
-                           ("fitness.alternation_power=0.5", ("alternation_power", ">= 1")),
-                           ("spring_band", ("SECTION.FIELD=VALUE",))]:
+    for setting, words in [
+        ("fitness.nope=1", ("--set fitness.nope", "alternation_power")),
+        ("controller.warmup=1.5", ("controller.warmup", "integer")),
+        ("fitness.alternation_power=0.5", ("alternation_power", ">= 1")),
+        ("spring_band", ("SECTION.FIELD=VALUE",)),
+    ]:
         r = gaitbench("evolve", "--set", setting, "--db", str(tmp_path / "bad.sqlite"))
         _one_error_line(r, *words)
         assert not (tmp_path / "bad.sqlite").exists()
@@ -244,9 +294,28 @@ def test_walker_table_says_how_each_row_was_scored(tmp_path):
     """The text table names a row's settings (how its runs were combined and drawn; a stage's own
     are in the cell's name) after its columns, which stay aligned under a long cell name."""
     cell = "mujoco@soft_start=0:0.2>mujoco@soft_start=0:0.2{fitness.antiphase_target=0.5}"
-    r = gaitbench("experiment", "walkers", "--cell", cell, "--strategy", "center-crossing", "--combine", "mean",
-                  "--conditions", "2", "--runs", "1", "--generations", "1", "--population", "4",
-                  "--db", str(tmp_path / "db.sqlite"), "--out", str(tmp_path))
+    r = gaitbench(
+        "experiment",
+        "walkers",
+        "--cell",
+        cell,
+        "--strategy",
+        "center-crossing",
+        "--combine",
+        "mean",
+        "--conditions",
+        "2",
+        "--runs",
+        "1",
+        "--generations",
+        "1",
+        "--population",
+        "4",
+        "--db",
+        str(tmp_path / "db.sqlite"),
+        "--out",
+        str(tmp_path),
+    )
     assert r.returncode == 0, r.stderr
     head, row = r.stdout.strip().splitlines()[-2:]
     assert row.startswith(cell + " ") and row.endswith("  combine=mean, conditions=2")

@@ -6,17 +6,17 @@ Bounded for CI (``HYPOTHESIS_PROFILE`` unset: tens of examples per property, a m
 two); ``HYPOTHESIS_PROFILE=long`` tries many more. Commands run in-process through click's
 runner: an uncaught exception is a traceback, an engine crash takes pytest down with it.
 """
+
 import contextlib
 import copy
 import json
+import os
 import sqlite3
 import tempfile
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
@@ -26,10 +26,10 @@ from harness.cli import main
 from harness.core.config import EvalConfig, to_dict
 from harness.core.genome import genome_from_genes, n_genes
 
-settings.register_profile("ci", max_examples=25, deadline=None, derandomize=True,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("long", max_examples=500, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile(
+    "ci", max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile("long", max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 URDF = os.path.join(os.path.dirname(__file__), "..", "..", "robots", "biped_planar.urdf")
@@ -58,14 +58,24 @@ def _count(outcome: str) -> None:
 
 def base_genome() -> dict:
     rng = np.random.default_rng(3)
-    g = genome_from_genes(rng.uniform(-1, 1, n_genes(6, "adaptive")), 6, "adaptive", 0.005, 0.1, robot="",
-                          world="planar", evaluation=to_dict(EvalConfig()), provenance={"seed": 3})
+    g = genome_from_genes(
+        rng.uniform(-1, 1, n_genes(6, "adaptive")),
+        6,
+        "adaptive",
+        0.005,
+        0.1,
+        robot="",
+        world="planar",
+        evaluation=to_dict(EvalConfig()),
+        provenance={"seed": 3},
+    )
     return g.to_json()
 
 
 HOSTILE = st.one_of(
     st.sampled_from(["", "abc", "9.81", "nan", "-1", "1e400", "null", "{}", "[]", "adaptive", "../..", "/tmp"]),
-    st.booleans(), st.none(),
+    st.booleans(),
+    st.none(),
     st.integers(min_value=-(2**70), max_value=2**70),
     st.floats(allow_nan=True, allow_infinity=True),
     st.lists(st.integers(-3, 3), max_size=3),
@@ -138,8 +148,28 @@ def test_unmutated_genome_walks(tmp_path):
     assert run("eval", path, "--backend", "mujoco")[0] == 0
 
 
-ATTRIBUTE_VALUES = st.sampled_from(["", "x", "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1 2", "1 2 3 4",
-                                    "0 0 0", "1e-300", "pelvis", "world", "continuous", "floating", "fixed"])
+ATTRIBUTE_VALUES = st.sampled_from(
+    [
+        "",
+        "x",
+        "nan",
+        "inf",
+        "-inf",
+        "-1",
+        "0",
+        "1e308",
+        "-1e308",
+        "1 2",
+        "1 2 3 4",
+        "0 0 0",
+        "1e-300",
+        "pelvis",
+        "world",
+        "continuous",
+        "floating",
+        "fixed",
+    ]
+)
 
 
 @st.composite
@@ -192,22 +222,57 @@ def _check_and_eval(tmp_path, text, engine):
     run("eval", genome, "--robot", path, "--backend", engine)
 
 
-NUMBERS = st.one_of(st.sampled_from(["abc", "", "nan", "inf", "-inf", "1.5", "1e99", "-0"]),
-                    st.integers(-5, 3).map(str), st.floats(-100, 100, allow_nan=False).map(lambda v: f"{v:.3g}"))
+NUMBERS = st.one_of(
+    st.sampled_from(["abc", "", "nan", "inf", "-inf", "1.5", "1e99", "-0"]),
+    st.integers(-5, 3).map(str),
+    st.floats(-100, 100, allow_nan=False).map(lambda v: f"{v:.3g}"),
+)
 
 
-@given(options=st.fixed_dictionaries({}, optional={
-    "--generations": NUMBERS, "--population": NUMBERS, "--seed": NUMBERS, "--threads": NUMBERS,
-    "--coef": NUMBERS, "--mutation-probability": NUMBERS, "--slope": NUMBERS, "--conditions": NUMBERS,
-    "--backend": st.sampled_from(["mujoco", "MUJOCO", "ode,", "nope", "all,all", ""]),
-    "--randomize": st.sampled_from(["friction=0.6:1.2", "friction=2:1", "mass=0:1", "gravity=1:2", "friction",
-                                    "slope=-50:50", "friction=nan:1", ""]),
-    "--strategy": st.sampled_from(["adaptive", "cc-seeded", "nope"]),
-    "--preset": st.sampled_from(["open-loop", "nope", ""]),
-    "--set": st.sampled_from(["fitness.alternation_power=3", "fitness.nope=1", "controller.warmup=1.5", "x",
-                              "world.dt=0", "fitness=1", "controller.sensors=\"nope\"", "fitness.hip_joints=[1]",
-                              "fitness.foot_links=[\"pelvis\"]", "controller.spring_band=-1"]),
-}))
+@given(
+    options=st.fixed_dictionaries(
+        {},
+        optional={
+            "--generations": NUMBERS,
+            "--population": NUMBERS,
+            "--seed": NUMBERS,
+            "--threads": NUMBERS,
+            "--coef": NUMBERS,
+            "--mutation-probability": NUMBERS,
+            "--slope": NUMBERS,
+            "--conditions": NUMBERS,
+            "--backend": st.sampled_from(["mujoco", "MUJOCO", "ode,", "nope", "all,all", ""]),
+            "--randomize": st.sampled_from(
+                [
+                    "friction=0.6:1.2",
+                    "friction=2:1",
+                    "mass=0:1",
+                    "gravity=1:2",
+                    "friction",
+                    "slope=-50:50",
+                    "friction=nan:1",
+                    "",
+                ]
+            ),
+            "--strategy": st.sampled_from(["adaptive", "cc-seeded", "nope"]),
+            "--preset": st.sampled_from(["open-loop", "nope", ""]),
+            "--set": st.sampled_from(
+                [
+                    "fitness.alternation_power=3",
+                    "fitness.nope=1",
+                    "controller.warmup=1.5",
+                    "x",
+                    "world.dt=0",
+                    "fitness=1",
+                    'controller.sensors="nope"',
+                    "fitness.hip_joints=[1]",
+                    'fitness.foot_links=["pelvis"]',
+                    "controller.spring_band=-1",
+                ]
+            ),
+        },
+    )
+)
 def test_evolve_options_fail_cleanly_and_write_nothing(options):
     """Valid values are kept small so that a run that starts finishes in seconds."""
     with fresh() as tmp:
@@ -238,8 +303,9 @@ def _evolve(tmp_path, options):
 
 def test_option_property_is_not_vacuous(tmp_path):
     db = tmp_path / "db.sqlite"
-    code, _ = run("evolve", "--db", db, "--out", tmp_path, "--quiet", "--no-report", "--generations", "1",
-                  "--population", "4")
+    code, _ = run(
+        "evolve", "--db", db, "--out", tmp_path, "--quiet", "--no-report", "--generations", "1", "--population", "4"
+    )
     assert code == 0
     with sqlite3.connect(db) as conn:
         assert conn.execute("SELECT status FROM runs").fetchall() == [("finished",)]

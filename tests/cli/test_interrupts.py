@@ -2,6 +2,7 @@
 and SIGHUP give one line ("interrupted ..."), exit status 2, within seconds, and a store that is
 whole and resumable. Two Ctrl-C's 0.01-0.1 s apart once crashed the interpreter mid clean-up
 (exit 139) or hung on ODE; census and robustness printed click's "Aborted!" and exited 1."""
+
 import signal
 import sqlite3
 import subprocess
@@ -54,10 +55,29 @@ def _one_line(proc) -> str:
 def test_two_quick_ctrl_c_end_evolve_with_one_line_and_a_resumable_store(tmp_path, engine, gap):
     require(engine)
     db = tmp_path / "db.sqlite"
-    proc = subprocess.Popen(_cli("evolve", "--preset", "open-loop", "--backend", engine, "--population", "40",
-                                 "--generations", "30", "--db", db, "--out", tmp_path, "--quiet", "--no-report"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_as_from_a_terminal)
+    proc = subprocess.Popen(
+        _cli(
+            "evolve",
+            "--preset",
+            "open-loop",
+            "--backend",
+            engine,
+            "--population",
+            "40",
+            "--generations",
+            "30",
+            "--db",
+            db,
+            "--out",
+            tmp_path,
+            "--quiet",
+            "--no-report",
+        ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_as_from_a_terminal,
+    )
     seconds = _interrupt_when_busy(proc, [signal.SIGINT, signal.SIGINT], gap, cpu_seconds=3.0)
     assert proc.returncode == 2, proc.returncode
     assert "resume" in _one_line(proc) and seconds < 10
@@ -69,22 +89,47 @@ def test_two_quick_ctrl_c_end_evolve_with_one_line_and_a_resumable_store(tmp_pat
 @pytest.mark.parametrize("kind", [signal.SIGHUP, signal.SIGTERM])
 def test_sighup_and_sigterm_end_evolve_as_ctrl_c_does(tmp_path, kind):
     require("mujoco")
-    proc = subprocess.Popen(_cli("evolve", "--preset", "open-loop", "--population", "40", "--generations", "30",
-                                 "--db", tmp_path / "db.sqlite", "--out", tmp_path, "--quiet", "--no-report"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_as_from_a_terminal)
+    proc = subprocess.Popen(
+        _cli(
+            "evolve",
+            "--preset",
+            "open-loop",
+            "--population",
+            "40",
+            "--generations",
+            "30",
+            "--db",
+            tmp_path / "db.sqlite",
+            "--out",
+            tmp_path,
+            "--quiet",
+            "--no-report",
+        ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_as_from_a_terminal,
+    )
     _interrupt_when_busy(proc, [kind], 0.0, cpu_seconds=4.0)
     assert proc.returncode == 2 and "resume" in _one_line(proc)
 
 
-@pytest.mark.parametrize("command", [
-    ["census", "--mode", "center-crossing", "--n", "200000", "--neurons", "6"],
-    ["robustness", EXAMPLE, "--backend", "mujoco", "--perturb", "push", "--trials", "20"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["census", "--mode", "center-crossing", "--n", "200000", "--neurons", "6"],
+        ["robustness", EXAMPLE, "--backend", "mujoco", "--perturb", "push", "--trials", "20"],
+    ],
+)
 def test_studies_end_an_interrupt_with_the_same_line(tmp_path, command):
     require("mujoco")
-    proc = subprocess.Popen(_cli(*command, "--db", tmp_path / "db.sqlite"), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_as_from_a_terminal)
+    proc = subprocess.Popen(
+        _cli(*command, "--db", tmp_path / "db.sqlite"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_as_from_a_terminal,
+    )
     _interrupt_when_busy(proc, [signal.SIGINT, signal.SIGINT], 0.02, cpu_seconds=2.0)
     assert proc.returncode == 2
     _one_line(proc)

@@ -2,7 +2,9 @@
 it writes is written whole or not at all, nothing it writes replaces another store's results, an
 unreachable cluster fails in seconds and creates nothing, and a run stopped before its first
 generation is a one-line error, not a traceback."""
+
 import json
+import math
 import resource
 import signal
 import socket
@@ -11,20 +13,20 @@ import sys
 import time
 from pathlib import Path
 
-import math
-
-from conftest import require
 from harness.core.config import RunConfig, to_dict
 from harness.run.store import Store
 from harness.studies.conformance import fresh_process_fitness
+
+from conftest import require
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "walker.json"
 
 
 def _cli(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "harness.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", *map(str, args)], capture_output=True, text=True, timeout=600, **kw
+    )
 
 
 def _one_line(r) -> str:
@@ -34,8 +36,21 @@ def _one_line(r) -> str:
 
 
 def _evolve(db, out):
-    return _cli("evolve", "--preset", "open-loop", "--population", "4", "--generations", "1", "--db", db,
-                "--out", out, "--quiet", "--no-report")
+    return _cli(
+        "evolve",
+        "--preset",
+        "open-loop",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--db",
+        db,
+        "--out",
+        out,
+        "--quiet",
+        "--no-report",
+    )
 
 
 def test_a_full_disk_leaves_the_previous_report_and_names_the_path(tmp_path):
@@ -72,7 +87,7 @@ def test_two_stores_never_share_a_champion_file(tmp_path):
     line = _one_line(_evolve(tmp_path / "b.sqlite", out))
     assert str(champion) in line and "another --out" in line
     assert not (tmp_path / "b.sqlite").exists() and champion.read_bytes() == before
-    with Store(tmp_path / "c.sqlite") as store:  # an existing store whose next run would be run-1
+    with Store(tmp_path / "c.sqlite"):  # an existing store whose next run would be run-1
         pass
     assert str(champion) in _one_line(_evolve(tmp_path / "c.sqlite", out))
     assert _evolve(tmp_path / "a.sqlite", out).returncode == 0  # its own store goes on: run-2
@@ -84,8 +99,17 @@ def test_an_unreachable_cluster_fails_in_seconds_and_creates_nothing(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     t0 = time.monotonic()
-    r = _cli("evolve", "--executor", "ray", "--address", f"127.0.0.1:{port}", "--db", tmp_path / "s.sqlite",
-             "--out", tmp_path / "out")
+    r = _cli(
+        "evolve",
+        "--executor",
+        "ray",
+        "--address",
+        f"127.0.0.1:{port}",
+        "--db",
+        tmp_path / "s.sqlite",
+        "--out",
+        tmp_path / "out",
+    )
     assert f"127.0.0.1:{port}" in _one_line(r) and time.monotonic() - t0 < 30
     assert list(tmp_path.iterdir()) == []
 
@@ -94,8 +118,15 @@ def test_select_on_a_run_stopped_before_its_first_generation_is_one_line(tmp_pat
     db = tmp_path / "s.sqlite"
     with Store(db) as store:
         cfg = RunConfig()
-        store.create_run(backend=cfg.backend, engine_version="4.0.1", seed=cfg.seed, strategy=cfg.ga.strategy,
-                         world=cfg.eval.world.world, git_commit="0" * 40, config=to_dict(cfg))
+        store.create_run(
+            backend=cfg.backend,
+            engine_version="4.0.1",
+            seed=cfg.seed,
+            strategy=cfg.ga.strategy,
+            world=cfg.eval.world.world,
+            git_commit="0" * 40,
+            config=to_dict(cfg),
+        )
     line = _one_line(_cli("select", "1", "--on", "mujoco", "--db", db, "--out", tmp_path))
     assert "run 1 has no stored generation" in line
 
@@ -106,8 +137,9 @@ def test_the_fresh_process_of_the_determinism_check_runs_this_harness_and_says_w
     decoy.mkdir()
     (decoy / "__init__.py").write_text("raise ImportError('the wrong harness')\n")
     fitness, note = fresh_process_fitness(EXAMPLE, "mujoco", tmp_path)
-    recorded = next(r for r in json.loads(EXAMPLE.read_text())["provenance"]["scores"]["engines"]
-                    if r["backend"] == "mujoco")
+    recorded = next(
+        r for r in json.loads(EXAMPLE.read_text())["provenance"]["scores"]["engines"] if r["backend"] == "mujoco"
+    )
     assert note == "" and fitness == recorded["fitness"]
     fitness, note = fresh_process_fitness(tmp_path / "missing.json", "mujoco", tmp_path)
     assert math.isnan(fitness) and note.startswith("the fresh process failed (exit 2)") and "missing.json" in note
@@ -116,16 +148,22 @@ def test_the_fresh_process_of_the_determinism_check_runs_this_harness_and_says_w
 def _chain_urdf(n: int) -> str:
     """A base and a chain of ``n`` revolute joints ending in a foot."""
     inertia = '<inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/>'
-    links = ['<link name="base"><inertial><mass value="1"/>' + inertia + '</inertial><collision><geometry>'
-             '<box size="0.1 0.1 0.1"/></geometry></collision></link>']
+    links = [
+        '<link name="base"><inertial><mass value="1"/>' + inertia + "</inertial><collision><geometry>"
+        '<box size="0.1 0.1 0.1"/></geometry></collision></link>'
+    ]
     joints = []
     for i in range(n):
         name, parent = ("foot" if i == n - 1 else f"l{i}"), ("base" if i == 0 else f"l{i - 1}")
-        links.append(f'<link name="{name}"><inertial><mass value="0.1"/>{inertia}</inertial><collision><geometry>'
-                     '<box size="0.02 0.02 0.01"/></geometry></collision></link>')
-        joints.append(f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="{name}"/>'
-                      '<origin xyz="0 0 -0.01"/><axis xyz="0 1 0"/>'
-                      '<limit lower="-0.1" upper="0.1" effort="1" velocity="1"/></joint>')
+        links.append(
+            f'<link name="{name}"><inertial><mass value="0.1"/>{inertia}</inertial><collision><geometry>'
+            '<box size="0.02 0.02 0.01"/></geometry></collision></link>'
+        )
+        joints.append(
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="{name}"/>'
+            '<origin xyz="0 0 -0.01"/><axis xyz="0 1 0"/>'
+            '<limit lower="-0.1" upper="0.1" effort="1" velocity="1"/></joint>'
+        )
     return '<robot name="chain">' + "".join(links + joints) + "</robot>"
 
 
@@ -137,8 +175,25 @@ def test_a_robot_no_genome_can_hold_is_refused_before_anything_is_created(tmp_pa
     urdf = tmp_path / "chain.urdf"
     urdf.write_text(_chain_urdf(MAX_NEURONS + 1))
     db, out = tmp_path / "s.sqlite", tmp_path / "out"
-    r = _cli("evolve", "--preset", "open-loop", "--world", "3d", "--robot", urdf, "--population", "4",
-             "--generations", "1", "--db", db, "--out", out, "--quiet", "--no-report")
+    r = _cli(
+        "evolve",
+        "--preset",
+        "open-loop",
+        "--world",
+        "3d",
+        "--robot",
+        urdf,
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--db",
+        db,
+        "--out",
+        out,
+        "--quiet",
+        "--no-report",
+    )
     line = _one_line(r)
     assert str(urdf) in line and f"{MAX_NEURONS + 1} actuated joints" in line and f"at most {MAX_NEURONS}" in line
     assert not db.exists() and not out.exists()

@@ -1,4 +1,5 @@
 """The closed loop: sensors read the same on every engine; zero sensor weights are the open loop."""
+
 import dataclasses
 import json
 
@@ -42,8 +43,11 @@ def test_zero_sensor_weights_are_the_open_loop_under_pushes_poses_and_motor_nois
         T, J = open_loop.cfg.physics_steps, open_loop.n_joints
         forces = np.zeros((4, T, 3))
         forces[:2, 50:60, 0] = 200.0
-        disturbances = {"forces": forces, "initial": rng.normal(0.0, 0.05, (4, J)),
-                        "noise": rng.normal(0.0, 0.05, (4, T, J))}
+        disturbances = {
+            "forces": forces,
+            "initial": rng.normal(0.0, 0.05, (4, J)),
+            "noise": rng.normal(0.0, 0.05, (4, T, J)),
+        }
         a = open_loop.evaluate_genes(GENES, "adaptive", 0.005, **disturbances)
         plain = open_loop.evaluate_genes(GENES, "adaptive", 0.005)
         zeros = np.zeros((4, closed.sensor_map.count * 6))
@@ -59,8 +63,14 @@ def test_standing_sensors_read_as_documented():
         tr = ev.sim.rollout(np.zeros((1, 1, 6)), record_links=True)
         from backends.base import Sample
 
-        sample = Sample(tr.base_pos[:, 0], tr.base_quat[:, 0], tr.com[:, 0], tr.joint_pos[:, 0], tr.link_pos[:, 0],
-                        tr.link_quat[:, 0])
+        sample = Sample(
+            tr.base_pos[:, 0],
+            tr.base_quat[:, 0],
+            tr.com[:, 0],
+            tr.joint_pos[:, 0],
+            tr.link_pos[:, 0],
+            tr.link_quat[:, 0],
+        )
         s, pitch = ev.sensor_map.read(sample, None, 0.01)
     values = dict(zip(names, s[0]))
     lo, hi = -0.523598775598, 2.356194490192  # the hip's URDF range: q = 0 reads 2 (0 - mid) / range
@@ -94,8 +104,10 @@ def test_genomes_walked_as_one_batch_score_as_each_alone(name):
 
     with Evaluator(name, _closed(), threads=2) as ev:
         genes = np.concatenate([GENES[:3], np.random.default_rng(6).uniform(-1, 1, (3, ev.sensor_map.count * 6))], 1)
-        genomes = [genome_from_genes(g, 6, "adaptive", 0.005, ev.cfg.controller.network_dt, sensors=ev.sensor_names)
-                   for g in genes]
+        genomes = [
+            genome_from_genes(g, 6, "adaptive", 0.005, ev.cfg.controller.network_dt, sensors=ev.sensor_names)
+            for g in genes
+        ]
         batch = ev.evaluate_genomes(genomes).scores.fitness
         alone = [ev.evaluate_genome(g).scores.fitness[0] for g in genomes]
     np.testing.assert_array_equal(batch, alone)
@@ -108,8 +120,11 @@ def test_a_soft_start_is_the_same_in_the_open_and_the_closed_loop(name):
     soft = dataclasses.replace(EvalConfig().controller, soft_start=1.0)
     cfg = dataclasses.replace(EvalConfig(), controller=soft)
     closed = dataclasses.replace(cfg, controller=dataclasses.replace(soft, sensors="proprio+contact"))
-    with Evaluator(name, cfg) as open_loop, Evaluator(name, closed) as closed_loop, \
-            Evaluator(name, EvalConfig()) as hard:
+    with (
+        Evaluator(name, cfg) as open_loop,
+        Evaluator(name, closed) as closed_loop,
+        Evaluator(name, EvalConfig()) as hard,
+    ):
         a = open_loop.evaluate_genes(GENES, "adaptive", 0.005)
         zeros = np.zeros((4, closed_loop.sensor_map.count * 6))
         b = closed_loop.evaluate_genes(np.concatenate([GENES, zeros], axis=1), "adaptive", 0.005)

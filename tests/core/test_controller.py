@@ -1,4 +1,5 @@
 """The motor map: outputs to commands, and its inverted joints."""
+
 import dataclasses
 
 import numpy as np

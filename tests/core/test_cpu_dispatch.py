@@ -7,6 +7,7 @@ level this CPU has (``NPY_DISABLE_CPU_FEATURES`` turns the higher ones off), and
 results. On a CPU without AVX-512 the episode check compares AVX2 with itself; the sensor check still
 compares AVX2 with numpy's baseline kernels.
 """
+
 import json
 import os
 import subprocess
@@ -15,10 +16,10 @@ import sys
 import numpy as np
 import pytest
 
-from backends.common import arccos, arcsin
-
 # numpy's table of the CPU features it found and dispatches on (a private module: the one place it is kept)
 from numpy._core._multiarray_umath import __cpu_features__ as CPU_FEATURES
+
+from backends.common import arccos, arcsin
 
 ABOVE_AVX2 = ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512F", "AVX512_SKX")
 

@@ -1,4 +1,5 @@
 """CTRNN (Eq. 1-3) against hand computation, an analytic solution and invariants."""
+
 import numpy as np
 import pytest
 

@@ -1,4 +1,5 @@
 """Evolution across engines and conditions: the combination, the draws, the store, resume."""
+
 import dataclasses
 import json
 import xml.etree.ElementTree as ET
@@ -22,8 +23,13 @@ GENES = np.random.default_rng(3).uniform(-1, 1, (6, 42))
 
 def test_parse_randomize_sorts_and_checks():
     assert parse_randomize("mass=0.9:1.1,friction=0.6:1.2") == (("friction", 0.6, 1.2), ("mass", 0.9, 1.1))
-    for bad, word in (("foo=1:2", "unknown"), ("friction=1.2:0.6", "LOW <= HIGH"), ("friction=a:b", "LOW:HIGH"),
-                      ("friction=0.01:1", "0.05"), ("mass=1:1,mass=1:1", "twice")):
+    for bad, word in (
+        ("foo=1:2", "unknown"),
+        ("friction=1.2:0.6", "LOW <= HIGH"),
+        ("friction=a:b", "LOW:HIGH"),
+        ("friction=0.01:1", "0.05"),
+        ("mass=1:1,mass=1:1", "twice"),
+    ):
         with pytest.raises(ConfigError, match=word):
             parse_randomize(bad)
 
@@ -65,8 +71,9 @@ def test_min_of_means_averages_each_engines_conditions_then_takes_the_least_engi
     engines = ["mujoco", "mujoco", "ode", "ode"]
     np.testing.assert_allclose(combine(v, "min-of-means", engines), [1.6, 0.1])  # min(2.0, 1.6), min(0.1, 0.2)
     one_condition = v[[0, 2]]
-    np.testing.assert_array_equal(combine(one_condition, "min-of-means", ["mujoco", "ode"]),
-                                  combine(one_condition, "min"))
+    np.testing.assert_array_equal(
+        combine(one_condition, "min-of-means", ["mujoco", "ode"]), combine(one_condition, "min")
+    )
     np.testing.assert_array_equal(combine(v[:2], "min-of-means", engines[:2]), combine(v[:2], "mean"))
     with pytest.raises(ValueError, match="engine names"):
         combine(v, "min-of-means", engines[:3])
@@ -133,8 +140,9 @@ def test_randomised_champion_is_the_best_generation_best_at_nominal_conditions(t
     """Under randomisation each generation is scored under its own draw: the champion is not
     the luckiest stored score but the generation best that walks best under the nominal
     conditions, and its recorded scores are that nominal walk."""
-    cfg = RunConfig(backend="mujoco", seed=5, randomize="friction=0.3:1.5,slope=-5:5",
-                    ga=GAConfig(population=12, generations=5))
+    cfg = RunConfig(
+        backend="mujoco", seed=5, randomize="friction=0.3:1.5,slope=-5:5", ga=GAConfig(population=12, generations=5)
+    )
     with Store(tmp_path / "s.sqlite") as store:
         run = evolve(cfg, store, tmp_path / "out", progress=False)
         bests = store.generation_bests(run.run_id)

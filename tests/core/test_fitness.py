@@ -3,6 +3,7 @@
 These are kinematic test vectors (no physics is claimed): each describes a motion
 whose verdict follows from the rule's definition.
 """
+
 import numpy as np
 import pytest
 
@@ -100,7 +101,9 @@ def test_walking_before_a_realistic_fall_earns_credit(by):
     # The first sample that is down: centre of mass below 0.7 x 0.6 m, or tilt above 1 rad.
     k = np.arange(T + 1)
     frac = np.clip((t - 6.2) / 0.4, 0, 1)
-    down = (0.6 - frac * (0.55 if by == "height" else 0.05) < 0.42) | (frac * (np.pi / 2 if by == "height" else 1.3) > 1.0)
+    down = (0.6 - frac * (0.55 if by == "height" else 0.05) < 0.42) | (
+        frac * (np.pi / 2 if by == "height" else 1.3) > 1.0
+    )
     end = k[down][0]
     assert s.fall_time[0] == pytest.approx(end * DT)
     assert s.distance[0] == pytest.approx(0.5 * 6.2)
@@ -121,8 +124,8 @@ def test_what_happens_after_the_fall_does_not_count():
     fallen = _realistic_fall(3.0)
     after = _realistic_fall(3.0)
     k = int(np.argmax(after.com[0, :, 2] < 0.42))
-    after.base_pos[0, k + 1:, 0] += np.linspace(0, 50, T - k)  # slides 50 m on its back ...
-    after.joint_pos[0, k + 1:, 0] = np.sign(np.sin(t[k + 1:] * 40))  # ... kicking its hips ...
+    after.base_pos[0, k + 1 :, 0] += np.linspace(0, 50, T - k)  # slides 50 m on its back ...
+    after.joint_pos[0, k + 1 :, 0] = np.sign(np.sin(t[k + 1 :] * 40))  # ... kicking its hips ...
     after.base_pos[0, -5:] = np.nan  # ... and blows up at the end
     a, b = score(fallen, FitnessConfig(), (0, 3)), score(after, FitnessConfig(), (0, 3))
     assert not b.diverged[0] and a.row(0) == b.row(0)
@@ -148,12 +151,19 @@ def test_progress_total_credits_the_whole_distance():
     assert s.fitness[0] == pytest.approx(1.5 + BONUS)
 
 
-@pytest.mark.parametrize("field,value,walks", [
-    ("distance", 1.0, True), ("distance", 0.999, False),
-    ("half", 0.3, True), ("half", 0.299, False),
-    ("height", 0.1, True), ("height", 0.101, False),
-    ("changes", 4, True), ("changes", 3, False),
-])
+@pytest.mark.parametrize(
+    "field,value,walks",
+    [
+        ("distance", 1.0, True),
+        ("distance", 0.999, False),
+        ("half", 0.3, True),
+        ("half", 0.299, False),
+        ("height", 0.1, True),
+        ("height", 0.101, False),
+        ("changes", 4, True),
+        ("changes", 3, False),
+    ],
+)
 def test_walker_rule_boundaries(field, value, walks):
     """Each of the rule's thresholds, met exactly and just missed, the others comfortably met."""
     total, first_half = 1.4, 0.7
@@ -296,7 +306,7 @@ def test_alternation_power_sharpens_the_stepping_factor():
     tr.joint_pos[0, :, 0] = tr.joint_pos[0, :, 3] = ALTERNATE
     for p in (1.0, 2.0):
         s = score(tr, FitnessConfig(alternation_power=p), (0, 3))
-        assert s.fitness[0] == pytest.approx(1.6 * 0.2 ** p + BONUS)
+        assert s.fitness[0] == pytest.approx(1.6 * 0.2**p + BONUS)
     walk = score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(alternation_power=3.0), (0, 3))
     assert walk.fitness[0] == pytest.approx(score(traj(0.2 * t, hips=ALTERNATE), FitnessConfig(), (0, 3)).fitness[0])
     with pytest.raises(Exception, match="alternation_power"):
@@ -321,7 +331,7 @@ def test_antiphase_counts_an_offset_against_it_as_the_rule_does():
         tr.joint_pos[0, :, 0] = m + ALTERNATE
         tr.joint_pos[0, :, 3] = -m - ALTERNATE
         s = score(tr, FitnessConfig(), (0, 3))
-        assert s.antiphase[0] == pytest.approx(0.18 / (0.18 + 4 * m ** 2), rel=1e-3)
+        assert s.antiphase[0] == pytest.approx(0.18 / (0.18 + 4 * m**2), rel=1e-3)
         assert (s.hip_sign_changes[0] >= 4) == crosses
 
 

@@ -1,4 +1,5 @@
 """GA invariants: elitism, mutation statistics, truncation, resumable state."""
+
 import numpy as np
 import pytest
 

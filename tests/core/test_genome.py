@@ -1,4 +1,5 @@
 """Gene mapping, gene counts and the genome file (round trip and validation)."""
+
 import json
 
 import numpy as np
@@ -8,8 +9,9 @@ from harness.core.ctrnn import center_crossing_biases
 from harness.core.genome import GenomeError, center_crossing_genes, decode, genome_from_genes, load, n_genes
 
 
-@pytest.mark.parametrize("strategy,count", [("random", 48), ("cc-seeded", 48), ("center-crossing", 42),
-                                            ("adaptive", 42)])
+@pytest.mark.parametrize(
+    "strategy,count", [("random", 48), ("cc-seeded", 48), ("center-crossing", 42), ("adaptive", 42)]
+)
 def test_gene_counts(strategy, count):
     assert n_genes(6, strategy) == count
 
@@ -37,8 +39,17 @@ def test_cc_seeded_genes_hold_center_crossing_biases():
 
 def _genome(strategy="adaptive"):
     rng = np.random.default_rng(3)
-    return genome_from_genes(rng.uniform(-1, 1, n_genes(6, strategy)), 6, strategy, 0.005, 0.1,
-                             robot="", world="planar", evaluation={}, provenance={"seed": 3})
+    return genome_from_genes(
+        rng.uniform(-1, 1, n_genes(6, strategy)),
+        6,
+        strategy,
+        0.005,
+        0.1,
+        robot="",
+        world="planar",
+        evaluation={},
+        provenance={"seed": 3},
+    )
 
 
 @pytest.mark.parametrize("strategy", ["random", "center-crossing", "cc-seeded", "adaptive"])
@@ -48,20 +59,27 @@ def test_round_trip(tmp_path, strategy):
     np.testing.assert_array_equal(back.weights, g.weights)
     np.testing.assert_array_equal(back.biases, g.biases)
     np.testing.assert_array_equal(back.taus, g.taus)
-    assert (back.bias_mode, back.coef, back.strategy, back.provenance) == (g.bias_mode, g.coef, g.strategy,
-                                                                          g.provenance)
+    assert (back.bias_mode, back.coef, back.strategy, back.provenance) == (
+        g.bias_mode,
+        g.coef,
+        g.strategy,
+        g.provenance,
+    )
 
 
-@pytest.mark.parametrize("edit,match", [
-    (lambda d: d.pop("network"), r"missing field 'network'"),
-    (lambda d: d.update(version=99), r"\.version"),
-    (lambda d: d["network"].update(weights=[[0.0] * 6] * 5), r"network\.weights: expected shape \(6, 6\)"),
-    (lambda d: d["network"].update(taus=[9.0] * 6), r"network\.taus: values must lie in \[0\.5, 5\]"),
-    (lambda d: d["network"].update(biases=[1.0] * 6), r"network\.biases: .*center-crossing"),
-    (lambda d: d["network"].update(bias_mode="sometimes"), r"network\.bias_mode"),
-    (lambda d: d["network"].update(coef="x"), r"network\.coef: expected"),
-    (lambda d: d.update(world="moon"), r"\.world"),
-])
+@pytest.mark.parametrize(
+    "edit,match",
+    [
+        (lambda d: d.pop("network"), r"missing field 'network'"),
+        (lambda d: d.update(version=99), r"\.version"),
+        (lambda d: d["network"].update(weights=[[0.0] * 6] * 5), r"network\.weights: expected shape \(6, 6\)"),
+        (lambda d: d["network"].update(taus=[9.0] * 6), r"network\.taus: values must lie in \[0\.5, 5\]"),
+        (lambda d: d["network"].update(biases=[1.0] * 6), r"network\.biases: .*center-crossing"),
+        (lambda d: d["network"].update(bias_mode="sometimes"), r"network\.bias_mode"),
+        (lambda d: d["network"].update(coef="x"), r"network\.coef: expected"),
+        (lambda d: d.update(world="moon"), r"\.world"),
+    ],
+)
 def test_validation_names_the_field(tmp_path, edit, match):
     path = _genome().save(tmp_path / "g.json")
     doc = json.loads(path.read_text())

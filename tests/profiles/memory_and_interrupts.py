@@ -7,6 +7,7 @@ SIGINT is sent and the time to its exit measured (the one line and exit 2 checke
 
     .venv/bin/python tests/profiles/memory_and_interrupts.py --population 100 3000 20000
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,8 +38,9 @@ def tree_rss(pid: int) -> int:
             continue
         ppid = int(stat.rsplit(")", 1)[1].split()[1])
         children.setdefault(ppid, []).append(int(entry))
-        rss[int(entry)] = next((int(line.split()[1]) * 1024 for line in status.splitlines()
-                                if line.startswith("VmRSS:")), 0)
+        rss[int(entry)] = next(
+            (int(line.split()[1]) * 1024 for line in status.splitlines() if line.startswith("VmRSS:")), 0
+        )
     total, todo = 0, [pid]
     while todo:
         p = todo.pop()
@@ -49,9 +51,26 @@ def tree_rss(pid: int) -> int:
 
 def measure(population: int, engine: str, wait: float, folder: Path) -> dict:
     db, out = folder / f"p{population}.sqlite", folder / f"out-{population}"
-    cmd = [sys.executable, "-m", "harness.cli", "evolve", "--preset", "open-loop", "--backend", engine,
-           "--population", str(population), "--generations", "100000", "--db", str(db), "--out", str(out),
-           "--quiet", "--no-report"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "evolve",
+        "--preset",
+        "open-loop",
+        "--backend",
+        engine,
+        "--population",
+        str(population),
+        "--generations",
+        "100000",
+        "--db",
+        str(db),
+        "--out",
+        str(out),
+        "--quiet",
+        "--no-report",
+    ]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     start, peak = time.monotonic(), 0
     while proc.poll() is None and time.monotonic() - start < wait:
@@ -67,10 +86,16 @@ def measure(population: int, engine: str, wait: float, folder: Path) -> dict:
             time.sleep(0.01)
         latency = time.monotonic() - sent
     _, err = proc.communicate()
-    return {"population": population, "engine": engine, "seconds_run": round(time.monotonic() - start, 1),
-            "finished": finished, "exit": proc.returncode, "peak_mb": round(peak / 2**20),
-            "interrupt_to_exit_s": None if latency is None else round(latency, 2),
-            "last_line": err.strip().splitlines()[-1] if err.strip() else ""}
+    return {
+        "population": population,
+        "engine": engine,
+        "seconds_run": round(time.monotonic() - start, 1),
+        "finished": finished,
+        "exit": proc.returncode,
+        "peak_mb": round(peak / 2**20),
+        "interrupt_to_exit_s": None if latency is None else round(latency, 2),
+        "last_line": err.strip().splitlines()[-1] if err.strip() else "",
+    }
 
 
 def main() -> None:
@@ -79,8 +104,14 @@ def main() -> None:
     ap.add_argument("--engine", default="mujoco")
     ap.add_argument("--wait", type=float, default=30.0, help="seconds before the interrupt")
     args = ap.parse_args()
-    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                if line.startswith("model name")), platform.machine())
+    cpu = next(
+        (
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        ),
+        platform.machine(),
+    )
     print(f"# {cpu}, {os.cpu_count()} cores", file=sys.stderr)
     with tempfile.TemporaryDirectory(prefix="gaitbench-profile-") as tmp:
         for p in args.population:

@@ -1,5 +1,6 @@
 """The HTML report: rendered from a small real store made by the real pipeline, then opened
 in headless Chromium (Debian's) with every network request blocked."""
+
 import os
 import re
 import shutil
@@ -7,21 +8,46 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REQUIRE_ALL
 from harness.core.config import EvalConfig, GAConfig, RunConfig
 from harness.core.genome import load
 from harness.run.evolve import evolve
 from harness.run.records import load_study
-from harness.studies import (accuracy, bench, census, conformance, gait, phase, rhythm, robust_census, robustness,
-                             strategies, transfer, walkers)
-from harness.studies.census import CensusConfig
 from harness.run.store import Store
+from harness.studies import (
+    accuracy,
+    bench,
+    census,
+    conformance,
+    gait,
+    phase,
+    rhythm,
+    robust_census,
+    robustness,
+    strategies,
+    transfer,
+    walkers,
+)
+from harness.studies.census import CensusConfig
 from reports.render import render
+
+from conftest import REQUIRE_ALL
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "results" / "test-artifacts"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FIGURES = ["fig2-mujoco", "census", "phase-1", "film-0", "traces-0", "transfer-fitness", "transfer-kept", "rhythm",
-           "accuracy", "walker-table-1", "robustness-1", "robustness-experiment"]
+FIGURES = [
+    "fig2-mujoco",
+    "census",
+    "phase-1",
+    "film-0",
+    "traces-0",
+    "transfer-fitness",
+    "transfer-kept",
+    "rhythm",
+    "accuracy",
+    "walker-table-1",
+    "robustness-1",
+    "robustness-experiment",
+]
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +56,12 @@ def store_path(tmp_path_factory):
     db = tmp / "study.sqlite"
     ev = EvalConfig()
     with Store(db) as store:
-        runs = [evolve(RunConfig(seed=s, ga=GAConfig(strategy=st, population=10, generations=3)), store, tmp,
-                       progress=False) for s, st in ((1, "adaptive"), (2, "random"))]
+        runs = [
+            evolve(
+                RunConfig(seed=s, ga=GAConfig(strategy=st, population=10, generations=3)), store, tmp, progress=False
+            )
+            for s, st in ((1, "adaptive"), (2, "random"))
+        ]
         c = CensusConfig(mode="center-crossing", n=60, chunk=60, initial_states=2, transient=50.0)
         census.run(c, store)
         phase.run(store, k=6, steps=600, seed=1)
@@ -40,13 +70,13 @@ def store_path(tmp_path_factory):
         rhythm.run(g, runs[0].champion, ["mujoco"], ev, [0.0, 0.005, 0.01], store)
         robustness.run(g, runs[0].champion, ["mujoco", "ode"], ["friction", "motor_noise"], ev, 2, 1, store)
         transfer.run(["mujoco", "ode"], 1, 2, 4, "adaptive", ev, store, tmp, progress=False)
-        store.save_experiment("conformance", {}, {"checks": conformance.checks(["mujoco", "ode"],
-                                                                               names=("parity", "standing"))})
+        store.save_experiment(
+            "conformance", {}, {"checks": conformance.checks(["mujoco", "ode"], names=("parity", "standing"))}
+        )
         bench.run(["mujoco"], 4, 1, store)
         store.save_experiment("accuracy", {}, accuracy.run_curve(["mujoco", "ode"], dts=(0.002, 0.001)))
         strategies.run("mujoco", ("random", "adaptive"), 2, 2, 6, ev, store, tmp, progress=False)
-        walkers.run(["mujoco", "mujoco,ode@friction=0.8:1.2"], ("adaptive",), 1, 2, 6, ev, store, tmp,
-                    progress=False)
+        walkers.run(["mujoco", "mujoco,ode@friction=0.8:1.2"], ("adaptive",), 1, 2, 6, ev, store, tmp, progress=False)
         robust_census.run(store, ["mujoco", "ode"], ["slope"], trials=1, coef_control=True)
     return db
 
@@ -57,12 +87,12 @@ def test_report_has_every_section_and_stays_small(store_path):
         assert f'data-figure="{f}"' in html, f
     assert "Not in this store yet" not in html
     assert "Mann-Whitney U" in html and "best @ 1" in html  # the Fig. 2 summary table
-    assert 'id="walkers"' in html and "mujoco,ode@friction=0.8:1.2</td><td class=\"l\">adaptive" in html
+    assert 'id="walkers"' in html and 'mujoco,ode@friction=0.8:1.2</td><td class="l">adaptive' in html
     assert 'data-table="coef-control"' in html and "Coef as a run-time control" in html
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)  # nothing fetched from a network
     # what the run found comes first; the configuration is folded away below the provenance
     assert html.index('id="champion"') < html.index('id="summary"') < html.index('id="provenance"')
-    assert '<details id="configuration">' in html and "<details id=\"configuration\" open" not in html
+    assert '<details id="configuration">' in html and '<details id="configuration" open' not in html
     assert len(html) < 5e6
 
 
@@ -87,9 +117,18 @@ def test_report_in_headless_chromium(store_path, tmp_path):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     errors, failed, blocked = [], [], []
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync"])
+        browser = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+            ],
+        )
         try:
             page = browser.new_page(viewport={"width": 1000, "height": 900})
             page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)

@@ -3,6 +3,7 @@ fixed joints with and without mass, continuous joints): each loads on every engi
 the masses, inertias, joint axes and efforts the reader states, rests on the floor at the
 height the reader predicts from its shapes, and what an engine cannot do is refused in one
 line naming the link and the engine."""
+
 import math
 
 import numpy as np
@@ -12,24 +13,44 @@ from scipy.spatial.transform import Rotation
 import backends
 from backends.base import ActuatorSpec, BackendError, WorldSpec
 from backends.common import quat_to_matrix
-from conftest import ENGINES, require
 from harness.studies.conformance import import_parity
 from robots.model import CONTINUOUS_RANGE, Link, Shape, check, merge_links, read
 from robots.rigid import link_transforms, lowest_points
 
+from conftest import ENGINES, require
+
 INERTIA = 'ixx="{0}" iyy="{0}" izz="{0}" ixy="0" ixz="0" iyz="0"'
 
 # A cube of side 0.1 m as an OBJ mesh: 8 vertices, 12 triangles.
-CUBE_OBJ = "\n".join(
-    [f"v {x} {y} {z}" for x in (-0.05, 0.05) for y in (-0.05, 0.05) for z in (-0.05, 0.05)]
-    + ["f 1 3 4", "f 1 4 2", "f 5 6 8", "f 5 8 7", "f 1 2 6", "f 1 6 5", "f 3 7 8", "f 3 8 4",
-       "f 1 5 7", "f 1 7 3", "f 2 4 8", "f 2 8 6"]) + "\n"
+CUBE_OBJ = (
+    "\n".join(
+        [f"v {x} {y} {z}" for x in (-0.05, 0.05) for y in (-0.05, 0.05) for z in (-0.05, 0.05)]
+        + [
+            "f 1 3 4",
+            "f 1 4 2",
+            "f 5 6 8",
+            "f 5 8 7",
+            "f 1 2 6",
+            "f 1 6 5",
+            "f 3 7 8",
+            "f 3 8 4",
+            "f 1 5 7",
+            "f 1 7 3",
+            "f 2 4 8",
+            "f 2 8 6",
+        ]
+    )
+    + "\n"
+)
 
 
 def _robot(base_collision: str, extra: str = "", joint_type: str = "revolute") -> str:
     """A 2 kg base carrying ``base_collision``, and a light tail on one joint (the motor)."""
-    limit = ('<limit lower="-1" upper="1" effort="5" velocity="5"/>' if joint_type == "revolute"
-             else '<limit effort="5" velocity="5"/>')
+    limit = (
+        '<limit lower="-1" upper="1" effort="5" velocity="5"/>'
+        if joint_type == "revolute"
+        else '<limit effort="5" velocity="5"/>'
+    )
     return f"""<robot name="corpus">
   <link name="base">
     <inertial><mass value="2"/><inertia {INERTIA.format(0.02)}/></inertial>
@@ -51,27 +72,40 @@ CORPUS = {
     "box": _robot(_collision('<box size="0.3 0.2 0.05"/>')),
     "sphere": _robot(_collision('<sphere radius="0.07"/>')),
     "cylinder_upright": _robot(_collision('<cylinder radius="0.08" length="0.12"/>')),
-    "cylinder_lying": _robot(_collision('<cylinder radius="0.05" length="0.3"/>', '<origin rpy="1.5707963267948966 0 0"/>')),
+    "cylinder_lying": _robot(
+        _collision('<cylinder radius="0.05" length="0.3"/>', '<origin rpy="1.5707963267948966 0 0"/>')
+    ),
     "cylinder_tilted": _robot(_collision('<cylinder radius="0.06" length="0.2"/>', '<origin rpy="0 0.4 0"/>')),
     "capsule_upright": _robot(_collision('<capsule radius="0.04" length="0.1"/>')),
-    "capsule_lying": _robot(_collision('<capsule radius="0.04" length="0.3"/>', '<origin rpy="0 1.5707963267948966 0"/>')),
+    "capsule_lying": _robot(
+        _collision('<capsule radius="0.04" length="0.3"/>', '<origin rpy="0 1.5707963267948966 0"/>')
+    ),
     "mesh_obj": _robot(_collision('<mesh filename="cube.obj" scale="2 1 1"/>')),
-    "fixed_massless_imu": _robot(_collision('<box size="0.3 0.2 0.05"/>'), """
+    "fixed_massless_imu": _robot(
+        _collision('<box size="0.3 0.2 0.05"/>'),
+        """
   <link name="imu"/>
-  <joint name="imu_joint" type="fixed"><parent link="base"/><child link="imu"/><origin xyz="0.1 0 0.03"/></joint>"""),
-    "fixed_block": _robot(_collision('<box size="0.3 0.2 0.05"/>'), f"""
+  <joint name="imu_joint" type="fixed"><parent link="base"/><child link="imu"/><origin xyz="0.1 0 0.03"/></joint>""",
+    ),
+    "fixed_block": _robot(
+        _collision('<box size="0.3 0.2 0.05"/>'),
+        f"""
   <link name="block">
     <inertial><origin xyz="0.01 0 0"/><mass value="1.5"/><inertia ixx="0.003" iyy="0.002" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
     {_collision('<box size="0.1 0.1 0.1"/>')}
   </link>
   <joint name="block_joint" type="fixed"><parent link="base"/><child link="block"/><origin xyz="0.08 0 -0.06" rpy="0 0 0.5"/></joint>
   <link name="toe">{_collision('<sphere radius="0.02"/>')}</link>
-  <joint name="toe_joint" type="fixed"><parent link="block"/><child link="toe"/><origin xyz="0 0 -0.05"/></joint>"""),
+  <joint name="toe_joint" type="fixed"><parent link="block"/><child link="toe"/><origin xyz="0 0 -0.05"/></joint>""",
+    ),
     "continuous": _robot(_collision('<box size="0.3 0.2 0.05"/>'), joint_type="continuous"),
     # a massless root (ROS's base_footprint) welded to the body that carries the mass
-    "massless_root": _robot(_collision('<box size="0.3 0.2 0.05"/>'), """
+    "massless_root": _robot(
+        _collision('<box size="0.3 0.2 0.05"/>'),
+        """
   <link name="footprint"/>
-  <joint name="footprint_joint" type="fixed"><parent link="footprint"/><child link="base"/><origin xyz="0 0 0.025"/></joint>"""),
+  <joint name="footprint_joint" type="fixed"><parent link="footprint"/><child link="base"/><origin xyz="0 0 0.025"/></joint>""",
+    ),
 }
 
 
@@ -126,7 +160,7 @@ def test_every_corpus_robot_rests_where_its_shapes_say(corpus_urdf):
 def test_fixed_joints_merge_mass_and_inertia_exactly(tmp_path):
     """Two cubes welded side by side are one 2 x 1 x 1 box: mass, centre and inertia."""
     m, a = 1.0, 0.1
-    cube = (m * a * a / 6)
+    cube = m * a * a / 6
     text = f"""<robot name="pair">
   <link name="a"><inertial><mass value="{m}"/><inertia {INERTIA.format(cube)}/></inertial></link>
   <link name="b"><inertial><mass value="{m}"/><inertia {INERTIA.format(cube)}/></inertial></link>
@@ -172,40 +206,54 @@ def test_continuous_joint_is_a_motor_with_the_documented_range(tmp_path):
 
 def test_the_planar_carriage_stays_passive():
     from robots.biped import urdf_path
+
     robot = read(urdf_path("planar"))
     assert robot.passive == ("planar_slide_x", "planar_slide_z", "planar_pitch") and robot.continuous == ()
 
 
-@pytest.mark.parametrize("case, message", [
-    ("massless_on_moving_joint", "link 'tail': no <inertial>: a link on a moving joint needs a mass"),
-    ("tiny_mass_on_moving_joint", "link 'tail': mass 1e-09 kg on moving joint 'tail_joint' is below"),
-    ("continuous_without_effort", "joint 'tail_joint': an actuated continuous joint needs <limit effort> > 0"),
-    ("fixed_to_world", "joint 'weld': fixes 'base' to 'world'"),
-    ("mesh_missing", "collision[0]: mesh filename: 'nowhere.stl' not found"),
-    ("mesh_format", "format .dae is not supported for collision"),
-    ("package_path", "package:// paths are not resolved"),
-    ("capsule_negative", "capsule radius: must be positive"),
-    ("massless_group", "link 'footprint': neither it nor the links fixed to it (imu) have mass"),
-])
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("massless_on_moving_joint", "link 'tail': no <inertial>: a link on a moving joint needs a mass"),
+        ("tiny_mass_on_moving_joint", "link 'tail': mass 1e-09 kg on moving joint 'tail_joint' is below"),
+        ("continuous_without_effort", "joint 'tail_joint': an actuated continuous joint needs <limit effort> > 0"),
+        ("fixed_to_world", "joint 'weld': fixes 'base' to 'world'"),
+        ("mesh_missing", "collision[0]: mesh filename: 'nowhere.stl' not found"),
+        ("mesh_format", "format .dae is not supported for collision"),
+        ("package_path", "package:// paths are not resolved"),
+        ("capsule_negative", "capsule radius: must be positive"),
+        ("massless_group", "link 'footprint': neither it nor the links fixed to it (imu) have mass"),
+    ],
+)
 def test_refusals_name_the_element(tmp_path, case, message):
     (tmp_path / "m.dae").write_text("<COLLADA/>")
     text = {
         "massless_on_moving_joint": CORPUS["box"].replace(
             f'<link name="tail"><inertial><origin xyz="0 0 0.05"/><mass value="0.1"/><inertia {INERTIA.format(1e-4)}/></inertial></link>',
-            '<link name="tail"/>'),
+            '<link name="tail"/>',
+        ),
         "tiny_mass_on_moving_joint": CORPUS["box"].replace('<mass value="0.1"/>', '<mass value="1e-9"/>'),
         "continuous_without_effort": CORPUS["continuous"].replace('<limit effort="5" velocity="5"/>', ""),
-        "fixed_to_world": CORPUS["box"].replace("</robot>", '<link name="world"/><joint name="weld" type="fixed">'
-                                                '<parent link="world"/><child link="base"/></joint></robot>'),
+        "fixed_to_world": CORPUS["box"].replace(
+            "</robot>",
+            '<link name="world"/><joint name="weld" type="fixed">'
+            '<parent link="world"/><child link="base"/></joint></robot>',
+        ),
         "mesh_missing": _robot(_collision('<mesh filename="nowhere.stl"/>')),
         "mesh_format": _robot(_collision('<mesh filename="m.dae"/>')),
         "package_path": _robot(_collision('<mesh filename="package://robot/m.stl"/>')),
         "capsule_negative": _robot(_collision('<capsule radius="-0.1" length="0.2"/>')),
-        "massless_group": CORPUS["massless_root"].replace(
-            '<link name="footprint"/>', '<link name="footprint"/><link name="imu"/><joint name="imu_joint" type="fixed">'
-            '<parent link="footprint"/><child link="imu"/></joint>').replace(
-            '<joint name="footprint_joint" type="fixed">', '<joint name="footprint_joint" type="revolute">').replace(
-            '<origin xyz="0 0 0.025"/></joint>', '<origin xyz="0 0 0.025"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'),
+        "massless_group": CORPUS["massless_root"]
+        .replace(
+            '<link name="footprint"/>',
+            '<link name="footprint"/><link name="imu"/><joint name="imu_joint" type="fixed">'
+            '<parent link="footprint"/><child link="imu"/></joint>',
+        )
+        .replace('<joint name="footprint_joint" type="fixed">', '<joint name="footprint_joint" type="revolute">')
+        .replace(
+            '<origin xyz="0 0 0.025"/></joint>',
+            '<origin xyz="0 0 0.025"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>',
+        ),
     }[case]
     path = tmp_path / f"{case}.urdf"
     path.write_text(text)
@@ -215,8 +263,11 @@ def test_refusals_name_the_element(tmp_path, case, message):
 
 
 def test_visual_geometry_never_refuses_a_robot(tmp_path):
-    text = CORPUS["box"].replace("<link name=\"tail\">", '<link name="tail"><visual><origin xyz="a b c"/>'
-                                 '<geometry><mesh filename="package://gone/x.dae"/></geometry></visual>')
+    text = CORPUS["box"].replace(
+        '<link name="tail">',
+        '<link name="tail"><visual><origin xyz="a b c"/>'
+        '<geometry><mesh filename="package://gone/x.dae"/></geometry></visual>',
+    )
     path = tmp_path / "visual.urdf"
     path.write_text(text)
     assert check(path) == []
@@ -248,10 +299,11 @@ def test_spring_servo_stability_index_is_the_explicit_bound_on_the_joint_inertia
     from backends.common import SERVO_STABILITY, servo_stability
     from robots.biped import urdf_path
     from robots.rigid import rigid_model
+
     path = tmp_path / "box.urdf"
     path.write_text(CORPUS["box"])
     robot = read(path)
-    M = 1e-4 + 0.1 * 0.05 ** 2
+    M = 1e-4 + 0.1 * 0.05**2
     index = servo_stability(rigid_model(robot), robot.actuated, ActuatorSpec(model="spring"), WorldSpec())
     assert index[0] == pytest.approx((10 * 1e-3 + 200 * 1e-6 / 2) / M, rel=1e-12)
     assert index[0] > SERVO_STABILITY

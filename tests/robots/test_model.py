@@ -1,5 +1,6 @@
 """The one URDF reader: what check-urdf accepts loads on all four engines with the model the
 reader describes; what it rejects is one line naming the element, on every path."""
+
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -7,11 +8,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from backends.common import quat_from_matrices, quat_to_matrix
-from conftest import ENGINES, require
 from harness.studies.conformance import import_parity
 from robots.biped import urdf_path
 from robots.model import UrdfError, check, read
 from robots.rigid import link_transforms, rigid_model
+
+from conftest import ENGINES, require
 
 
 def _mutant(tmp_path, name, edit):
@@ -37,15 +39,23 @@ ACCEPTED = {
 
 # Mutants that an engine refused, or silently read differently, before the reader rejected them.
 REJECTED = {
-    "pelvis_without_inertial": (lambda r, f: f("link", "pelvis").remove(f("link", "pelvis").find("inertial")),
-                                "link 'pelvis': no <inertial>"),
-    "zero_effort": (lambda r, f: f("joint", "left_hip").find("limit").set("effort", "0"),
-                    "joint 'left_hip': limit effort: an actuated joint needs effort > 0"),
+    "pelvis_without_inertial": (
+        lambda r, f: f("link", "pelvis").remove(f("link", "pelvis").find("inertial")),
+        "link 'pelvis': no <inertial>",
+    ),
+    "zero_effort": (
+        lambda r, f: f("joint", "left_hip").find("limit").set("effort", "0"),
+        "joint 'left_hip': limit effort: an actuated joint needs effort > 0",
+    ),
     "no_robot_name": (lambda r, f: r.attrib.pop("name"), "<robot> has no name attribute"),
-    "frozen_joint": (lambda r, f: f("joint", "left_ankle").find("limit").set("lower", "0.0"),
-                     "joint 'left_ankle': limit: lower = upper = 0"),
-    "unnormalised_axis": (lambda r, f: f("joint", "left_knee").find("axis").set("xyz", "0 -2 0"),
-                          "joint 'left_knee': axis xyz: must be a unit vector"),
+    "frozen_joint": (
+        lambda r, f: f("joint", "left_ankle").find("limit").set("lower", "0.0"),
+        "joint 'left_ankle': limit: lower = upper = 0",
+    ),
+    "unnormalised_axis": (
+        lambda r, f: f("joint", "left_knee").find("axis").set("xyz", "0 -2 0"),
+        "joint 'left_knee': axis xyz: must be a unit vector",
+    ),
 }
 
 

@@ -1,4 +1,5 @@
 """The biped generator: committed URDFs, masses, the paper's joint ranges."""
+
 import math
 import xml.etree.ElementTree as ET
 
@@ -16,8 +17,11 @@ def test_committed_urdf_is_generator_output(world):
 def test_masses_are_density_times_volume(world):
     spec = BipedSpec()
     root = ET.fromstring(build_urdf(world))
-    masses = {l.get("name"): float(l.find("inertial/mass").get("value"))
-              for l in root.findall("link") if l.find("inertial") is not None}
+    masses = {
+        l.get("name"): float(l.find("inertial/mass").get("value"))
+        for l in root.findall("link")
+        if l.find("inertial") is not None
+    }
     for link in masses:
         box = root.find(f"link[@name='{link}']/collision/geometry/box")
         if box is None:
@@ -32,8 +36,7 @@ def test_paper_joint_ranges_and_order():
     root = ET.fromstring(build_urdf("3d"))
     revolute = [j for j in root.findall("joint") if j.get("type") == "revolute"]
     assert [j.get("name") for j in revolute] == actuated_joint_names()
-    expected = {"hip": (-math.pi / 6, 0.75 * math.pi), "knee": (-0.75 * math.pi, 0.0),
-                "ankle": (-0.25 * math.pi, 0.0)}
+    expected = {"hip": (-math.pi / 6, 0.75 * math.pi), "knee": (-0.75 * math.pi, 0.0), "ankle": (-0.25 * math.pi, 0.0)}
     for j in revolute:
         lim = j.find("limit")
         lo, hi = expected[j.get("name").split("_")[1]]

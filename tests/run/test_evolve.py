@@ -1,4 +1,5 @@
 """Evolution end to end on real MuJoCo: improvement, reproducibility, interruption and resume."""
+
 import json
 import sqlite3
 
@@ -145,7 +146,8 @@ def test_a_code_change_blocks_a_resume_unless_allowed_and_an_old_run_falls_back_
         store.conn.execute("DELETE FROM run_meta WHERE key = 'code_sha256'")  # a run stored before the digest
         store.conn.execute("UPDATE runs SET git_commit = 'f00d' || substr(git_commit, 5) WHERE id = 1")
         store.conn.commit()
-        from harness.run.evolve import git_commit
+        from harness.run.provenance import git_commit
+
         if git_commit() != "unknown":
             with pytest.raises(StoreError, match="started at commit f00d.*--allow-code-change"):
                 resume(store, 1, tmp_path, progress=False)
@@ -157,19 +159,24 @@ def _stop_after(at):
     def stop(generation, _):
         if generation == at:
             raise KeyboardInterrupt
+
     return stop
 
 
 def test_a_symmetric_run_resumes_bit_identical_and_writes_a_symmetric_champion(tmp_path):
     import dataclasses
 
-    from conftest import interrupted_and_resumed
     from harness.core import genome as genome_mod
     from harness.core.config import EvalConfig, override
 
+    from conftest import interrupted_and_resumed
+
     ev = override(EvalConfig(), ["controller.initial_state=[1, 1, 1, -1, -1, -1]"])
-    cfg = dataclasses.replace(_cfg(generations=3), eval=ev,
-                              ga=GAConfig(strategy="cc-seeded", population=12, generations=3, symmetry="bilateral"))
+    cfg = dataclasses.replace(
+        _cfg(generations=3),
+        eval=ev,
+        ga=GAConfig(strategy="cc-seeded", population=12, generations=3, symmetry="bilateral"),
+    )
     with Store(tmp_path / "db.sqlite") as store:
         whole = evolve(cfg, store, tmp_path / "whole", progress=False)
     resumed = interrupted_and_resumed(cfg, tmp_path / "cut.sqlite", tmp_path / "cut")
@@ -190,8 +197,9 @@ def test_init_from_continues_another_runs_population_on_another_engine(tmp_path)
         evolve(_cfg(generations=2, strategy="center-crossing"), src, tmp_path / "src", progress=False)
         bred = np.array(src.run(1)["ga_state"]["population"])
     init = f"{tmp_path / 'src.sqlite'}:1"
-    cfg = RunConfig(backend="ode", seed=3, init_from=init,
-                    ga=GAConfig(strategy="center-crossing", population=45, generations=2))
+    cfg = RunConfig(
+        backend="ode", seed=3, init_from=init, ga=GAConfig(strategy="center-crossing", population=45, generations=2)
+    )
     with Store(tmp_path / "a.sqlite") as a, Store(tmp_path / "b.sqlite") as b:
         ha = evolve(cfg, a, tmp_path / "a", progress=False).history
         hb = evolve(cfg, b, tmp_path / "b", progress=False).history
@@ -199,18 +207,28 @@ def test_init_from_continues_another_runs_population_on_another_engine(tmp_path)
     assert ha == hb
     with Store(tmp_path / "c.sqlite") as c:
         with pytest.raises(ConfigError, match="evolved with --strategy center-crossing"):
-            evolve(RunConfig(init_from=init, ga=GAConfig(strategy="adaptive", population=30, generations=1)), c,
-                   tmp_path / "c", progress=False)
+            evolve(
+                RunConfig(init_from=init, ga=GAConfig(strategy="adaptive", population=30, generations=1)),
+                c,
+                tmp_path / "c",
+                progress=False,
+            )
         with pytest.raises(ConfigError, match="no run with id 9"):
-            evolve(RunConfig(init_from=init[:-1] + "9", ga=GAConfig(strategy="center-crossing", population=30,
-                                                                   generations=1)), c, tmp_path / "c", progress=False)
+            evolve(
+                RunConfig(
+                    init_from=init[:-1] + "9", ga=GAConfig(strategy="center-crossing", population=30, generations=1)
+                ),
+                c,
+                tmp_path / "c",
+                progress=False,
+            )
         assert c.runs() == []
 
 
 def test_the_recorded_commit_names_uncommitted_code_edits_and_ignores_the_readme(tmp_path):
     import subprocess
 
-    from harness.run.evolve import git_commit
+    from harness.run.provenance import git_commit
 
     def git(*args):
         subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
@@ -241,7 +259,7 @@ def test_the_recorded_commit_names_uncommitted_code_edits_and_ignores_the_readme
 
 
 def test_the_code_digest_ignores_documentation_and_caches_and_names_every_code_edit(tmp_path):
-    from harness.run.evolve import code_digest
+    from harness.run.provenance import code_digest
 
     (tmp_path / "harness" / "__pycache__").mkdir(parents=True)
     (tmp_path / "backends").mkdir()

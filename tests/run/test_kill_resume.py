@@ -5,6 +5,7 @@ history, stored individuals and champion of an uninterrupted run; the store pass
 
 CI kills each run a few times; ``GAITBENCH_KILLS=100`` is the long profile.
 """
+
 import json
 import os
 import signal
@@ -21,8 +22,10 @@ import pytest
 from conftest import require
 
 KILLS = int(os.environ.get("GAITBENCH_KILLS", "4"))
-RUN = {"mujoco": ["--population", "60", "--generations", "6"],
-       "bullet": ["--population", "6", "--generations", "5", "--threads", "2"]}
+RUN = {
+    "mujoco": ["--population", "60", "--generations", "6"],
+    "bullet": ["--population", "6", "--generations", "5", "--threads", "2"],
+}
 
 
 def _cli(*args) -> list:
@@ -30,9 +33,14 @@ def _cli(*args) -> list:
 
 
 def _start(args, db, out):
-    return subprocess.Popen(_cli(*args, "--db", db, "--out", out, "--quiet", "--no-report")
-                            if args[0] == "evolve" else _cli(*args, "--db", db, "--out", out, "--quiet"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        _cli(*args, "--db", db, "--out", out, "--quiet", "--no-report")
+        if args[0] == "evolve"
+        else _cli(*args, "--db", db, "--out", out, "--quiet"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _workers(pid: int) -> list:
@@ -58,10 +66,13 @@ def _contents(db) -> dict:
     with sqlite3.connect(db) as conn:
         return {
             "runs": conn.execute("SELECT status, backend, seed, config FROM runs").fetchall(),
-            "generations": conn.execute("SELECT run_id, generation, best, mean, std, walkers, diverged "
-                                        "FROM generations ORDER BY generation").fetchall(),
-            "individuals": conn.execute("SELECT generation, idx, genes, fitness, distance, fell, diverged, walker, "
-                                        "status FROM individuals ORDER BY generation, idx").fetchall(),
+            "generations": conn.execute(
+                "SELECT run_id, generation, best, mean, std, walkers, diverged FROM generations ORDER BY generation"
+            ).fetchall(),
+            "individuals": conn.execute(
+                "SELECT generation, idx, genes, fitness, distance, fell, diverged, walker, "
+                "status FROM individuals ORDER BY generation, idx"
+            ).fetchall(),
         }
 
 
@@ -133,8 +144,23 @@ def test_a_terminated_run_ends_its_workers(tmp_path, how):
     require("bullet")
     for attempt in range(3):  # the signal lands the moment the second worker exists: often while the
         # parent is still writing that worker's start-up data (3 of 10 tracebacks before it was held)
-        proc = _start(["evolve", "--preset", "open-loop", "--backend", "bullet", "--population", "6", "--generations",
-                       "50", "--threads", "2"], tmp_path / f"db{attempt}.sqlite", tmp_path / str(attempt))
+        proc = _start(
+            [
+                "evolve",
+                "--preset",
+                "open-loop",
+                "--backend",
+                "bullet",
+                "--population",
+                "6",
+                "--generations",
+                "50",
+                "--threads",
+                "2",
+            ],
+            tmp_path / f"db{attempt}.sqlite",
+            tmp_path / str(attempt),
+        )
         workers = []
         deadline = time.monotonic() + 60
         while len(workers) < 2 and proc.poll() is None and time.monotonic() < deadline:
@@ -181,8 +207,13 @@ def test_an_interrupt_while_workers_start_takes_effect_after():
         print("quiet")
     """)
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-    assert out.stdout.split("\n") == ["SIGINT ['went on', 'raised after']", "SIGTERM ['went on', 'raised after']",
-                                      "True", "quiet", ""], out.stderr
+    assert out.stdout.split("\n") == [
+        "SIGINT ['went on', 'raised after']",
+        "SIGTERM ['went on', 'raised after']",
+        "True",
+        "quiet",
+        "",
+    ], out.stderr
 
 
 @pytest.mark.parametrize("engines", ["dart", "mujoco,dart"])
@@ -195,10 +226,26 @@ def test_sigterm_mid_generation_does_not_wait_for_the_generation(tmp_path, engin
 
     for e in engines.split(","):
         require(e)
-    args = ["evolve", "--preset", "open-loop", "--backend", engines, "--population", "60", "--generations", "1", "--threads", "2"]
+    args = [
+        "evolve",
+        "--preset",
+        "open-loop",
+        "--backend",
+        engines,
+        "--population",
+        "60",
+        "--generations",
+        "1",
+        "--threads",
+        "2",
+    ]
     ref = tmp_path / "ref.sqlite"
-    assert subprocess.run(_cli(*args, "--db", ref, "--out", tmp_path / "ref", "--quiet", "--no-report"),
-                          capture_output=True).returncode == 0
+    assert (
+        subprocess.run(
+            _cli(*args, "--db", ref, "--out", tmp_path / "ref", "--quiet", "--no-report"), capture_output=True
+        ).returncode
+        == 0
+    )
     with sqlite3.connect(ref) as conn:
         (generation_seconds,) = conn.execute("SELECT seconds FROM generations").fetchone()
     db = tmp_path / "db.sqlite"

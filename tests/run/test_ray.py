@@ -1,6 +1,7 @@
 """The Ray executor on a real local cluster (``ray start --head`` on loopback, 2 CPUs): the
 same run as the local executor bit for bit, on every engine; a worker killed mid-generation
 is replaced and the generation's result does not change."""
+
 import json
 import os
 import signal
@@ -45,14 +46,31 @@ def cluster(tmp_path_factory):
     port = _free_port()
     temp = tmp_path_factory.mktemp("ray")
     CLUSTER_TEMP.append(str(temp))
-    head = subprocess.Popen([str(RAY), "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
-                             "--node-ip-address=127.0.0.1", "--include-dashboard=false", "--disable-usage-stats",
-                             f"--temp-dir={temp}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    head = subprocess.Popen(
+        [
+            str(RAY),
+            "start",
+            "--head",
+            "--block",
+            f"--port={port}",
+            "--num-cpus=2",
+            "--node-ip-address=127.0.0.1",
+            "--include-dashboard=false",
+            "--disable-usage-stats",
+            f"--temp-dir={temp}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 120
-        while subprocess.run([str(RAY), "status", f"--address=127.0.0.1:{port}"], capture_output=True,
-                             timeout=60).returncode != 0:
+        while (
+            subprocess.run(
+                [str(RAY), "status", f"--address=127.0.0.1:{port}"], capture_output=True, timeout=60
+            ).returncode
+            != 0
+        ):
             assert head.poll() is None and time.monotonic() < deadline, "ray start --head did not come up"
             time.sleep(0.5)
         yield f"127.0.0.1:{port}"
@@ -68,16 +86,37 @@ def cluster(tmp_path_factory):
 
 
 def _evolve(args, db, out):
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--preset", "open-loop", *args, "--db", str(db), "--out", str(out),
-                        "--quiet", "--no-report", "--json"], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "evolve",
+            "--preset",
+            "open-loop",
+            *args,
+            "--db",
+            str(db),
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-report",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
 
 def _stored(db):
     with sqlite3.connect(db) as conn:
-        return conn.execute("SELECT run_id, generation, idx, genes, fitness, distance, fell, diverged, walker, status "
-                            "FROM individuals ORDER BY run_id, generation, idx").fetchall()
+        return conn.execute(
+            "SELECT run_id, generation, idx, genes, fitness, distance, fell, diverged, walker, status "
+            "FROM individuals ORDER BY run_id, generation, idx"
+        ).fetchall()
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "ode", "bullet", "dart"])
@@ -120,8 +159,12 @@ def test_a_worker_killed_mid_generation_is_replaced_and_changes_nothing(cluster)
 
 
 def _experiment(args, db, out):
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "experiment", *args, "--db", str(db), "--out", str(out),
-                        "--json"], capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "experiment", *args, "--db", str(db), "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -129,8 +172,21 @@ def _experiment(args, db, out):
 def test_an_experiments_runs_as_ray_tasks_equal_the_local_runs(cluster, tmp_path):
     """Every run of a multi-run experiment a Ray task, its generations stored by the
     driver as they stream in: the same stored individuals, curves and tests as run here."""
-    args = ["strategies", "--backend", "mujoco", "--strategy", "cc-seeded", "--strategy", "adaptive", "--runs", "3",
-            "--generations", "3", "--population", "6"]
+    args = [
+        "strategies",
+        "--backend",
+        "mujoco",
+        "--strategy",
+        "cc-seeded",
+        "--strategy",
+        "adaptive",
+        "--runs",
+        "3",
+        "--generations",
+        "3",
+        "--population",
+        "6",
+    ]
     local = _experiment(args, tmp_path / "local.sqlite", tmp_path / "local")
     remote = _experiment([*args, "--executor", "ray", "--address", cluster], tmp_path / "ray.sqlite", tmp_path / "ray")
     assert remote == local
@@ -163,8 +219,12 @@ def test_a_run_task_killed_mid_run_resumes_from_the_store_and_changes_nothing(cl
     from harness.run.evolve import evolve
     from harness.run.store import Store
 
-    cfgs = [RunConfig(backend="mujoco", seed=s, eval=EvalConfig(),
-                      ga=GAConfig(strategy="cc-seeded", generations=8, population=40)) for s in (1, 2)]
+    cfgs = [
+        RunConfig(
+            backend="mujoco", seed=s, eval=EvalConfig(), ga=GAConfig(strategy="cc-seeded", generations=8, population=40)
+        )
+        for s in (1, 2)
+    ]
     with Store(tmp_path / "local.sqlite") as store:
         expected = [evolve(c, store, tmp_path / "local", progress=False).history for c in cfgs]
     killed = []
@@ -188,9 +248,29 @@ def test_a_run_task_killed_mid_run_resumes_from_the_store_and_changes_nothing(cl
 
 
 def test_bench_measures_the_ray_executors_scaling_on_the_cluster(cluster, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "bench", "--backend", "mujoco", "--population", "8",
-                        "--repeats", "1", "--scaling", "--address", cluster, "--db", str(tmp_path / "b.sqlite"),
-                        "--json"], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "bench",
+            "--backend",
+            "mujoco",
+            "--population",
+            "8",
+            "--repeats",
+            "1",
+            "--scaling",
+            "--address",
+            cluster,
+            "--db",
+            str(tmp_path / "b.sqlite"),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)["ray_scaling"]
     assert s["workers"] == 2 and set(s["evaluations_per_s"]) == {"1", "2"}

@@ -1,5 +1,6 @@
 """Selection on other engines (evolve --select-on, gaitbench select): the candidates, the
 choice, what is recorded, and that the run itself is left alone."""
+
 import json
 import subprocess
 import sys
@@ -39,7 +40,7 @@ def test_candidates_are_the_last_generation_and_each_generation_best(run):
     assert {(b["generation"], b["idx"]) for b in bests} <= set(keys)
     assert [c["idx"] for c in pool if c["generation"] == CFG.ga.generations - 1] == list(range(len(last)))
     assert len(pool) == len(last) + CFG.ga.generations - 1
-    assert all(np.array_equal(c["genes"], g) for c, g in zip(pool[-len(last):], last))
+    assert all(np.array_equal(c["genes"], g) for c, g in zip(pool[-len(last) :], last))
 
 
 def test_selecting_on_the_own_engine_gives_the_default_champion(run):
@@ -65,8 +66,24 @@ def test_selection_on_other_engines_takes_the_best_candidate_there_and_leaves_th
     with Ensemble(["mujoco", "ode"], CFG.eval, how=CFG.combine) as judge:
         walked = judge.evaluate_genes(np.stack([c["genes"] for c in pool]), CFG.ga.strategy, CFG.ga.coef)
     k = int(np.argmax(walked.fitness))
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "select", str(summary.run_id), "--on", "mujoco,ode",
-                          "--db", str(db), "--out", str(tmp / "sel"), "--json"], capture_output=True, text=True)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "select",
+            str(summary.run_id),
+            "--on",
+            "mujoco,ode",
+            "--db",
+            str(db),
+            "--out",
+            str(tmp / "sel"),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     doc = json.loads(Path(result["champion"]).read_text())
@@ -88,18 +105,41 @@ def test_selection_on_other_engines_takes_the_best_candidate_there_and_leaves_th
 
 def test_an_unknown_selecting_engine_is_named(run):
     tmp, summary = run
-    for args in (["select", str(summary.run_id), "--on", "mujoco,havok"],
-                 ["evolve", "--select-on", "havok", "--generations", "1"]):
-        out = subprocess.run([sys.executable, "-m", "harness.cli", *args, "--db", str(tmp / "s.sqlite"),
-                              "--out", str(tmp / "x")], capture_output=True, text=True)
+    for args in (
+        ["select", str(summary.run_id), "--on", "mujoco,havok"],
+        ["evolve", "--select-on", "havok", "--generations", "1"],
+    ):
+        out = subprocess.run(
+            [sys.executable, "-m", "harness.cli", *args, "--db", str(tmp / "s.sqlite"), "--out", str(tmp / "x")],
+            capture_output=True,
+            text=True,
+        )
         assert out.returncode == 2 and "havok" in out.stderr and "--" in out.stderr, out.stderr
         assert len(out.stderr.strip().splitlines()) == 1
 
 
 def test_walkers_first_without_engines_to_walk_on_is_refused(run):
     tmp, _ = run
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "evolve", "--select-on", "", "--select-by", "walkers", "--generations", "1",
-                          "--db", str(tmp / "refused.sqlite"), "--out", str(tmp / "x")], capture_output=True, text=True)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "evolve",
+            "--select-on",
+            "",
+            "--select-by",
+            "walkers",
+            "--generations",
+            "1",
+            "--db",
+            str(tmp / "refused.sqlite"),
+            "--out",
+            str(tmp / "x"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert out.returncode == 2 and "--select-on" in out.stderr, out.stderr
     assert not (tmp / "refused.sqlite").exists()
 
@@ -108,8 +148,12 @@ def test_walkers_first_ranks_the_most_engines_walked_on_then_fitness_earliest_on
     """The fitness alone takes its maximum; walkers first takes a walker on more engines over
     any fitness, the fitness among equal counts, the earliest of equals, a NaN fitness last."""
     fitness = np.array([5.0, 1.0, 2.0, 2.0, np.nan, 9.0])
-    walkers = np.array([[0, 1, 1, 1, 1, 0],   # engine a
-                        [0, 0, 1, 1, 1, 0]])  # engine b
+    walkers = np.array(
+        [
+            [0, 1, 1, 1, 1, 0],  # engine a
+            [0, 0, 1, 1, 1, 0],
+        ]
+    )  # engine b
     assert first(fitness, walkers) == 5
     assert first(fitness, walkers, "walkers") == 2  # two engines, fitness 2 (3 ties it: later)
     assert first(fitness, walkers[:1], "walkers") == 2  # one engine: 1, 2, 3, 4 walk; 2 is fitter than 1

@@ -1,9 +1,11 @@
 """The speed-accuracy curve: first-order convergence where the explicit law is stable, and
 the engines agree with each other at the default physics step."""
+
 import numpy as np
 
-from conftest import ENGINES, require
 from harness.studies.accuracy import run_curve
+
+from conftest import ENGINES, require
 
 
 def test_error_shrinks_with_the_step_and_engines_agree_at_the_default():

@@ -1,8 +1,10 @@
 """The speed table's peer: Gymnasium's Walker2d-v5 stepped the way a user would."""
+
 import pytest
 
-from conftest import REQUIRE_ALL
 from harness.studies.bench import peer
+
+from conftest import REQUIRE_ALL
 
 
 def test_walker2d_peer_measures_simulated_seconds_per_wall_second():

@@ -1,8 +1,9 @@
 """The oscillation census: a known oscillator, a fixed point, and the center-crossing effect."""
+
 import numpy as np
 
+from harness.core.stats import wilson_interval
 from harness.studies.census import CensusConfig, census, run_circuits
-from harness.studies.stats import wilson_interval
 
 
 def test_known_two_neuron_oscillator_has_a_period_and_a_fixed_point_has_none():
@@ -53,6 +54,15 @@ def test_hip_alternation_prior_center_crossing_against_adaptive():
     assert ad["controller_alternating_ci95"][1] < 0.05
     # a pair that never moves never alternates: a bistable fixed point
     cfg = CensusConfig(mode="random")
-    *_, flips = run_circuits(np.zeros((1, 2, 2)), np.array([[-2.75, -1.75]]), np.ones((1, 2)), np.zeros((1, 2)), 100,
-                             800, cfg, 0, pair=(0, 1))
+    *_, flips = run_circuits(
+        np.zeros((1, 2, 2)),
+        np.array([[-2.75, -1.75]]),
+        np.ones((1, 2)),
+        np.zeros((1, 2)),
+        100,
+        800,
+        cfg,
+        0,
+        pair=(0, 1),
+    )
     assert flips[0] == 0

@@ -1,4 +1,5 @@
 """The landing check's rigid solution against closed forms (no engine)."""
+
 import math
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Multi-run experiments on real MuJoCo: Fig. 2 summary, resumability, rhythm control."""
+
 import json
 
 import numpy as np
@@ -6,17 +7,18 @@ import pytest
 
 from harness.core.config import EvalConfig, to_dict
 from harness.core.evaluate import Evaluator
-from harness.studies.stats import mean_band, wilson_interval
-from harness.studies.strategies import compare as strategies
 from harness.core.genome import genome_from_genes, n_genes
-from harness.studies.rhythm import coef_sweep, hip_period
+from harness.core.stats import mean_band, wilson_interval
 from harness.run.store import Store
+from harness.studies.rhythm import coef_sweep, hip_period
+from harness.studies.strategies import compare as strategies
 
 
 def test_strategies_summary_and_rerun_continues(tmp_path):
     with Store(tmp_path / "db.sqlite") as store:
-        kw = dict(n_runs=2, generations=3, population=10, ev=EvalConfig(), store=store, out_dir=tmp_path,
-                  progress=False)
+        kw = dict(
+            n_runs=2, generations=3, population=10, ev=EvalConfig(), store=store, out_dir=tmp_path, progress=False
+        )
         r = strategies("mujoco", ("random", "adaptive"), **kw)
         n_runs = len(store.runs())
         again = strategies("mujoco", ("random", "adaptive"), **kw)
@@ -76,8 +78,9 @@ def test_gait_duty_factor_standing_and_hanging(world, duty):
     from harness.core.controller import Networks
     from harness.studies.gait import analyse
 
-    cfg = dataclasses.replace(EvalConfig(), world=WorldSpec(world=world, drop=1.0 if world == "fixed" else 0.0),
-                              duration=2.0)
+    cfg = dataclasses.replace(
+        EvalConfig(), world=WorldSpec(world=world, drop=1.0 if world == "fixed" else 0.0), duration=2.0
+    )
     with Evaluator("mujoco", cfg) as ev:
         # A network whose outputs sit at the spring band's zero target: no weights, biases
         # chosen so that o = -lo / (hi - lo) for every joint.
@@ -122,9 +125,9 @@ def test_parting_time_is_the_first_sample_a_joint_is_further_apart_than_the_tole
 def test_gait_on_two_engines_says_when_they_part(tmp_path):
     """Each engine's record names when the other's walk of the same genome parts from it, the
     same time both ways, read from the recorded joint angles."""
-    from conftest import require
-
     from harness.studies import gait
+
+    from conftest import require
 
     require("ode")
     cfg = EvalConfig()
@@ -141,9 +144,9 @@ def test_gait_on_two_engines_says_when_they_part(tmp_path):
 
 
 def test_transfer_matrix_diagonal_is_each_champions_stored_fitness(tmp_path):
-    from conftest import ENGINES, require
-
     from harness.studies.transfer import matrix as transfer
+
+    from conftest import ENGINES, require
 
     for e in ENGINES:
         require(e)
@@ -166,11 +169,23 @@ def test_a_curriculum_source_in_transfer_is_the_walker_census_cell_run_for_run(t
 
     cell = "mujoco>mujoco,ode{fitness.antiphase_target=1.0}"
     with Store(tmp_path / "db.sqlite") as store:
-        row, = walkers.run([cell], ["center-crossing"], 2, 2, 6, EvalConfig(), store, tmp_path,
-                           progress=False, stage_generations=1)
+        (row,) = walkers.run(
+            [cell], ["center-crossing"], 2, 2, 6, EvalConfig(), store, tmp_path, progress=False, stage_generations=1
+        )
         n = len(store.runs())
-        r = transfer(["mujoco", "ode"], 2, 2, 6, "center-crossing", EvalConfig(), store, tmp_path, progress=False,
-                     sources=[cell.replace(">", " > ")], stage_generations=1)
+        r = transfer(
+            ["mujoco", "ode"],
+            2,
+            2,
+            6,
+            "center-crossing",
+            EvalConfig(),
+            store,
+            tmp_path,
+            progress=False,
+            sources=[cell.replace(">", " > ")],
+            stage_generations=1,
+        )
         assert len(store.runs()) == n
     assert r["sources"] == [cell] and r["champions"][cell] == [str(i) for i in row["run_ids"]]
     for e in ("mujoco", "ode"):
@@ -186,6 +201,7 @@ def test_robustness_experiment_sweeps_each_census_champion_and_ranks_them(tmp_pa
     from scipy import stats
 
     from harness.studies import robust_census, robustness, walkers
+
     engines = ["mujoco", "ode", "bullet"]
     with Store(tmp_path / "db.sqlite") as store:
         walkers.run(["mujoco"], ["cc-seeded", "adaptive"], 2, 1, 4, EvalConfig(), store, tmp_path, progress=False)
@@ -213,6 +229,7 @@ def _sweep_args(c):
     import json
 
     from harness.core.genome import load
+
     g = load(c["path"])
     return g, hashlib.sha256(json.dumps(g.to_json()["network"], sort_keys=True).encode()).hexdigest()[:16]
 
@@ -224,7 +241,8 @@ def test_coef_control_at_the_evolved_coef_is_the_slope_sweep_and_its_test_is_sci
     pairs; a rerun reuses the store."""
     from scipy import stats
 
-    from harness.studies import coef_control, robust_census, robustness, rhythm, walkers
+    from harness.studies import coef_control, rhythm, robust_census, robustness, walkers
+
     engines = ["mujoco", "ode"]
     with Store(tmp_path / "db.sqlite") as store:
         walkers.run(["mujoco"], ["cc-seeded", "adaptive"], 2, 1, 4, EvalConfig(), store, tmp_path, progress=False)
@@ -236,13 +254,17 @@ def test_coef_control_at_the_evolved_coef_is_the_slope_sweep_and_its_test_is_sci
             rows = robustness.sweep(*_sweep_args(c), engines, ["slope"], EvalConfig(), 1, 1, store)["rows"]
             for e in engines:
                 mine = [x for x in rows if x["backend"] == e and x["perturbation"] == "slope" and x["level"] != 0]
-                assert a["fractions"][e]["1.0"]["walking"] == pytest.approx(np.mean([x["walking"] for x in mine]), abs=0)
-                assert a["fractions"][e]["1.0"]["standing"] == pytest.approx(np.mean([x["standing"] for x in mine]),
-                                                                             abs=0)
+                assert a["fractions"][e]["1.0"]["walking"] == pytest.approx(
+                    np.mean([x["walking"] for x in mine]), abs=0
+                )
+                assert a["fractions"][e]["1.0"]["standing"] == pytest.approx(
+                    np.mean([x["standing"] for x in mine]), abs=0
+                )
         for comp in cc["comparisons"]:
             base = [a["fractions"][e]["1.0"][comp["measure"]] for a in cc["champions"] for e in engines]
-            raised = [a["fractions"][e][str(comp["multiplier"])][comp["measure"]] for a in cc["champions"]
-                      for e in engines]
+            raised = [
+                a["fractions"][e][str(comp["multiplier"])][comp["measure"]] for a in cc["champions"] for e in engines
+            ]
             d = np.subtract(raised, base)
             if np.any(d != 0):
                 assert comp["statistic"] == pytest.approx(stats.wilcoxon(d).statistic)

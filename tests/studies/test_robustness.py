@@ -1,4 +1,5 @@
 """Robustness sweeps: the tolerance's definition, level "none" is eval, reuse from the store."""
+
 import json
 import subprocess
 import sys
@@ -23,8 +24,9 @@ def test_crossing_interpolates_and_censors():
 
 def test_tolerance_interval_brackets_the_estimate():
     p = PERTURBATIONS["mass"]
-    rows = [{"level": lv, "walkers": [True] * k + [False] * (10 - k)}
-            for lv, k in zip(p.levels, (0, 2, 6, 10, 9, 4, 1))]
+    rows = [
+        {"level": lv, "walkers": [True] * k + [False] * (10 - k)} for lv, k in zip(p.levels, (0, 2, 6, 10, 9, 4, 1))
+    ]
     t = robustness.tolerance(p, rows, np.random.default_rng(0), n_boot=300)
     assert t["low_ci"][0] <= t["low"] <= t["low_ci"][1] and 0.8 < t["low"] < 0.9
     assert t["high_ci"][0] <= t["high"] <= t["high_ci"][1] and 1.1 < t["high"] < 1.2
@@ -47,10 +49,15 @@ def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch)
     tmp, path = champion
     g, ev = load(path), EvalConfig()
     with Store(tmp / "db.sqlite") as store:
-        r = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose", "soft_start"], ev, 3, 1,
-                           store)
-        out = subprocess.run([sys.executable, "-m", "harness.cli", "eval", path, "--backend", "all", "--json"],
-                             capture_output=True, text=True, timeout=300)
+        r = robustness.run(
+            g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose", "soft_start"], ev, 3, 1, store
+        )
+        out = subprocess.run(
+            [sys.executable, "-m", "harness.cli", "eval", path, "--backend", "all", "--json"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         evals = {x["backend"]: x for x in json.loads(out.stdout)}
         for row in r["rows"]:
             if row["perturbation"] == "none":
@@ -63,14 +70,17 @@ def test_level_none_is_eval_and_a_repeat_reuses_the_store(champion, monkeypatch)
             if row["perturbation"] == "soft_start" and row["level"] == 0.0:  # no soft start: eval itself
                 assert row["fitness"] == [evals[row["backend"]]["fitness"]]
         noisy = [x for x in r["rows"] if x["perturbation"] == "motor_noise" and x["level"] == 0.2]
-        assert any(len(set(x["fitness"])) > 1 for x in noisy)  # trials differ (a robot standing still scores 0.2 in each)
+        assert any(
+            len(set(x["fitness"])) > 1 for x in noisy
+        )  # trials differ (a robot standing still scores 0.2 in each)
         pushed = [x for x in r["rows"] if x["perturbation"] == "push" and x["level"] == -30.0]
         assert any(len(set(x["fitness"])) > 1 for x in pushed)  # each trial pushed at its own moment
         posed = [x for x in r["rows"] if x["perturbation"] == "pose" and x["level"] == 0.3]
         assert all(len(set(x["fitness"])) > 1 for x in posed)  # each trial starts from its own pose
         monkeypatch.setattr(robustness, "level_trials", lambda *a, **k: pytest.fail("recomputed"))
-        again = robustness.run(g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose", "soft_start"],
-                               ev, 3, 1, store)
+        again = robustness.run(
+            g, path, ["mujoco", "ode"], ["motor_noise", "friction", "push", "pose", "soft_start"], ev, 3, 1, store
+        )
     assert json.loads(json.dumps(again)) == json.loads(json.dumps(r))
 
 
@@ -96,10 +106,15 @@ def test_a_closed_loop_genome_is_pushed_posed_and_noised(tmp_path):
     import tempfile
 
     from harness.core.config import ControllerConfig
+
     ev = EvalConfig(controller=ControllerConfig(sensors="proprio+contact"))
     with Store(tmp_path / "db.sqlite") as store:
-        s = evolve(RunConfig(seed=3, eval=ev, ga=GAConfig(strategy="center-crossing", population=6, generations=1)),
-                   store, tmp_path, progress=False)
+        s = evolve(
+            RunConfig(seed=3, eval=ev, ga=GAConfig(strategy="center-crossing", population=6, generations=1)),
+            store,
+            tmp_path,
+            progress=False,
+        )
     g = load(s.champion)
     assert g.sensors
     with tempfile.TemporaryDirectory() as d:
@@ -115,6 +130,7 @@ def test_a_closed_loop_genome_is_pushed_posed_and_noised(tmp_path):
         noisy = robustness.level_trials(g, "mujoco", p, p.levels.index(0.2), ev, 2, 1, d)
         assert len({r["distance"] for r in noisy} | {s.best_fitness}) == 3  # each trial its own noise
     from harness.core.evaluate import Evaluator
+
     forces = np.zeros((2, ev.physics_steps, 3))
     forces[1, 10:20, 0] = 300.0  # 30 N s forward at 0.1 s
     with Evaluator("mujoco", ev) as judge:

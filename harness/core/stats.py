@@ -1,4 +1,5 @@
 """Intervals and tests shared by the studies, from scipy (no hand-written statistics)."""
+
 from __future__ import annotations
 
 import warnings
