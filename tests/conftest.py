@@ -51,10 +51,30 @@ def proc_stat(pid) -> list[str]:
         return f.read().rsplit(")", 1)[1].split()
 
 
-def cpu_used(pid) -> float:
-    """CPU seconds process ``pid`` has used so far (utime + stime, from /proc)."""
-    fields = proc_stat(pid)
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+def cpu_used(pid, tree: bool = False) -> float:
+    """CPU seconds process ``pid`` has used so far (utime + stime, from /proc); ``tree``: with
+    its live descendants' (an engine's worker processes do the work of a batch)."""
+    pids, todo = [], [int(pid)]
+    children = {}
+    if tree:
+        for entry in os.listdir("/proc"):
+            if entry.isdigit():
+                try:
+                    children.setdefault(int(proc_stat(entry)[1]), []).append(int(entry))
+                except OSError:
+                    pass
+    while todo:
+        p = todo.pop()
+        pids.append(p)
+        todo.extend(children.get(p, []))
+    total = 0
+    for p in pids:
+        try:
+            fields = proc_stat(p)
+        except OSError:  # ended meanwhile
+            continue
+        total += int(fields[11]) + int(fields[12])
+    return total / os.sysconf("SC_CLK_TCK")
 
 
 def kill_when_busy(pid: int, cpu_seconds: float = 0.1, limit: float = 120.0):

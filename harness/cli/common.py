@@ -16,8 +16,9 @@ from backends.base import BackendError
 from robots.model import UrdfError
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, from_dict, override
+from ..core.config import ConfigError, EvalConfig
 from ..core.genome import GenomeError
+from ..core.settings import from_dict, override
 from ..run.store import DEFAULT_DB, StoreError
 from .signals import ignore, interrupted
 

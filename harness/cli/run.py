@@ -9,10 +9,11 @@ import click
 
 import backends
 
-from ..core.config import SELECT_BY, SELECT_RULES, ConfigError, EvalConfig, GAConfig, RunConfig, to_dict
+from ..core.config import SELECT_BY, SELECT_RULES, ConfigError, EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import COMBINES
 from ..core.evaluate import Evaluator, setup
 from ..core.genome import STRATEGIES, GenomeError
+from ..core.settings import to_dict
 from ..run import evolve as evolve_mod
 from ..run import presets
 from ..run.champion import check_ours
@@ -244,30 +245,18 @@ def champion_line(c: dict, name: str = "champion") -> str:
 
 def summary_text(s) -> str:
     c = s.champion_scores
-    parts = (
-        [
-            champion_line(e, f"  on {e['backend']}" + (f" (condition {e['condition']})" if e["condition"] else ""))
-            for e in c["engines"]
-        ]
-        if "engines" in c
-        else [champion_line(c)]
+    if "engines" in c:
+        head = [f"champion: combined ({c['combine']}) fitness {c['fitness']:.3f}, walker on all: {c['walker']}"]
+        where = lambda e: f"  on {e['backend']}" + (f" (condition {e['condition']})" if e["condition"] else "")  # noqa: E731
+        rows = [champion_line(e, where(e)) for e in c["engines"]]
+    else:
+        head, rows = [], [champion_line(c)]
+    run = (
+        f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): best evolved "
+        f"fitness {max(h['best'] for h in s.history):.3f} in {len(s.history)} generations, {s.seconds:.1f} s, "
+        f"{s.evaluations_per_second:.0f} evaluations/s"
     )
-    head = (
-        f"champion: combined ({c['combine']}) fitness {c['fitness']:.3f}, walker on all: {c['walker']}"
-        if "engines" in c
-        else None
-    )
-    return "\n".join(
-        [
-            f"run {s.run_id} ({s.backend} {s.engine_version}, {s.strategy}, {s.world}, seed {s.seed}): "
-            f"best evolved fitness {max(h['best'] for h in s.history):.3f} in {len(s.history)} "
-            f"generations, {s.seconds:.1f} s, {s.evaluations_per_second:.0f} evaluations/s",
-            *([head] if head else []),
-            *parts,
-            f"results: {Path(s.db).resolve()}",
-            f"champion: {Path(s.champion).resolve()}",
-        ]
-    )
+    return "\n".join([run, *head, *rows, f"results: {Path(s.db).resolve()}", f"champion: {Path(s.champion).resolve()}"])
 
 
 @main.command()

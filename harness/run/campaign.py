@@ -17,8 +17,9 @@ from __future__ import annotations
 import sys
 import time
 
-from ..core.config import EvalConfig, GAConfig, RunConfig, from_dict, to_dict
+from ..core.config import EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import Ensemble
+from ..core.settings import from_dict, to_dict
 from .champion import write_champion
 from .evolve import RunSummary, build_ga, ensemble_args, evolve, open_run, steps, summary
 from .executor import LocalExecutor, connect

@@ -6,9 +6,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..core.config import RunConfig, to_dict
+from ..core.config import RunConfig
 from ..core.ensemble import Ensemble
 from ..core.genome import GenomeError, genome_from_genes, load
+from ..core.settings import to_dict
 from .provenance import code_digest, git_commit
 from .select import select_champion
 from .store import Store, StoreError

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import SELECT_RULES, ConfigError, RunConfig, from_dict, to_dict
+from ..core.config import SELECT_RULES, ConfigError, RunConfig
 from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import gene_index, mirror_of
+from ..core.settings import from_dict, to_dict
 from .champion import kept_selection, write_champion
 from .executor import LocalExecutor, RayExecutor
 from .provenance import code_digest, git_commit, robot_digest

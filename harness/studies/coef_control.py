@@ -17,8 +17,9 @@ import dataclasses
 
 import numpy as np
 
-from ..core.config import EvalConfig, to_dict
+from ..core.config import EvalConfig
 from ..core.evaluate import Evaluator
+from ..core.settings import to_dict
 from ..core.stats import wilcoxon
 from .rhythm import coef_sweep
 from .robustness import PERTURBATIONS

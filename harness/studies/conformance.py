@@ -6,7 +6,6 @@ next to each check with their reason, and are not loosened to make an engine pas
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import json
 import os
@@ -25,9 +24,10 @@ from robots.biped import box_inertia, urdf_path
 from robots.model import read
 from robots.rigid import rigid_model
 
-from ..core.config import EvalConfig, to_dict
+from ..core.config import EvalConfig
 from ..core.evaluate import Evaluator
 from ..core.genome import genome_from_genes, n_genes
+from ..core.settings import to_dict
 from . import contacts
 from .checks import row
 
@@ -382,14 +382,10 @@ def checks(engines, robot: Path | None = None, names=CHECKS) -> list[dict]:
         rows += standing(engines, planar) if robot is None else standing(engines, urdf3d, "3d", robot_scaled=True)
     rows += contacts.checks(engines, names)
     if "determinism" in names:
-        rows += (
-            determinism(engines)
-            if robot is None
-            else determinism(
-                engines,
-                EvalConfig(robot=str(Path(robot).resolve()), world=dataclasses.replace(WorldSpec(), world="3d")),
-            )
+        own = (
+            EvalConfig() if robot is None else EvalConfig(robot=str(Path(robot).resolve()), world=WorldSpec(world="3d"))
         )
+        rows += determinism(engines, own)
     return rows
 
 

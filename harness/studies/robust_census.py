@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, from_dict
+from ..core.config import ConfigError, EvalConfig
+from ..core.settings import from_dict
 from ..core.stats import friedman, kruskal, mann_whitney
 from . import coef_control as coef_control_mod
 from . import robustness

@@ -30,8 +30,9 @@ from backends.parallel import interrupts_held
 from robots.model import read
 from robots.variants import with_masses
 
-from ..core.config import ConfigError, EvalConfig, to_dict
+from ..core.config import ConfigError, EvalConfig
 from ..core.evaluate import Evaluator
+from ..core.settings import to_dict
 from ..core.stats import wilson_interval
 
 

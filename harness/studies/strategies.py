@@ -9,7 +9,8 @@ import itertools
 
 import numpy as np
 
-from ..core.config import EvalConfig, GAConfig, to_dict
+from ..core.config import EvalConfig, GAConfig
+from ..core.settings import to_dict
 from ..core.stats import mann_whitney, mean_band
 from ..run.campaign import seeded_runs
 from ..run.store import Store

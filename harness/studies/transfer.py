@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import genome as genome_mod
-from ..core.config import EvalConfig, to_dict
+from ..core.config import EvalConfig
+from ..core.settings import to_dict
 from ..run.store import Store
 from .walkers import Judges, curriculum_runs, later_generations, parse_stages, stages_name
 

@@ -33,9 +33,10 @@ import numpy as np
 import backends
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig, differences, override, parse_setting, to_dict
+from ..core.config import ConfigError, EvalConfig
 from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
+from ..core.settings import differences, override, parse_setting, to_dict
 from ..core.stats import wilson_interval
 from ..core.walker import TERMS
 from ..run.campaign import seeded_runs
@@ -214,66 +215,6 @@ def selected(store: Store, run: RunSummary, engines: list, by: str, out_dir) -> 
     return dataclasses.replace(run, champion=str(path), champion_scores=scores, best_fitness=float(scores["fitness"]))
 
 
-def census(
-    cells,
-    strategies,
-    n_runs: int,
-    generations: int,
-    population: int,
-    ev: EvalConfig,
-    store: Store,
-    out_dir,
-    combine: str = "min",
-    progress: bool = True,
-    symmetry: str = "none",
-    where: dict | None = None,
-    stage_generations: int | None = None,
-    conditions: int = 1,
-    select_by: str = "fitness",
-) -> list[dict]:
-    """One row per (cell, strategy): runs, walkers on their own engines, per engine, on all.
-    ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
-    ``stage_generations``: a curriculum's later stages' generations (default ``generations``);
-    ``conditions``: randomised draws per generation in a randomised stage; ``select_by``: how a
-    '~ENGINES' cell's champion is ranked there (fitness, or walkers first)."""
-    judges = list(backends.known())
-    table = []
-    with Judges(ev) as judge:
-        for text in cells:
-            stages = parse_stages(text)
-            own = stages[-1].engines.split(",")
-            for strategy in strategies:
-                runs, stage_ids = curriculum_runs(
-                    stages,
-                    strategy,
-                    n_runs,
-                    generations,
-                    stage_generations or generations,
-                    population,
-                    ev,
-                    store,
-                    out_dir,
-                    combine,
-                    progress,
-                    symmetry,
-                    where,
-                    conditions,
-                    select_by,
-                )
-                champions = [genome_mod.load(s.champion) for s in runs]
-                rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
-                walked = [{j: rows[j][k] for j in judges} for k in range(len(runs))]
-                table.append(
-                    {
-                        **_row(cell_name_of(stages), own, strategy, runs, walked, judges),
-                        **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
-                        "sensors": ev.controller.sensors,
-                        "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by),
-                    }
-                )
-    return table
-
-
 def _run_settings(
     ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list, select_by: str = "fitness"
 ) -> list[str]:
@@ -362,28 +303,51 @@ def run(
     conditions: int = 1,
     select_by: str = "fitness",
 ) -> list[dict]:
-    """The census, stored with its configuration (``conditions`` there only when above 1,
-    ``select_by`` only when not fitness, so a census stored before the option existed is found again)."""
+    """Walker census: one row per (cell, strategy): runs, walkers on their own engines, per
+    engine, on all. ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
+    ``stage_generations``: a curriculum's later stages' generations (default ``generations``);
+    ``conditions``: randomised draws per generation in a randomised stage; ``select_by``: how a
+    '~ENGINES' cell's champion is ranked there (fitness, or walkers first). Stored with its
+    configuration (``conditions`` there only when above 1, ``select_by`` only when not fitness,
+    so a census stored before the option existed is found again)."""
     cells = [stages_name(c) for c in cells]
     check_selection(cells, select_by)
     later = later_generations(cells, generations, stage_generations)
-    table = census(
-        cells,
-        strategies,
-        n_runs,
-        generations,
-        population,
-        ev,
-        store,
-        out_dir,
-        combine,
-        progress,
-        symmetry,
-        where,
-        later,
-        conditions,
-        select_by,
-    )
+    judges = list(backends.known())
+    table = []
+    with Judges(ev) as judge:
+        for text in cells:
+            stages = parse_stages(text)
+            own = stages[-1].engines.split(",")
+            for strategy in strategies:
+                runs, stage_ids = curriculum_runs(
+                    stages,
+                    strategy,
+                    n_runs,
+                    generations,
+                    later or generations,
+                    population,
+                    ev,
+                    store,
+                    out_dir,
+                    combine,
+                    progress,
+                    symmetry,
+                    where,
+                    conditions,
+                    select_by,
+                )
+                champions = [genome_mod.load(s.champion) for s in runs]
+                rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
+                walked = [{j: rows[j][k] for j in judges} for k in range(len(runs))]
+                table.append(
+                    {
+                        **_row(cell_name_of(stages), own, strategy, runs, walked, judges),
+                        **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
+                        "sensors": ev.controller.sensors,
+                        "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by),
+                    }
+                )
     store.save_experiment(
         "walkers",
         {

@@ -2,7 +2,7 @@
 
 Each engine's population evaluation is measured beside its bare engine loop on the
 same model and controls; `gaitbench bench --backend all` prints the ratios.
-Run only these: pytest tests/test_benchmarks.py --benchmark-only
+Run only these: pytest -m benchmark tests/backends/test_benchmarks.py --benchmark-only
 """
 
 import numpy as np
@@ -13,6 +13,7 @@ from harness.core.evaluate import Evaluator
 
 from conftest import ENGINES, require
 
+pytestmark = pytest.mark.benchmark
 POP = {"mujoco": 100, "ode": 20, "bullet": 4, "dart": 4}  # the Python-loop engines get small batches
 
 

@@ -23,8 +23,9 @@ from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
 from harness.cli import main
-from harness.core.config import EvalConfig, to_dict
+from harness.core.config import EvalConfig
 from harness.core.genome import genome_from_genes, n_genes
+from harness.core.settings import to_dict
 
 settings.register_profile(
     "ci", max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]

@@ -30,10 +30,11 @@ def _as_from_a_terminal():
 
 
 def _interrupt_when_busy(proc, signals, gap: float, cpu_seconds: float = 1.0, limit: float = 120.0) -> float:
-    """Send ``signals`` ``gap`` s apart once ``proc`` has used ``cpu_seconds`` of CPU (it is then
-    mid-work whatever the machine's speed); the seconds from the first signal to its exit."""
-    start, deadline = cpu_used(proc.pid), time.monotonic() + limit
-    while cpu_used(proc.pid) - start < cpu_seconds and time.monotonic() < deadline and proc.poll() is None:
+    """Send ``signals`` ``gap`` s apart once ``proc`` and its workers have used ``cpu_seconds`` of
+    CPU (it is then mid-work whatever the machine's speed); the seconds from the first signal to
+    its exit."""
+    start, deadline = cpu_used(proc.pid, tree=True), time.monotonic() + limit
+    while cpu_used(proc.pid, tree=True) - start < cpu_seconds and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.005)
     assert proc.poll() is None, "the command ended before it could be interrupted"
     t0 = time.monotonic()

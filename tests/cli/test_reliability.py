@@ -13,7 +13,8 @@ import sys
 import time
 from pathlib import Path
 
-from harness.core.config import RunConfig, to_dict
+from harness.core.config import RunConfig
+from harness.core.settings import to_dict
 from harness.run.store import Store
 from harness.studies.conformance import fresh_process_fitness
 

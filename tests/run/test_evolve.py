@@ -167,7 +167,8 @@ def test_a_symmetric_run_resumes_bit_identical_and_writes_a_symmetric_champion(t
     import dataclasses
 
     from harness.core import genome as genome_mod
-    from harness.core.config import EvalConfig, override
+    from harness.core.config import EvalConfig
+    from harness.core.settings import override
 
     from conftest import interrupted_and_resumed
 

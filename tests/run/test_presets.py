@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from harness.core.config import to_dict
+from harness.core.settings import to_dict
 from harness.run.presets import DEFAULT_PRESET, PRESETS, main_job, resolve
 
 from conftest import require

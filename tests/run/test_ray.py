@@ -26,6 +26,7 @@ except ImportError:  # pragma: no cover - depends on the machine
         pytest.fail("Ray missing in CI: pip install -e '.[cluster]'", pytrace=False)
     pytestmark = pytest.mark.skip(reason="Ray is not installed: pip install -e '.[cluster]'")
 
+pytestmark = [pytest.mark.cluster, *([pytestmark] if ray is None else [])]
 RAY = Path(sys.executable).with_name("ray")
 
 

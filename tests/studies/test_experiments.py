@@ -5,9 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from harness.core.config import EvalConfig, to_dict
+from harness.core.config import EvalConfig
 from harness.core.evaluate import Evaluator
 from harness.core.genome import genome_from_genes, n_genes
+from harness.core.settings import to_dict
 from harness.core.stats import mean_band, wilson_interval
 from harness.run.store import Store
 from harness.studies.rhythm import coef_sweep, hip_period

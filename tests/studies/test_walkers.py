@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from harness.core import genome as genome_mod
-from harness.core.config import ConfigError, EvalConfig, to_dict
+from harness.core.config import ConfigError, EvalConfig
 from harness.core.evaluate import Evaluator
+from harness.core.settings import to_dict
 from harness.run.store import Store
 from harness.studies import walkers
 
