@@ -60,6 +60,7 @@ nav:
       - Settings (--set): reference/settings.md
       - The model and its units: reference/model.md
       - Fitness and walker rule: reference/fitness.md
+      - Gait classes and walker rule 3: reference/gaits.md
       - Guarantees: reference/guarantees.md
       - Backend protocol (API): reference/api-backends.md
       - Core (API): reference/api-core.md

@@ -39,6 +39,27 @@ def test_the_example_walks_as_recorded_on_every_engine(backend):
     want = _recorded(backend)
     assert row["walker"] and row["walker_failures"] == [] and row["walker_rule"] == want["walker_rule"]
     assert (row["fitness"], row["distance"], row["steps"]) == (want["fitness"], want["distance"], want["steps"])
+    # ... and by biomechanics' names it skips: flight, one foot leading (docs: reference, gaits)
+    assert row["gait_class"] == "skip" and not row["walker_v3"]
+    assert {"class", "step_symmetry", "trunk"} <= set(row["walker_v3_failures"])
+    assert row["gait"]["flight"] > 0.1 and min(row["gait"]["duty_factor"]) < 0.3
+
+
+def test_eval_json_gives_each_engines_gait_class_and_version_3s_verdict():
+    for backend in FOUR:
+        require(backend)
+    r = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "eval", str(EXAMPLE), "--backend", "all", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    assert sorted(x["backend"] for x in rows) == sorted(FOUR)
+    for x in rows:
+        assert x["gait_class"] == "skip" and x["walker"] and x["walker_rule"] == 2 and x["walker_v3"] is False
+        assert set(x["gait"]) >= {"duty_factor", "flight", "double_support", "step_time_si", "froude", "mean_pitch"}
 
 
 @pytest.mark.slow

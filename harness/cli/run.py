@@ -235,6 +235,7 @@ def evolve(
 
 def champion_line(c: dict, name: str = "champion") -> str:
     verdict = "WALKER" if c["walker"] else "not a walker: " + ", ".join(c["walker_failures"])
+    verdict += f" (rule {c['walker_rule']}); gait: {c['gait_class']}" if "gait_class" in c else ""
     slip = "/".join("-" if v is None else f"{v:.2f}" for v in c["stance_slip"])
     return (
         f"{name}: fitness {c['fitness']:.3f}, {c['distance']:.2f} m, fell={c['fell']}, hip sign changes "
@@ -383,7 +384,10 @@ def eval_cmd(genome_file, backend, robot, world, actuator, slope, settings, as_j
     text = "\n".join(
         f"{r['backend']:<7} {r['engine_version']:<12} fitness {r['fitness']:7.3f}  distance "
         f"{r['distance']:6.3f} m  fell={r['fell']!s:<5} diverged={r['diverged']!s:<5} "
-        f"walker={r['walker']}" + ("" if r["walker"] else f" ({', '.join(r['walker_failures'])})")
+        f"walker={r['walker']}"
+        + ("" if r["walker"] else f" ({', '.join(r['walker_failures'])})")
+        + f" rule {r['walker_rule']}; gait {r['gait_class']}"
+        + ("" if r["walker_rule"] >= 3 else f", v3 walker={r['walker_v3']}")
         for r in results
     )
     emit(results if len(engines) > 1 or backend == "all" else results[0], as_json, text)

@@ -12,7 +12,7 @@ from typing import NamedTuple
 from backends.base import ActuatorSpec, WorldSpec
 
 from .genome import STRATEGIES
-from .walker import WALKER_RULE_VERSION
+from .walker import WALKER_RULE_VERSION, WALKER_RULES
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 FITNESS_VERSION = 3  # bump on any change to the fitness or the fall rule (CHANGELOG.md)
@@ -180,7 +180,7 @@ class EvalConfig:
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     duration: float = 8.0  # s, the episode (the paper's 8 s)
     fitness_version: int = FITNESS_VERSION  # the fitness this harness computes (a stored result of another is refused)
-    walker_rule: int = WALKER_RULE_VERSION  # the walker rule this harness applies
+    walker_rule: int = WALKER_RULE_VERSION  # the walker rule applied: 2, or 3 (a walk by biomechanics' definition)
 
     def __post_init__(self):
         if self.fitness_version != FITNESS_VERSION:
@@ -188,10 +188,10 @@ class EvalConfig:
                 f"fitness_version {self.fitness_version!r} was computed by another version of the "
                 f"fitness; this harness computes version {FITNESS_VERSION}"
             )
-        if self.walker_rule != WALKER_RULE_VERSION:
+        if self.walker_rule not in WALKER_RULES:
             raise ConfigError(
                 f"walker_rule {self.walker_rule!r}: this harness classifies walkers with rule "
-                f"version {WALKER_RULE_VERSION}"
+                f"version {' or '.join(map(str, WALKER_RULES))} (default {WALKER_RULE_VERSION})"
             )
         if not 0 < self.duration <= 600:
             raise ConfigError(f"duration must be in (0, 600] s, got {self.duration}")

@@ -22,7 +22,7 @@ from .controller import ClosedLoopPolicy, MotorMap, Networks, command_sequences
 from .fitness import Scores, concat_scores, score
 from .genome import MAX_NEURONS, Genome, bias_mode_of, decode, split_sensor_genes
 from .sensors import SensorMap
-from .walker import foot_geometry, ground_points
+from .walker import WalkerRule, foot_geometry, ground_points, leg_length
 
 # Individuals per engine call when a population is scored (score_genes): memory and the time an
 # interrupt waits are then bounded by this many episodes, whatever the population (MuJoCo
@@ -50,6 +50,7 @@ class Setup:
     hip_weights: np.ndarray
     foot_geometry: object
     sensor_map: SensorMap
+    leg_length: float | None  # m, hip joint to floor standing (the Froude number's L)
 
 
 def setup(cfg: EvalConfig) -> Setup:
@@ -95,6 +96,7 @@ def setup(cfg: EvalConfig) -> Setup:
         alternation_weights(robot, hips),
         geometry,
         SensorMap.build(cfg.controller.sensors, robot, feet, geometry),
+        leg_length(robot, feet, hips, geometry),
     )
 
 
@@ -108,6 +110,7 @@ class Evaluator:
         s = setup(cfg)
         self.robot, self.motor, self.feet, self.sensor_map = s.robot, s.motor, s.feet, s.sensor_map
         self.hip_index, self.hip_weights, self._foot_geometry = s.hip_index, s.hip_weights, s.foot_geometry
+        self.leg_length, self.rule = s.leg_length, WalkerRule(version=cfg.walker_rule)
         self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
 
     def alternation(self, joint_pos: np.ndarray) -> np.ndarray:
@@ -183,7 +186,16 @@ class Evaluator:
         return Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not full else None
 
     def _score(self, traj) -> Scores:
-        return score(traj, self.cfg.fitness, self.hip_index, self.ground_points(traj), hip_weights=self.hip_weights)
+        return score(
+            traj,
+            self.cfg.fitness,
+            self.hip_index,
+            self.ground_points(traj),
+            rule=self.rule,
+            hip_weights=self.hip_weights,
+            leg_length=self.leg_length,
+            gravity=self.cfg.world.gravity,
+        )
 
     def ground_points(self, traj) -> np.ndarray:
         """(B, T+1, F, 3): each foot's lowest collision point over the episode."""

@@ -15,8 +15,9 @@ import numpy as np
 from backends.base import Termination, Trajectory
 from backends.common import arccos, is_down, upright_cosine
 
+from . import gaits
 from .config import FitnessConfig
-from .walker import TERMS, WalkerRule, failures, foot_stats, sign_changes
+from .walker import WalkerRule, failures, foot_stats, sign_changes, terms
 
 ABSURD_POSITION = 1e3  # m: any read-out beyond this is a blow-up
 ABSURD_SPEED = 50.0  # m/s of the base between two samples
@@ -55,6 +56,10 @@ class Scores:
     duty: np.ndarray | None = None  # (B, F) each foot's fraction of the scored samples in stance (not a rule term)
     crossing: np.ndarray | None = None  # (B,) the hips' crossing share (fitness.crossing; not a rule term)
     flight: np.ndarray | None = None  # (B,) share of the scored samples with no foot in stance (not a rule term)
+    gait_class: list | None = None  # (B,) harness.core.gaits.CLASSES
+    gait: gaits.GaitMeasures | None = None  # the measures the class is read from
+    walker_v3: np.ndarray | None = None  # (B,) bool: walker rule version 3's verdict, whatever the rule applied
+    failed_v3: np.ndarray | None = None  # (B, len(walker.TERMS_V3)) bool
 
     def row(self, i: int) -> dict:
         return {
@@ -69,7 +74,7 @@ class Scores:
             "hip_sign_changes": int(self.hip_sign_changes[i]),
             "half_distances": [float(v) for v in self.half_distances[i]],
             "height_error": float(self.height_error[i]),
-            "walker_failures": [t for t, f in zip(TERMS, self.failed[i]) if f],
+            "walker_failures": [t for t, f in zip(terms(self.rule_version), self.failed[i]) if f],
             "walker_rule": self.rule_version,
             "stance_slip": [None if not np.isfinite(v) else float(v) for v in self.stance_slip[i]],
             "steps": [int(v) for v in self.steps[i]],
@@ -86,6 +91,16 @@ class Scores:
             ),
             **({} if self.crossing is None else {"crossing": float(self.crossing[i])}),
             **({} if self.flight is None else {"flight": float(self.flight[i])}),
+            **(
+                {}
+                if self.gait_class is None
+                else {
+                    "gait_class": self.gait_class[i],
+                    "gait": self.gait.row(i),
+                    "walker_v3": bool(self.walker_v3[i]),
+                    "walker_v3_failures": [t for t, f in zip(terms(3), self.failed_v3[i]) if f],
+                }
+            ),
         }
 
 
@@ -94,7 +109,11 @@ def concat_scores(parts: list) -> Scores:
     out = {}
     for f in dataclasses.fields(Scores):
         values = [getattr(p, f.name) for p in parts]
-        if isinstance(values[0], np.ndarray):
+        if dataclasses.is_dataclass(values[0]):  # GaitMeasures: its arrays joined
+            out[f.name] = type(values[0])(
+                **{g.name: np.concatenate([getattr(v, g.name) for v in values]) for g in dataclasses.fields(values[0])}
+            )
+        elif isinstance(values[0], np.ndarray):
             out[f.name] = np.concatenate(values)
         elif isinstance(values[0], list):
             out[f.name] = [v for chunk in values for v in chunk]
@@ -110,10 +129,13 @@ def score(
     feet: np.ndarray,
     rule: WalkerRule = WalkerRule(),
     hip_weights=None,
+    leg_length: float | None = None,
+    gravity: float = 9.81,
 ) -> Scores:
     """feet (B, T+1, F, 3): each foot's ground point (walker.ground_points); hip_weights:
     the alternation signal is joint_pos[hip_index] @ hip_weights (default: the first hip
-    minus the second; robots.legs.alternation_weights for any number of legs).
+    minus the second; robots.legs.alternation_weights for any number of legs); leg_length and
+    gravity: the Froude number's L and g (harness.core.gaits; None: no Froude number).
 
     Every term is read from the samples up to the fall: what a robot does after it has
     fallen, including blowing up, does not count, so an episode that the engine ended at the
@@ -199,11 +221,24 @@ def score(
     cross = crossing(hips, scored, rule.hip_deadband)
     legs = _legs(cfg, fs, HipStats(hip_range, phase, cross))
     quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
-    max_tilt = np.where(scored, tilt(quat), 0.0).max(axis=1)
+    pitch = tilt(quat)
+    max_tilt = np.where(scored, pitch, 0.0).max(axis=1)
     fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
     fitness = np.where(diverged, WORST_FITNESS, fitness)
-    failed = failures(
-        rule,
+    ground = np.where(ok[..., None], np.nan_to_num(feet), 0.0)
+    gait = gaits.measure(
+        ground, scored, traj.dt, rule.contact_height, rule.step_clearance, distance, pitch, leg_length, gravity
+    )
+    classes = gaits.classify(
+        gait,
+        fell=fell,
+        diverged=diverged,
+        distance=distance,
+        steps=fs.steps,
+        min_steps=rule.min_steps,
+        min_distance=rule.min_half_distance,
+    )
+    terms_in = dict(
         diverged=diverged,
         fell=fell,
         height_error=height_error,
@@ -212,7 +247,12 @@ def score(
         hip_changes=changes,
         feet=fs,
         hip_range=hip_range,
+        gait_class=classes,
+        gait=gait,
+        gait_rule=gaits.GaitRule(),
     )
+    failed_v3 = failures(rule, version=3, **terms_in)
+    failed = failed_v3 if rule.version >= 3 else failures(rule, **terms_in)
     return Scores(
         fitness,
         distance,
@@ -235,6 +275,10 @@ def score(
         fs.duty,
         cross,
         fs.flight,
+        classes,
+        gait,
+        ~failed_v3.any(axis=1),
+        failed_v3,
     )
 
 

@@ -22,11 +22,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from backends.common import quat_to_matrix
-from robots.rigid import lowest_points
+from robots.rigid import link_transforms, lowest_points
 
-WALKER_RULE_VERSION = 2
-# The rule's terms, in the order they are checked and reported (``walker_failures``).
+WALKER_RULE_VERSION = 2  # the default; version 3 (a walk by biomechanics' definition) is selectable
+WALKER_RULES = (2, 3)
+# The rule's terms, in the order they are checked and reported (``walker_failures``); version 3
+# adds: the gait is a walk (harness.core.gaits), the step times are symmetric, the trunk is
+# upright, the speed is a walking one (Froude number).
 TERMS = ("diverged", "fell", "height", "distance", "halves", "alternation", "slip", "steps", "hip_range")
+TERMS_V3 = TERMS + ("class", "step_symmetry", "trunk", "froude")
+
+
+def terms(version: int) -> tuple:
+    """The terms of walker rule ``version``."""
+    return TERMS_V3 if version >= 3 else TERMS
 
 
 @dataclass(frozen=True)
@@ -80,6 +89,23 @@ def foot_geometry(robot, feet) -> list:
             )
         )
     return out
+
+
+def leg_length(robot, feet, hips, geometry) -> float | None:
+    """The leg length standing, for the Froude number: the mean over the legs of the height of
+    the hip joint above its foot's lowest collision point, at the zero pose (None if not
+    positive: no leg to speak of)."""
+    frames = link_transforms(robot)
+    lengths = []
+    for foot, hip, geo in zip(feet, hips, geometry):
+        T = frames[foot]
+        lows = [(T[:3, :3] @ geo.points.T).T[:, 2] + T[2, 3]] if len(geo.points) else []
+        for shape, origin in geo.round:
+            R, p = T[:3, :3] @ origin[:3, :3], T[:3, 3] + T[:3, :3] @ origin[:3, 3]
+            lows.append(np.atleast_1d(lowest_points(shape, R, p)[..., 2]))
+        lengths.append(frames[robot.joint(hip).child][2, 3] - min(np.min(x) for x in lows))
+    length = float(np.mean(lengths)) if lengths else 0.0
+    return length if length > 0 else None
 
 
 def ground_points(link_pos: np.ndarray, link_quat: np.ndarray, feet: list) -> np.ndarray:
@@ -142,9 +168,25 @@ def foot_stats(points: np.ndarray, scored: np.ndarray, dt: float, rule: WalkerRu
 
 
 def failures(
-    rule: WalkerRule, *, diverged, fell, height_error, distance, halves, hip_changes, feet: FootStats, hip_range
+    rule: WalkerRule,
+    *,
+    diverged,
+    fell,
+    height_error,
+    distance,
+    halves,
+    hip_changes,
+    feet: FootStats,
+    hip_range,
+    version: int | None = None,
+    gait_class=None,
+    gait=None,
+    gait_rule=None,
 ) -> np.ndarray:
-    """(B, len(TERMS)) bool: which terms of the rule each individual fails."""
+    """(B, len(terms(version))) bool: which terms of the rule (``version``, default the rule's)
+    each individual fails; version 3 reads ``gait_class`` (B,), ``gait`` (gaits.GaitMeasures)
+    and ``gait_rule`` (gaits.GaitRule). An undefined measure (NaN) fails its term."""
+    version = rule.version if version is None else version
     slip = np.nan_to_num(feet.slip, nan=0.0)  # no stance at all fails 'steps', not 'slip'
     cols = {
         "diverged": diverged,
@@ -157,4 +199,13 @@ def failures(
         "steps": np.any(feet.steps < rule.min_steps, axis=1),
         "hip_range": np.any(hip_range < rule.min_hip_range, axis=1),
     }
-    return np.stack([np.asarray(cols[t], bool) for t in TERMS], axis=1)
+    if version >= 3:
+        cols.update(
+            {
+                "class": np.array([c != "walk" for c in gait_class], bool),
+                "step_symmetry": ~(gait.step_time_si <= gait_rule.max_step_time_si),
+                "trunk": ~(gait.mean_pitch <= gait_rule.max_mean_pitch),
+                "froude": ~(gait.froude <= gait_rule.max_froude),
+            }
+        )
+    return np.stack([np.asarray(cols[t], bool) for t in terms(version)], axis=1)

@@ -325,6 +325,8 @@ def _row(engine, name, level, trial_rows) -> dict:
         "fitness": [r["fitness"] for r in trial_rows],
         "walkers": [bool(r["walker"]) for r in trial_rows],
         "failures": sorted({t for r in trial_rows for t in r["walker_failures"]}),
+        "classes": [r.get("gait_class") for r in trial_rows],  # each trial's gait by name (harness.core.gaits)
+        "walks_v3": sum(int(r.get("walker_v3", False)) for r in trial_rows) / n,
     }
 
 

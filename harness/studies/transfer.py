@@ -4,6 +4,8 @@ every champion on every engine."""
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 from ..core import genome as genome_mod
@@ -73,6 +75,11 @@ def matrix(
         for s in sources
     }
     walk = {s: {t: int(sum(r["walker"] for r in scores[s, t])) for t in engines} for s in sources}
+    # Each champion's gait by name on each engine ("walks on MuJoCo, skips on ODE"): class -> count.
+    classes = {
+        s: {t: dict(Counter(r.get("gait_class", "?") for r in scores[s, t]).most_common()) for t in engines}
+        for s in sources
+    }
     return {
         "engines": list(engines),
         "sources": sources,
@@ -84,6 +91,7 @@ def matrix(
         "fitness": fit,
         "kept": kept,
         "walkers": walk,
+        "classes": classes,
         "champions": {s: [str(g.provenance.get("run_id")) for g in champions[s]] for s in sources},
         "cells": {f"{s}->{t}": scores[s, t] for s in sources for t in engines},
     }

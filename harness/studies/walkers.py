@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections import Counter
 from pathlib import Path
 from typing import NamedTuple
 
@@ -38,7 +39,7 @@ from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
 from ..core.settings import differences, override, parse_setting, to_dict
 from ..core.stats import wilson_interval
-from ..core.walker import TERMS
+from ..core.walker import WALKER_RULE_VERSION, terms
 from ..run.campaign import seeded_runs
 from ..run.evolve import RunSummary, reselect
 from ..run.store import Store
@@ -235,7 +236,12 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
     on = {j: sum(int(w[j]["walker"]) for w in walked) for j in judges}
     own_n = sum(int(all(w[j]["walker"] for j in own)) for w in walked)
     all_n = sum(int(all(w[j]["walker"] for j in judges)) for w in walked)
-    failures = {j: {t: sum(int(t in w[j]["walker_failures"]) for w in walked) for t in TERMS} for j in judges}
+    rule = walked[0][judges[0]]["walker_rule"] if walked else WALKER_RULE_VERSION
+    failures = {j: {t: sum(int(t in w[j]["walker_failures"]) for w in walked) for t in terms(rule)} for j in judges}
+    # The gaits by name on each engine (harness.core.gaits), and walker rule 3's verdict beside the rule applied.
+    classes = {j: dict(Counter(w[j].get("gait_class", "?") for w in walked).most_common()) for j in judges}
+    v3_on = {j: sum(int(w[j].get("walker_v3", False)) for w in walked) for j in judges}
+    v3_all = sum(int(all(w[j].get("walker_v3", False) for j in judges)) for w in walked)
     return {
         "cell": cell,
         "strategy": strategy,
@@ -247,6 +253,10 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
         "on": on,
         "on_ci": {j: wilson_interval(on[j], n) for j in judges},
         "failures": failures,
+        "classes": classes,
+        "v3_on": v3_on,
+        "v3_all": v3_all,
+        "v3_all_ci": wilson_interval(v3_all, n),
         "median_best": float(np.median([s.best_fitness for s in runs])),
         "run_ids": [s.run_id for s in runs],
         "champions": [
@@ -270,6 +280,9 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
                             "duty_balance",
                             "crossing",
                             "flight",
+                            "gait_class",
+                            "walker_v3",
+                            "walker_v3_failures",
                         )
                     }
                     for j in judges
