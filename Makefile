@@ -6,7 +6,7 @@ PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: evolve test test-all bench docs lint system
+.PHONY: evolve test test-slow test-all bench docs lint system
 
 system:
 	@{ pkg-config --exists ode 2>/dev/null && command -v chromium >/dev/null; } || { \
@@ -23,11 +23,13 @@ $(STAMP): pyproject.toml setup.py backends/ode/shim.c | system
 evolve: system $(STAMP)  ## the main job: evolve a gait with the embedded defaults, then write the report
 	$(VENV)/bin/gaitbench evolve
 
-test: system $(STAMP)  ## the whole test suite (real engines)
-	$(VENV)/bin/pytest
+test: system $(STAMP)  ## the test suite (real engines), on every core (pytest-xdist, one file per worker)
+	$(VENV)/bin/pytest -n auto --dist loadfile
 
-test-all: system $(STAMP)  ## the test suite and the slow tests (the main job re-evolved bit for bit)
-	$(VENV)/bin/pytest -m 'slow or not slow'
+test-slow: system $(STAMP)  ## what make test leaves out: slow (the main job re-evolved), cluster (Ray), benchmark
+	$(VENV)/bin/pytest -m 'slow or cluster or benchmark'
+
+test-all: test test-slow  ## every test: make test, then make test-slow
 
 bench: system $(STAMP)  ## speed ratios against each bare engine
 	$(VENV)/bin/gaitbench bench --backend all

@@ -11,7 +11,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from robots.model import RobotModel, read
 from robots.rigid import RigidModel, joint_inertia, pose_lift, rigid_model
@@ -56,6 +55,8 @@ def check_world_matches(urdf, world: WorldSpec, robot: RobotModel) -> None:
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) w, x, y, z -> (..., 3, 3) rotation matrices (need not be unit: normalised)."""
     q = np.asarray(q, float)
+    from scipy.spatial.transform import Rotation  # here: scipy's import costs 0.2-0.5 s a command
+
     flat = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix()
     return flat.reshape(*q.shape[:-1], 3, 3)
 
@@ -63,6 +64,8 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 def quat_from_matrices(R: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices -> (..., 4) unit w, x, y, z with w >= 0."""
     R = np.asarray(R, float)
+    from scipy.spatial.transform import Rotation
+
     flat = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(canonical=True, scalar_first=True)
     return flat.reshape(*R.shape[:-2], 4)
 

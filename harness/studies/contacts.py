@@ -25,7 +25,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from scipy import integrate
 
 import backends
 from backends.base import ActuatorSpec, WorldSpec
@@ -147,6 +146,8 @@ def pivot_rotation(size: tuple, mass: float, slope_deg: float, gap: float, t_end
     omega = mass * v * (math.sin(s) * z / 2 - math.cos(s) * w / 2) / inertia
     phi0 = s - math.atan2(w, z)
     k = mass * G * r / inertia
+    from scipy import integrate  # here: at import it costs every command ~0.5 s
+
     sol = integrate.solve_ivp(
         lambda _, y: (y[1], k * math.sin(y[0])), (touchdown, t_end), (phi0, omega), rtol=1e-10, atol=1e-12
     )
