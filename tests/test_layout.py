@@ -68,3 +68,12 @@ def test_model_and_studies_import_no_engine():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_cli_imports_no_engine_and_none_of_scipys_heavy_parts():
+    """Every command starts by importing the CLI: engines and scipy's statistics, integrators
+    and rotations (0.2-0.5 s each) are imported where they are used, not by every command."""
+    heavy = ("mujoco", "pybullet", "dartpy", "ray", "scipy.stats", "scipy.integrate", "scipy.spatial", "matplotlib")
+    code = f"import sys, harness.cli.commands; print([m for m in {heavy!r} if m in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == "[]"
