@@ -124,7 +124,7 @@ class MujocoSimulation:
             geom.contype, geom.conaffinity = 1, 0
             geom.friction = [world.friction, 0.005, 0.0001]
             geom.solref = list(CONTACT_SOLREF)
-        floor = spec.worldbody.add_geom(
+        spec.worldbody.add_geom(
             name="floor",
             type=mujoco.mjtGeom.mjGEOM_PLANE,
             size=[0, 0, 1],
@@ -133,7 +133,6 @@ class MujocoSimulation:
             friction=[world.friction, 0.005, 0.0001],
             solref=list(CONTACT_SOLREF),
         )
-        del floor
         self.joint_names = self.robot.actuated
         kv = velocity_gains(actuator, rigid, self.joint_names)
         for jname, kv_j in zip(self.joint_names, kv):

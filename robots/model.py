@@ -124,10 +124,6 @@ class RobotModel:
     def shapes(self, link: str) -> tuple:
         return self.links[link].shapes
 
-    @property
-    def has_fixed_joints(self) -> bool:
-        return any(body != link for link, (body, _) in self.merged.items())
-
     def joint(self, name: str) -> Joint:
         return next(j for j in self.joints if j.name == name)
 

@@ -22,7 +22,6 @@ from ..core.ensemble import Ensemble, EnsembleScores
 from ..core.fitness import concat_scores
 from .store import StoreError
 
-EXECUTORS = ("local", "ray")
 RAY_HINT = "Ray is not installed: pip install -e '.[cluster]' (into .venv)"
 
 
