@@ -162,6 +162,16 @@ def walkers_cmd(
         + f"{pct(r['all'], r['runs'], r['all_ci']):>16}  {', '.join(r['settings']) or '-'}"
         for r in table
     ]
+    for r in table:  # gaits by name, version 3's walks and what a four-engine gait costs
+        gaits = "; ".join(f"{j}: " + ", ".join(f"{k} {c}" for c, k in r["classes"][j].items()) for j in judges)
+        rate = lambda key: (  # noqa: E731
+            f"{r[key]:.2f} per core-hour ({r[key + '_ci'][0]:.2f}-{r[key + '_ci'][1]:.2f})" if key in r else "-"
+        )
+        lines.append(
+            f"  {r['cell']} / {r['strategy']}: gaits {gaits}; v3 walks on all {r['v3_all']}/{r['runs']}; "
+            f"four-engine walkers {rate('all_per_core_hour')}, v3 walks {rate('v3_all_per_core_hour')}"
+            + (f" ({r['core_hours']:.2f} core-hours)" if "core_hours" in r else "")
+        )
     emit(table, as_json, "\n".join(lines))
 
 

@@ -7,6 +7,7 @@ its first child. Nothing uses numpy's global generator.
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ from ..core.ensemble import Ensemble, parse_randomize
 from ..core.ga import GA
 from ..core.genome import gene_index, mirror_of
 from ..core.settings import from_dict, to_dict
+from . import cost
 from .champion import kept_selection, write_champion
 from .executor import LocalExecutor, RayExecutor
 from .provenance import code_digest, git_commit, robot_digest
@@ -88,6 +90,7 @@ class RunSummary:
     seconds: float = 0.0
     evaluations_per_second: float = 0.0
     report: str = ""
+    cost: dict | None = None  # harness.run.cost.of_run: wall, CPU and core-seconds, per phase
 
     def to_json(self) -> dict:
         return dict(self.__dict__)
@@ -235,6 +238,7 @@ def evolve(
     started = time.perf_counter()
     args = ensemble_args(cfg)
     evaluator = Ensemble(**args, threads=threads)
+    cores = os.cpu_count() or 1  # the run holds the machine's cores (its engines use them all)
     pool = None
     try:
         pool = LocalExecutor(evaluator) if executor == "local" else RayExecutor(args, address)
@@ -246,7 +250,7 @@ def evolve(
         bar = _Progress(cfg.ga.generations, ga.generation, progress)
         evals, eval_secs = 0, 0.0
         try:
-            for generation, full, scores, state, secs in steps(cfg, ga, index, pool):
+            for generation, full, scores, state, secs in _metered(steps(cfg, ga, index, pool), store, run_id, cores):
                 store.commit_generation(run_id, generation, full, scores, state, secs)
                 evals += len(full)
                 eval_secs += secs
@@ -267,7 +271,9 @@ def evolve(
                 file=sys.stderr,
                 flush=True,
             )
-        champion_path, champion_scores = write_champion(cfg, store, run_id, evaluator, version, out_dir)
+        with cost.Meter() as m:
+            champion_path, champion_scores = write_champion(cfg, store, run_id, evaluator, version, out_dir)
+        cost.record(store, run_id, "selection", m, cores)
     finally:
         if pool is not None:
             pool.close()
@@ -282,6 +288,19 @@ def evolve(
         time.perf_counter() - started,
         (evals / eval_secs) if eval_secs else 0.0,
     )
+
+
+def _metered(generations, store: Store, run_id: int, cores: int):
+    """The generations, each one's wall and CPU seconds (from the GA's ask to its tell, the
+    store's write excluded) added to the run's evaluation cost as it is stored."""
+    it = iter(generations)
+    while True:
+        with cost.Meter() as m:
+            step = next(it, None)
+        if step is None:
+            return
+        cost.record(store, run_id, "evaluation", m, cores)
+        yield step
 
 
 def summary(
@@ -309,6 +328,7 @@ def summary(
         history,
         seconds,
         evals_per_second,
+        cost=cost.of_run(store, run_id),
     )
 
 

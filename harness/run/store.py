@@ -163,6 +163,13 @@ class Store:
     def run_meta(self, run_id: int) -> dict:
         return dict(self.conn.execute("SELECT key, value FROM run_meta WHERE run_id = ?", (run_id,)).fetchall())
 
+    def set_run_meta(self, run_id: int, values: dict) -> None:
+        """Set (or replace) some of the run's ``run_meta`` keys, in one transaction."""
+        with self.conn:
+            self.conn.executemany(
+                "INSERT OR REPLACE INTO run_meta VALUES (?, ?, ?)", [(run_id, k, str(v)) for k, v in values.items()]
+            )
+
     def commit_generation(
         self, run_id: int, generation: int, genes: np.ndarray, scores, ga_state: dict, seconds: float
     ) -> None:

@@ -243,6 +243,7 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
     v3_on = {j: sum(int(w[j].get("walker_v3", False)) for w in walked) for j in judges}
     v3_all = sum(int(all(w[j].get("walker_v3", False) for j in judges)) for w in walked)
     return {
+        **_per_core_hour(runs, {"all": all_n, "v3_all": v3_all}),
         "cell": cell,
         "strategy": strategy,
         "runs": n,
@@ -291,6 +292,21 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
             for s, w in zip(runs, walked)
         ],
     }
+
+
+def _per_core_hour(runs, counts: dict) -> dict:
+    """The runs' core-hours (harness.run.cost: wall x cores, evaluation and selection) and, per
+    count of gaits, gaits per core-hour with the Wilson interval of the count's proportion
+    scaled alike; nothing when a run has no recorded cost (stored before costs were)."""
+    if not runs or any(getattr(s, "cost", None) is None for s in runs):
+        return {}
+    hours = sum(s.cost["core_s"] for s in runs) / 3600.0
+    out = {"core_hours": hours}
+    for name, k in counts.items():
+        lo, hi = wilson_interval(k, len(runs))
+        out[f"{name}_per_core_hour"] = k / hours
+        out[f"{name}_per_core_hour_ci"] = (lo * len(runs) / hours, hi * len(runs) / hours)
+    return out
 
 
 def check_selection(cells, select_by: str) -> None:
