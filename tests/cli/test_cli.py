@@ -317,7 +317,11 @@ def test_walker_table_says_how_each_row_was_scored(tmp_path):
         str(tmp_path),
     )
     assert r.returncode == 0, r.stderr
-    head, row = r.stdout.strip().splitlines()[-2:]
+    lines = r.stdout.strip().splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("evolved on"))
+    head, row, gaits = lines[at : at + 3]
     assert row.startswith(cell + " ") and row.endswith("  combine=mean, conditions=2")
+    # then each row's gaits by name on each engine and what a four-engine walker costs
+    assert gaits.startswith(f"  {cell} / center-crossing: gaits mujoco: ") and "per core-hour" in gaits
     assert head.index("settings") == row.index("combine=mean")
     assert head.index("all four") + len("all four") == row.index(" %)", head.index("all four") - 8) + 3
