@@ -89,4 +89,5 @@ def test_the_main_job_re_evolves_the_example_bit_for_bit(tmp_path):
     got, want = (json.loads(Path(p).read_text()) for p in (json.loads(r.stdout)["champion"], EXAMPLE))
     for key in ("weights", "biases", "taus", "sensor_weights"):
         assert np.array_equal(np.asarray(got["network"][key]), np.asarray(want["network"][key])), key
-    assert got["provenance"]["scores"]["engines"] == want["provenance"]["scores"]["engines"]
+    recorded = want["provenance"]["scores"]["engines"]  # every recorded score, bit for bit (0.3.0 adds measures)
+    assert [{k: g[k] for k in w} for g, w in zip(got["provenance"]["scores"]["engines"], recorded)] == recorded
