@@ -16,9 +16,10 @@ from backends.base import BackendError
 from robots.model import UrdfError
 
 from ..core import genome as genome_mod
-from ..core.config import ConfigError, EvalConfig
+from ..core.config import FITNESS_VERSION, ConfigError, EvalConfig
 from ..core.genome import GenomeError
-from ..core.settings import from_dict, override
+from ..core.settings import from_dict, override, parse_setting
+from ..core.walker import WALKER_RULE_VERSION, WALKER_RULES
 from ..run.store import DEFAULT_DB, StoreError
 from .signals import ignore, interrupted
 
@@ -58,11 +59,37 @@ def jsonable(x):
     raise TypeError(f"not serialisable: {type(x).__name__}")
 
 
-def load_genome(path: Path):
-    """A genome file and the evaluation configuration stored in it (the defaults if none)."""
+VERSIONED = ("fitness_version", "walker_rule")  # what a genome file of an earlier release may record otherwise
+
+
+def load_genome(path: Path, settings=()):
+    """A genome file and the evaluation configuration stored in it (the defaults if none).
+    ``settings`` (``--set`` items) naming ``fitness_version`` or ``walker_rule`` apply before the
+    recorded configuration is checked, so that a file of an earlier release can be walked under
+    this one's fitness; one message saying what to pass when it records a fitness this release
+    does not compute."""
     g = genome_mod.load(path)
+    evaluation = dict(g.evaluation)
+    for item in settings:
+        key, value = parse_setting(item)
+        if key in VERSIONED and evaluation:
+            evaluation[key] = value
+    recorded = evaluation.get("fitness_version", FITNESS_VERSION)
+    if recorded != FITNESS_VERSION:
+        raise GenomeError(
+            f"{path}: evaluation.fitness_version {recorded!r}: written by an earlier gaitbench, whose fitness "
+            f"this release does not compute (it computes version {FITNESS_VERSION}; CHANGELOG.md says what "
+            f"changed); walk it under version {FITNESS_VERSION} with eval --set fitness_version={FITNESS_VERSION} "
+            "(its fitness will differ from the recorded one), or with the release that wrote it"
+        )
+    rule = evaluation.get("walker_rule", WALKER_RULE_VERSION)
+    if rule not in WALKER_RULES:
+        raise GenomeError(
+            f"{path}: evaluation.walker_rule {rule!r}: written by an earlier gaitbench; this release applies "
+            f"walker rule {' or '.join(map(str, WALKER_RULES))}: pass --set walker_rule={WALKER_RULE_VERSION}"
+        )
     try:
-        return g, (from_dict(EvalConfig, g.evaluation, "evaluation") if g.evaluation else EvalConfig())
+        return g, (from_dict(EvalConfig, evaluation, "evaluation") if evaluation else EvalConfig())
     except (ConfigError, BackendError, TypeError) as exc:
         raise GenomeError(f"{path}: evaluation: {exc}") from None
 

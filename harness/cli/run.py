@@ -334,7 +334,7 @@ def runs(db, as_json):
 def eval_cmd(genome_file, backend, robot, world, actuator, slope, settings, as_json):
     """Walk a saved genome with the evaluation settings stored in it (options override them)."""
     engines = check_engine_list(backend)
-    g, base = load_genome(genome_file)
+    g, base = load_genome(genome_file, settings)
     if world is None and not g.evaluation:
         world = g.world
     cfg = eval_config(base, robot, world, actuator, slope, settings)

@@ -5,6 +5,7 @@ import os
 import sqlite3
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -325,3 +326,22 @@ def test_walker_table_says_how_each_row_was_scored(tmp_path):
     assert gaits.startswith(f"  {cell} / center-crossing: gaits mujoco: ") and "per core-hour" in gaits
     assert head.index("settings") == row.index("combine=mean")
     assert head.index("all four") + len("all four") == row.index(" %)", head.index("all four") - 8) + 3
+
+
+def test_a_genome_file_of_an_earlier_fitness_says_what_to_pass_and_walks_with_it(tmp_path):
+    """A user's saved champion must not become unreadable with a release: a file recording a
+    fitness (or walker rule) this release does not compute is refused with the option that
+    walks it under this one, and walks with it."""
+    doc = json.loads((Path(__file__).resolve().parents[2] / "examples" / "walker.json").read_text())
+    doc["evaluation"]["fitness_version"] = 2
+    doc["evaluation"]["walker_rule"] = 1
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(doc))
+    r = gaitbench("eval", str(old), "--set", "fitness_version=3")
+    assert r.returncode == 2 and "--set walker_rule=2" in r.stderr and str(old) in r.stderr
+    r = gaitbench("eval", str(old), "--set", "walker_rule=2")
+    assert r.returncode == 2 and "--set fitness_version=3" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = gaitbench("eval", str(old), "--set", "fitness_version=3", "--set", "walker_rule=2", "--json")
+    assert r.returncode == 0, r.stderr
+    row = json.loads(r.stdout)
+    assert row["walker_rule"] == 2 and row["gait_class"] == "skip"
