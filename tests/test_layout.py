@@ -63,7 +63,7 @@ def test_modules_stay_small():
 
 def test_model_and_studies_import_no_engine():
     code = (
-        "import sys, harness.studies.census, harness.core.fitness, harness.core.ga, robots.model; "
+        "import sys, harness.studies.oscillation, harness.core.fitness, harness.core.ga, robots.model; "
         "print([m for m in ('mujoco', 'pybullet', 'dartpy', 'backends.ode', 'backends.mujoco') if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)

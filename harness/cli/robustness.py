@@ -10,7 +10,7 @@ import click
 
 from ..core.genome import STRATEGIES
 from ..run.store import Store
-from ..studies import robust_census, robustness
+from ..studies import robustness, robustness_experiment
 from .common import check_engine_list, db_option, emit, executor_options, load_genome
 from .experiments import experiment
 from .group import main
@@ -62,7 +62,7 @@ def robustness_cmd(genome_file, backend, names, trials, seed, db, as_json):
     "names",
     multiple=True,
     type=click.Choice(list(robustness.PERTURBATIONS)),
-    help="Repeatable; default: " + ", ".join(robust_census.DEFAULT_PERTURBATIONS) + ".",
+    help="Repeatable; default: " + ", ".join(robustness_experiment.DEFAULT_PERTURBATIONS) + ".",
 )
 @click.option(
     "--trials",
@@ -125,10 +125,10 @@ def experiment_robustness_cmd(
                 )
             )
         )
-        r = robust_census.run(
+        r = robustness_experiment.run(
             store,
             engines,
-            names or robust_census.DEFAULT_PERTURBATIONS,
+            names or robustness_experiment.DEFAULT_PERTURBATIONS,
             trials,
             seed,
             cells,

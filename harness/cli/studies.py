@@ -10,13 +10,13 @@ import click
 from ..core import genome as genome_mod
 from ..core.genome import GenomeError
 from ..run.store import Store
-from ..studies import census, gait, phase, rhythm
+from ..studies import gait, oscillation, phase, rhythm
 from .common import FINITE_UNIT, check_backend, db_option, emit, eval_config, fail, load_genome
 from .group import main
 
 
 @main.command("census")
-@click.option("--mode", type=click.Choice(census.MODES), default="center-crossing", show_default=True)
+@click.option("--mode", type=click.Choice(oscillation.MODES), default="center-crossing", show_default=True)
 @click.option("--n", "n", type=click.IntRange(1, 10**7), default=10000, show_default=True, help="Circuits.")
 @click.option("--neurons", type=click.IntRange(1, 64), default=5, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=0.005, show_default=True, help="Eq. 3 (adaptive).")
@@ -35,8 +35,9 @@ def census_cmd(mode, n, neurons, coef, tau_max, seed, db, as_json):
     center-crossing and 1.2 % of random 5-neuron circuits oscillate). Stored; a rerun with
     the same settings prints the stored result."""
     with Store(db) as store:
-        result = census.run(
-            census.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed, tau_range=(0.5, tau_max)), store
+        result = oscillation.run(
+            oscillation.CensusConfig(mode=mode, n=n, neurons=neurons, coef=coef, seed=seed, tau_range=(0.5, tau_max)),
+            store,
         )
     pct = lambda f, ci: f"{100 * f:5.1f} % (95% CI {100 * ci[0]:.1f}-{100 * ci[1]:.1f})"  # noqa: E731
     r = result

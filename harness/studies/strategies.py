@@ -14,7 +14,7 @@ from ..core.settings import to_dict
 from ..core.stats import mann_whitney, mean_band
 from ..run.campaign import seeded_runs
 from ..run.store import Store
-from .census import oscillating_fraction
+from .oscillation import oscillating_fraction
 
 
 def compare(

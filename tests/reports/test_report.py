@@ -16,18 +16,18 @@ from harness.run.store import Store
 from harness.studies import (
     accuracy,
     bench,
-    census,
     conformance,
     gait,
+    oscillation,
     phase,
     rhythm,
-    robust_census,
     robustness,
+    robustness_experiment,
     strategies,
     transfer,
     walkers,
 )
-from harness.studies.census import CensusConfig
+from harness.studies.oscillation import CensusConfig
 from reports.render import render
 
 from conftest import REQUIRE_ALL
@@ -63,7 +63,7 @@ def store_path(tmp_path_factory):
             for s, st in ((1, "adaptive"), (2, "random"))
         ]
         c = CensusConfig(mode="center-crossing", n=60, chunk=60, initial_states=2, transient=50.0)
-        census.run(c, store)
+        oscillation.run(c, store)
         phase.run(store, k=6, steps=600, seed=1)
         g = load(runs[0].champion)
         gait.run(g, runs[0].champion, ["mujoco", "ode"], ev, "flat", store)
@@ -77,7 +77,7 @@ def store_path(tmp_path_factory):
         store.save_experiment("accuracy", {}, accuracy.run_curve(["mujoco", "ode"], dts=(0.002, 0.001)))
         strategies.run("mujoco", ("random", "adaptive"), 2, 2, 6, ev, store, tmp, progress=False)
         walkers.run(["mujoco", "mujoco,ode@friction=0.8:1.2"], ("adaptive",), 1, 2, 6, ev, store, tmp, progress=False)
-        robust_census.run(store, ["mujoco", "ode"], ["slope"], trials=1, coef_control=True)
+        robustness_experiment.run(store, ["mujoco", "ode"], ["slope"], trials=1, coef_control=True)
     return db
 
 

@@ -285,16 +285,19 @@ def test_robustness_sweeps_as_ray_tasks_equal_the_local_ones(cluster, tmp_path, 
 
     from harness.core.config import EvalConfig
     from harness.run.store import Store
-    from harness.studies import robust_census, robustness, walkers
+    from harness.studies import robustness, robustness_experiment, walkers
 
     with Store(tmp_path / "local.sqlite") as store:
         walkers.run(["mujoco"], ["cc-seeded", "adaptive"], 2, 1, 4, EvalConfig(), store, tmp_path, progress=False)
     shutil.copy(tmp_path / "local.sqlite", tmp_path / "ray.sqlite")
     args = (["mujoco", "ode"], ["slope", "push"])
     with Store(tmp_path / "local.sqlite") as store:
-        local = robust_census.run(store, *args, trials=1)
+        local = robustness_experiment.run(store, *args, trials=1)
     with Store(tmp_path / "ray.sqlite") as store:
-        assert robust_census.prefetch_on_ray(store, robust_census.champions(store), *args, 1, 1, cluster) == 16
+        assert (
+            robustness_experiment.prefetch_on_ray(store, robustness_experiment.champions(store), *args, 1, 1, cluster)
+            == 16
+        )
         monkeypatch.setattr(robustness, "level_trials", lambda *a, **k: pytest.fail("computed here, not on Ray"))
-        remote = robust_census.run(store, *args, trials=1, address=cluster)
+        remote = robustness_experiment.run(store, *args, trials=1, address=cluster)
     assert json.dumps(remote, sort_keys=True) == json.dumps(local, sort_keys=True)

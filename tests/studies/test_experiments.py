@@ -201,12 +201,12 @@ def test_robustness_experiment_sweeps_each_census_champion_and_ranks_them(tmp_pa
     rank tests are scipy's on those areas, and a rerun reuses every stored sweep."""
     from scipy import stats
 
-    from harness.studies import robust_census, robustness, walkers
+    from harness.studies import robustness, robustness_experiment, walkers
 
     engines = ["mujoco", "ode", "bullet"]
     with Store(tmp_path / "db.sqlite") as store:
         walkers.run(["mujoco"], ["cc-seeded", "adaptive"], 2, 1, 4, EvalConfig(), store, tmp_path, progress=False)
-        r = robust_census.run(store, engines, ["slope"], trials=1)
+        r = robustness_experiment.run(store, engines, ["slope"], trials=1)
         assert sorted(c["run_id"] for c in r["champions"]) == [1, 2, 3, 4]
         for c in r["champions"]:
             rows = robustness.sweep(*_sweep_args(c), engines, ["slope"], EvalConfig(), 1, 1, store)["rows"]
@@ -222,7 +222,7 @@ def test_robustness_experiment_sweeps_each_census_champion_and_ranks_them(tmp_pa
         if len({tuple(col) for col in cols}) > 1:
             assert judges["statistic"] == pytest.approx(stats.friedmanchisquare(*cols).statistic)
         monkeypatch.setattr(robustness, "level_trials", lambda *a, **k: pytest.fail("recomputed"))
-        assert robust_census.run(store, engines, ["slope"], trials=1)["champions"] == r["champions"]
+        assert robustness_experiment.run(store, engines, ["slope"], trials=1)["champions"] == r["champions"]
 
 
 def _sweep_args(c):
@@ -242,12 +242,12 @@ def test_coef_control_at_the_evolved_coef_is_the_slope_sweep_and_its_test_is_sci
     pairs; a rerun reuses the store."""
     from scipy import stats
 
-    from harness.studies import coef_control, rhythm, robust_census, robustness, walkers
+    from harness.studies import coef_control, rhythm, robustness, robustness_experiment, walkers
 
     engines = ["mujoco", "ode"]
     with Store(tmp_path / "db.sqlite") as store:
         walkers.run(["mujoco"], ["cc-seeded", "adaptive"], 2, 1, 4, EvalConfig(), store, tmp_path, progress=False)
-        r = robust_census.run(store, engines, ["slope"], trials=1, coef_control=True)
+        r = robustness_experiment.run(store, engines, ["slope"], trials=1, coef_control=True)
         cc = r["coef_control"]
         adaptive = [c for c in r["champions"] if c["strategy"] == "adaptive"]
         assert [c["run_id"] for c in cc["champions"]] == [c["run_id"] for c in adaptive]
@@ -273,5 +273,5 @@ def test_coef_control_at_the_evolved_coef_is_the_slope_sweep_and_its_test_is_sci
                 assert np.isnan(comp["p"])
         monkeypatch.setattr(rhythm, "coef_sweep", lambda *a, **k: pytest.fail("recomputed"))
         monkeypatch.setattr(coef_control, "coef_sweep", lambda *a, **k: pytest.fail("recomputed"))
-        again = robust_census.run(store, engines, ["slope"], trials=1, coef_control=True)["coef_control"]
+        again = robustness_experiment.run(store, engines, ["slope"], trials=1, coef_control=True)["coef_control"]
         assert json.dumps(again, sort_keys=True) == json.dumps(cc, sort_keys=True)  # NaN p-values compare equal

@@ -3,7 +3,7 @@
 import numpy as np
 
 from harness.core.stats import wilson_interval
-from harness.studies.census import CensusConfig, census, run_circuits
+from harness.studies.oscillation import CensusConfig, census, run_circuits
 
 
 def test_known_two_neuron_oscillator_has_a_period_and_a_fixed_point_has_none():
