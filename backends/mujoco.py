@@ -52,6 +52,7 @@ from .common import (
     load_robot,
     velocity_gains,
 )
+from .mujoco_sensors import COM, COM_Z, POS, QUAT, add_sensors, joint_slices
 
 CHUNK = 100  # control steps per rollout call
 # Soft constraints (solref: time constant s, damping ratio), stiffer than MuJoCo's default
@@ -146,19 +147,7 @@ class MujocoSimulation:
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.forcerange = [lo, hi]
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-        obj = mujoco.mjtObj.mjOBJ_XBODY  # the body frame; mjOBJ_BODY is the principal inertia frame
-        spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj, objname=self.robot.base)
-        spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=obj, objname=self.robot.base)
-        spec.add_sensor(
-            type=mujoco.mjtSensor.mjSENS_SUBTREECOM, objtype=mujoco.mjtObj.mjOBJ_BODY, objname=self.robot.base
-        )
-        for jname in self.joint_names:
-            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
-        for jname in self.joint_names:
-            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_JOINTVEL, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=jname)
-        for link in self.robot.subtree:  # link frames as sensors: recorded by rollout in native code
-            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj, objname=link)
-            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=obj, objname=link)
+        add_sensors(mujoco, spec, self.robot.base, self.joint_names, self.robot.subtree)
         try:
             self.model = spec.compile()
         except Exception as exc:
@@ -268,7 +257,7 @@ class MujocoSimulation:
             sensors[active, start:stop], state[active, start:stop] = y[:, ::k], s[:, k - 1 :: k]
             current[active] = s[:, -1]
             if termination is not None:
-                down = is_down(y[:, ::k, 9], sensors[active, :1, 9], y[:, ::k, 3:7], termination)
+                down = is_down(y[:, ::k, COM_Z], sensors[active, :1, COM_Z], y[:, ::k, QUAT], termination)
                 hit = down.any(axis=1)
                 ended[active[hit]] = start + np.argmax(down[hit], axis=1)
                 active = active[~hit]
@@ -320,7 +309,7 @@ class MujocoSimulation:
             sensors[active, t + 1] = y[:, k]
             if termination is not None:
                 y1 = sensors[active, t + 1]
-                down = is_down(y1[:, 9], sensors[active, 0, 9], y1[:, 3:7], termination)
+                down = is_down(y1[:, COM_Z], sensors[active, 0, COM_Z], y1[:, QUAT], termination)
                 ended[active[down]] = t + 1
                 active = active[~down]
             if not len(active):
@@ -330,8 +319,9 @@ class MujocoSimulation:
 
     def _sample(self, rows: np.ndarray) -> Sample:
         J, L = len(self.joint_names), len(self.robot.subtree)
-        frames = rows[:, 10 + 2 * J :].reshape(len(rows), L, 7)
-        return Sample(rows[:, 0:3], rows[:, 3:7], rows[:, 7:10], rows[:, 10 : 10 + J], frames[..., :3], frames[..., 3:])
+        q, _, links = joint_slices(J)
+        frames = rows[:, links].reshape(len(rows), L, 7)
+        return Sample(rows[:, POS], rows[:, QUAT], rows[:, COM], rows[:, q], frames[..., :3], frames[..., 3:])
 
     def _finish(
         self,
@@ -363,14 +353,14 @@ class MujocoSimulation:
         ]
         links = quats = None
         if record_links:
-            frames = sensors[:, :, 10 + 2 * J :].reshape(B, S, len(self.robot.subtree), 7)
+            frames = sensors[:, :, joint_slices(J)[2]].reshape(B, S, len(self.robot.subtree), 7)
             links, quats = frames[..., :3], frames[..., 3:]
         return Trajectory(
             dt=self.dt,
-            base_pos=sensors[:, :, 0:3],
-            base_quat=sensors[:, :, 3:7],
-            com=sensors[:, :, 7:10],
-            joint_pos=sensors[:, :, 10 : 10 + J],
+            base_pos=sensors[:, :, POS],
+            base_quat=sensors[:, :, QUAT],
+            com=sensors[:, :, COM],
+            joint_pos=sensors[:, :, joint_slices(J)[0]],
             diverged=diverged,
             reasons=reasons,
             link_names=self.robot.subtree if record_links else (),
