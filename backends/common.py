@@ -98,6 +98,18 @@ def check_commands(commands, n_joints: int) -> np.ndarray:
     return arr
 
 
+def check_policy_commands(commands, episodes: int, joints: int) -> np.ndarray:
+    """A closed-loop policy's commands for ``episodes`` running episodes at one control step,
+    checked (finite, (episodes, joints)); a C-contiguous float64 array. Every engine's closed
+    loop calls this, so a bad policy gets the same message on each."""
+    arr = np.ascontiguousarray(commands, dtype=np.float64)
+    if arr.shape != (episodes, joints) or not np.all(np.isfinite(arr)):
+        raise ValueError(
+            f"policy gave commands of shape {arr.shape} (finite values of shape ({episodes}, {joints}) needed)"
+        )
+    return arr
+
+
 def check_initial(initial, batch: int, joints: int):
     """``initial`` as a (batch, joints) float array of finite angles, or None."""
     if initial is None:

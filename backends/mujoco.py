@@ -46,6 +46,7 @@ from .common import (
     check_commands,
     check_forces,
     check_initial,
+    check_policy_commands,
     hold_after,
     initial_lift,
     is_down,
@@ -294,9 +295,7 @@ class MujocoSimulation:
         active, ended = np.arange(B), np.full(B, T)
         for t in range(T):
             check_abandon(self.abandon)
-            cmd = np.asarray(policy(active, t, self._sample(sensors[active, t])), dtype=np.float64)
-            if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
-                raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
+            cmd = check_policy_commands(policy(active, t, self._sample(sensors[active, t])), len(active), J)
             if push is not None:  # the base body's xfrc_applied beside ctrl, as rollout's
                 wrench = np.zeros((len(active), self.model.nbody, 6))
                 wrench[:, self.model.body(self.robot.base).id, :3] = push[active, t]

@@ -23,6 +23,7 @@ from .common import (
     check_commands,
     check_forces,
     check_initial,
+    check_policy_commands,
     hold_after,
     is_down,
     joint_torque,
@@ -35,10 +36,7 @@ def policy_command(policy, n_joints: int):
     """command(b, t, sample) for ``episodes`` from a Policy, one episode at a time."""
 
     def command(b, t, sample):
-        c = np.asarray(policy(np.array([b]), t, sample()), dtype=np.float64)
-        if c.shape != (1, n_joints) or not np.all(np.isfinite(c)):
-            raise ValueError(f"policy gave commands of shape {c.shape} (finite values of shape (1, {n_joints}) needed)")
-        return c[0]
+        return check_policy_commands(policy(np.array([b]), t, sample()), 1, n_joints)[0]
 
     return command
 

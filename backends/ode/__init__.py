@@ -41,6 +41,7 @@ from ..common import (
     check_commands,
     check_forces,
     check_initial,
+    check_policy_commands,
     hold_after,
     initial_lift,
     is_down,
@@ -313,7 +314,7 @@ class OdeSimulation:
                 if t == T or not len(active):
                     break
                 check_abandon(self.abandon)
-                cmd = np.ascontiguousarray(
+                cmd = check_policy_commands(
                     policy(
                         active,
                         t,
@@ -326,10 +327,9 @@ class OdeSimulation:
                             lquat[active, t],
                         ),
                     ),
-                    dtype=np.float64,
+                    len(active),
+                    J,
                 )
-                if cmd.shape != (len(active), J) or not np.all(np.isfinite(cmd)):
-                    raise ValueError(f"policy gave commands of shape {cmd.shape} (finite, ({len(active)}, {J}) needed)")
                 for k, b in enumerate(active):
                     f = None if push is None or not push[b, t].any() else push[b, t]  # a row of a C-contiguous array
                     self._lib.gb_step_force(eps[b], ptr(cmd[k]), None if f is None else ptr(f))

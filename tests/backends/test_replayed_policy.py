@@ -82,3 +82,24 @@ def test_replayed_commands_with_pushes_and_poses_are_rollout_bit_for_bit(name, t
         np.testing.assert_allclose(b.joint_pos[1, 0], initial[1], atol=1e-6)  # episode 1 starts at its pose
     finally:
         sim.close()
+
+
+class _Broken(Replay):
+    """A policy whose commands go non-finite at control step 3."""
+
+    def __call__(self, indices, t, sample):
+        out = super().__call__(indices, t, sample)
+        return out * np.nan if t == 3 else out
+
+
+@pytest.mark.parametrize("name", ["mujoco", "bullet", "dart", "ode"])
+def test_a_policy_giving_bad_commands_gets_the_same_message_on_every_engine(name):
+    require(name)
+    import backends
+
+    sim = backends.get(name).load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=1)
+    try:
+        with pytest.raises(ValueError, match=r"policy gave commands of shape \(\d+, 6\) \(finite values of shape"):
+            sim.closed_loop(_Broken(_commands(batch=1)), 1, 20)
+    finally:
+        sim.close()
