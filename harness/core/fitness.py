@@ -19,7 +19,10 @@ from . import gaits
 from .config import FitnessConfig
 from .walker import WalkerRule, failures, foot_stats, sign_changes, terms
 
-ABSURD_POSITION = 1e3  # m: any read-out beyond this is a blow-up
+# m: any read-out beyond this is a blow-up. Not backends.common.ABSURD (1e6 m): that is where an
+# engine stops stepping an episode that has blown up (before floating point overflows); the score
+# calls a blow-up much earlier, at a distance no 8 s gait can reach.
+ABSURD_POSITION = 1e3
 ABSURD_SPEED = 50.0  # m/s of the base between two samples
 
 
