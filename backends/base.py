@@ -56,7 +56,7 @@ class WorldSpec:
     world: str = "planar"  # 'planar', '3d' or 'fixed'
     dt: float = 0.01  # s, the control step
     substeps: int = 10  # physics steps per control step
-    gravity: float = 9.81  # m/s^2
+    gravity: float = 9.81  # m/s^2, its magnitude (the slope rotates it)
     slope_deg: float = 0.0  # degrees, uphill along +x (gravity rotated)
     friction: float = 1.0  # Coulomb coefficient robot-floor
     drop: float = 0.0  # m, extra height above standing at t = 0
