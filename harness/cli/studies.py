@@ -111,6 +111,7 @@ def gait_cmd(genome_file, backend, terrain, db, as_json):
             f"{r['backend']:<7} stride period {stride_period:<8} hip period {period:<8} speed "
             f"{r['speed']:6.3f} m/s  stride {stride:<7} "
             f"duty {duty}  flight {r['flight']:.2f}  stance slip {slip} m/s  fell={r['fell']} walker={r['walker']}"
+            f" (rule {r['walker_rule']})  gait {r['gait_class']}, v3 walker={r['walker_v3']}"
         )
     if len(out) > 1:  # each pair once, in the engines' order
         pairs = [
