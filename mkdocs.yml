@@ -77,6 +77,7 @@ nav:
       - "Fig. 1: one network, many starts": findings/fig1.md
       - "Fig. 2: the strategies": findings/fig2.md
       - The walker census: findings/walkers.md
+      - "Gaits by name: the closed loop reclassified": findings/gaits.md
       - Transfer between engines: findings/transfer.md
       - The closed loop: findings/closed-loop.md
       - Robustness: findings/robustness.md
