@@ -255,7 +255,8 @@ def score(
         gait_rule=gaits.GaitRule(),
     )
     failed_v3 = failures(rule, version=3, **terms_in)
-    failed = failed_v3 if rule.version >= 3 else failures(rule, **terms_in)
+    # Version 3's terms begin with version 2's, in order: its columns are version 2's verdict too.
+    failed = failed_v3[:, : len(terms(rule.version))]
     return Scores(
         fitness,
         distance,
