@@ -16,7 +16,7 @@ from backends.base import BackendError
 from robots.model import UrdfError
 
 from ..core import genome as genome_mod
-from ..core.config import FITNESS_VERSION, ConfigError, EvalConfig
+from ..core.config import FITNESS_VERSION, FITNESS_VERSIONS, ConfigError, EvalConfig
 from ..core.genome import GenomeError
 from ..core.settings import from_dict, override, parse_setting
 from ..core.walker import WALKER_RULE_VERSION, WALKER_RULES
@@ -75,12 +75,13 @@ def load_genome(path: Path, settings=()):
         if key in VERSIONED and evaluation:
             evaluation[key] = value
     recorded = evaluation.get("fitness_version", FITNESS_VERSION)
-    if recorded != FITNESS_VERSION:
+    if recorded not in FITNESS_VERSIONS:
         raise GenomeError(
             f"{path}: evaluation.fitness_version {recorded!r}: written by an earlier gaitbench, whose fitness "
-            f"this release does not compute (it computes version {FITNESS_VERSION}; CHANGELOG.md says what "
-            f"changed); walk it under version {FITNESS_VERSION} with eval --set fitness_version={FITNESS_VERSION} "
-            "(its fitness will differ from the recorded one), or with the release that wrote it"
+            f"this release does not compute (it computes {' or '.join(map(str, FITNESS_VERSIONS))}; CHANGELOG.md "
+            f"says what changed); walk it under version {FITNESS_VERSION} with eval --set "
+            f"fitness_version={FITNESS_VERSION} (its fitness will differ from the recorded one), or with "
+            "the release that wrote it"
         )
     rule = evaluation.get("walker_rule", WALKER_RULE_VERSION)
     if rule not in WALKER_RULES:

@@ -16,6 +16,9 @@ from .walker import WALKER_RULE_VERSION, WALKER_RULES
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 FITNESS_VERSION = 3  # bump on any change to the fitness or the fall rule (CHANGELOG.md)
+# The versions this harness computes: 3, and 4 (3 times the walk factor: what walker rule
+# version 3 rejects costs fitness; harness.core.fitness.walk_factor). 3 stays the default.
+FITNESS_VERSIONS = (3, 4)
 
 
 class ConfigError(ValueError):
@@ -179,14 +182,15 @@ class EvalConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     duration: float = 8.0  # s, the episode (the paper's 8 s)
-    fitness_version: int = FITNESS_VERSION  # the fitness this harness computes (a stored result of another is refused)
+    fitness_version: int = FITNESS_VERSION  # 3, or 4 (3 x the walk factor); a stored result of another is refused
     walker_rule: int = WALKER_RULE_VERSION  # the walker rule applied: 2, or 3 (a walk by biomechanics' definition)
 
     def __post_init__(self):
-        if self.fitness_version != FITNESS_VERSION:
+        if self.fitness_version not in FITNESS_VERSIONS:
             raise ConfigError(
                 f"fitness_version {self.fitness_version!r} was computed by another version of the "
-                f"fitness; this harness computes version {FITNESS_VERSION}"
+                f"fitness; this harness computes version {' or '.join(map(str, FITNESS_VERSIONS))} "
+                f"(default {FITNESS_VERSION})"
             )
         if self.walker_rule not in WALKER_RULES:
             raise ConfigError(

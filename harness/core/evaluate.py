@@ -195,6 +195,7 @@ class Evaluator:
             hip_weights=self.hip_weights,
             leg_length=self.leg_length,
             gravity=self.cfg.world.gravity,
+            version=self.cfg.fitness_version,
         )
 
     def ground_points(self, traj) -> np.ndarray:

@@ -63,6 +63,7 @@ class Scores:
     gait: gaits.GaitMeasures | None = None  # the measures the class is read from
     walker_v3: np.ndarray | None = None  # (B,) bool: walker rule version 3's verdict, whatever the rule applied
     failed_v3: np.ndarray | None = None  # (B, len(walker.TERMS_V3)) bool
+    walk_factor: np.ndarray | None = None  # (B,) walk_factor, whatever the fitness version
 
     def row(self, i: int) -> dict:
         return {
@@ -104,6 +105,7 @@ class Scores:
                     "walker_v3_failures": [t for t, f in zip(terms(3), self.failed_v3[i]) if f],
                 }
             ),
+            **({} if self.walk_factor is None else {"walk_factor": float(self.walk_factor[i])}),
         }
 
 
@@ -134,11 +136,13 @@ def score(
     hip_weights=None,
     leg_length: float | None = None,
     gravity: float = 9.81,
+    version: int = 3,
 ) -> Scores:
     """feet (B, T+1, F, 3): each foot's ground point (walker.ground_points); hip_weights:
     the alternation signal is joint_pos[hip_index] @ hip_weights (default: the first hip
     minus the second; robots.legs.alternation_weights for any number of legs); leg_length and
-    gravity: the Froude number's L and g (harness.core.gaits; None: no Froude number).
+    gravity: the Froude number's L and g (harness.core.gaits; None: no Froude number); version:
+    the fitness version (config.FITNESS_VERSIONS; 4 multiplies in ``walk_factor``).
 
     Every term is read from the samples up to the fall: what a robot does after it has
     fallen, including blowing up, does not count, so an episode that the engine ended at the
@@ -226,12 +230,15 @@ def score(
     quat = np.where(ok, np.nan_to_num(traj.base_quat), [1.0, 0.0, 0.0, 0.0])
     pitch = tilt(quat)
     max_tilt = np.where(scored, pitch, 0.0).max(axis=1)
-    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
-    fitness = np.where(diverged, WORST_FITNESS, fitness)
     ground = np.where(ok[..., None], np.nan_to_num(feet), 0.0)
     gait = gaits.measure(
         ground, scored, traj.dt, rule.contact_height, rule.step_clearance, distance, pitch, leg_length, gravity
     )
+    walk = walk_factor(gait)
+    if version >= 4:
+        legs = legs * walk
+    fitness = np.maximum(credited, 0.0) * survival * upright * stepping * posture * legs + cfg.alive_bonus * alive
+    fitness = np.where(diverged, WORST_FITNESS, fitness)
     classes = gaits.classify(
         gait,
         fell=fell,
@@ -283,6 +290,7 @@ def score(
         gait,
         ~failed_v3.any(axis=1),
         failed_v3,
+        walk,
     )
 
 
@@ -319,6 +327,26 @@ def crossing(signal: np.ndarray, scored: np.ndarray, deadband: float) -> np.ndar
     above = ((signal > deadband) & scored).sum(axis=1) / n
     below = ((signal < -deadband) & scored).sum(axis=1) / n
     return 2.0 * np.minimum(above, below)
+
+
+def walk_factor(g: gaits.GaitMeasures, rule: gaits.GaitRule = gaits.GaitRule()) -> np.ndarray:
+    """Fitness version 4's factor, (B,): what walker rule version 3 adds to version 2 made a cost,
+    as version 3's legs factor made version 2's terms one, each term at the rule's own threshold
+    (gaits.GaitRule) and each 1 where the rule is met:
+    feet on the ground clip(2 - flight / max_flight, 0, 1) (a walk has a foot down at all times);
+    double support min(1, d / min_duty), d the smaller foot's duty factor (each foot down at least
+    half the time, so that both are down between steps); even steps clip(2 - SI / max_step_time_si,
+    0, 1), SI the step-time symmetry index (1 while it is undefined: a foot that does not step is
+    the stepping factors' to price); upright trunk clip(2 - p / max_mean_pitch, 0, 1), p the mean
+    pitch. The upper bounds follow the slip factor's law (full credit to the threshold, none from
+    twice it). The Froude bound is left out: at the biped's leg length it is 2 m/s, beyond any gait
+    evolved here, and a cost on speed would work against the progress term."""
+    flight = np.clip(2.0 - g.flight / rule.max_flight, 0.0, 1.0)
+    double = np.minimum(1.0, g.duty.min(axis=1) / rule.min_duty)
+    si = np.where(np.isfinite(g.step_time_si), g.step_time_si, 0.0)
+    even = np.clip(2.0 - si / rule.max_step_time_si, 0.0, 1.0)
+    upright = np.clip(2.0 - g.mean_pitch / rule.max_mean_pitch, 0.0, 1.0)
+    return flight * double * even * upright
 
 
 def duty_balance(duty: np.ndarray) -> np.ndarray:

@@ -424,3 +424,12 @@ def test_flight_limit_charges_a_hop_by_the_slip_factor_law_and_leaves_a_walk_alo
     assert score(walk, FitnessConfig(flight_limit=0.05), (0, 3)).fitness[0] == pytest.approx(1.6 + BONUS)
     with pytest.raises(Exception, match="flight_limit"):
         FitnessConfig(flight_limit=1.5)
+
+
+def test_fitness_version_4_is_version_3s_progress_times_the_walk_factor():
+    tr = traj(0.2 * t, hips=ALTERNATE, pitch=np.full(T + 1, 0.75))  # bent over: the upright term is 0.5
+    v3 = score_feet(tr, FitnessConfig(), (0, 3), feet(), WalkerRule())
+    v4 = score_feet(tr, FitnessConfig(), (0, 3), feet(), WalkerRule(), version=4)
+    assert v3.walk_factor[0] == v4.walk_factor[0] and 0.0 < v4.walk_factor[0] <= 0.5
+    assert v4.fitness[0] - BONUS == pytest.approx((v3.fitness[0] - BONUS) * v3.walk_factor[0])
+    assert v4.walker[0] == v3.walker[0] and v4.row(0)["walk_factor"] == v4.walk_factor[0]

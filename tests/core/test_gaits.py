@@ -181,3 +181,35 @@ def test_version_2_is_the_default_and_3_is_selectable():
     with pytest.raises(ConfigError, match="version 2 or 3"):
         EvalConfig(walker_rule=4)
     assert dataclasses.replace(WalkerRule(), version=3).version == 3
+
+
+def test_fitness_version_4s_walk_factor_is_one_where_rule_3_is_met_and_none_at_twice_its_bounds():
+    from harness.core.fitness import walk_factor
+
+    rule, hair = GaitRule(), 1e-9
+    assert walk_factor(_measures())[0] == 1.0
+    for field, limit in (
+        ("flight", rule.max_flight),
+        ("step_time_si", rule.max_step_time_si),
+        ("mean_pitch", rule.max_mean_pitch),
+    ):
+        assert walk_factor(_measures(**{field: limit}))[0] == 1.0, field
+        assert walk_factor(_measures(**{field: limit * (1 + hair)}))[0] < 1.0, field
+        assert walk_factor(_measures(**{field: 1.5 * limit}))[0] == pytest.approx(0.5), field
+        assert walk_factor(_measures(**{field: 2.0 * limit}))[0] == 0.0, field
+    assert walk_factor(_measures(duty=[rule.min_duty, 0.9]))[0] == 1.0
+    assert walk_factor(_measures(duty=[rule.min_duty * (1 - hair), 0.9]))[0] < 1.0
+    assert walk_factor(_measures(duty=[0.5 * rule.min_duty, 0.9]))[0] == pytest.approx(0.5)
+    assert walk_factor(_measures(duty=[0.0, 0.9]))[0] == 0.0  # a foot never down
+    assert walk_factor(_measures(step_time_si=np.nan))[0] == 1.0  # no steps: the stepping factors' to price
+    # The main job's champion (flight 0.12-0.15, right duty 0.22-0.28, mean pitch 0.56-0.63) earns nothing.
+    assert walk_factor(_measures(flight=0.12, duty=[0.8, 0.25], step_time_si=0.5, mean_pitch=0.6))[0] == 0.0
+
+
+def test_fitness_versions_3_and_4_are_computed_and_3_is_the_default():
+    from harness.core.config import ConfigError, EvalConfig
+
+    assert EvalConfig().fitness_version == 3
+    assert EvalConfig(fitness_version=4).fitness_version == 4
+    with pytest.raises(ConfigError, match="version 3 or 4"):
+        EvalConfig(fitness_version=5)
