@@ -16,7 +16,7 @@ from backends.base import BackendError
 from robots.model import UrdfError
 
 from ..core import genome as genome_mod
-from ..core.config import FITNESS_VERSION, FITNESS_VERSIONS, ConfigError, EvalConfig
+from ..core.config import FITNESS_VERSION, FITNESS_VERSIONS, OPTIMIZERS, ConfigError, EvalConfig, GAConfig
 from ..core.genome import GenomeError
 from ..core.settings import from_dict, override, parse_setting
 from ..core.walker import WALKER_RULE_VERSION, WALKER_RULES
@@ -206,6 +206,23 @@ def allow_code_change_option(f):
         help="Resume an interrupted run although the harness's code (the sha256 of its source files) differs "
         "from the run's "
         "(engine and robot must match).",
+    )(f)
+
+
+def optimizer_options(f):
+    """--optimizer and --population (its default depends on the optimiser: presets.population)."""
+    f = click.option(
+        "--population",
+        type=click.IntRange(2, 100000),
+        default=None,
+        help=f"Individuals per generation [ga: {GAConfig.population}; cma: 4 + 3 ln N for N genes, pycma's].",
+    )(f)
+    return click.option(
+        "--optimizer",
+        type=click.Choice(OPTIMIZERS),
+        default=GAConfig.optimizer,
+        show_default=True,
+        help="The paper's GA, or CMA-ES (pycma; sep-cma: a diagonal covariance) over the same genes.",
     )(f)
 
 

@@ -8,6 +8,7 @@ import click
 from ..core.config import SELECT_BY, EvalConfig, GAConfig
 from ..core.ensemble import COMBINES
 from ..core.genome import STRATEGIES
+from ..run import presets
 from ..run.store import Store
 from ..studies import strategies as strategies_study
 from ..studies import transfer, walkers
@@ -20,6 +21,7 @@ from .common import (
     eval_config,
     eval_options,
     executor_options,
+    optimizer_options,
     out_option,
     sensors_option,
     with_sensors,
@@ -93,7 +95,7 @@ def experiment():
     default=None,
     help="Generations of a curriculum's later stages (default: --generations).",
 )
-@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
+@optimizer_options
 @db_option(None)
 @out_option()
 @executor_options("the runs go (ray: every run a task)")
@@ -115,6 +117,7 @@ def walkers_cmd(
     n_runs,
     generations,
     stage_generations,
+    optimizer,
     population,
     db,
     out,
@@ -136,13 +139,14 @@ def walkers_cmd(
             strategies or ("cc-seeded", "adaptive"),
             n_runs,
             generations,
-            population,
+            presets.population(optimizer, population),
             ev,
             store,
             out,
             combine,
             progress=not as_json,
             symmetry=symmetry,
+            optimizer=optimizer,
             where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
             stage_generations=stage_generations,
             conditions=conditions,

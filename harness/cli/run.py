@@ -33,6 +33,7 @@ from .common import (
     executor_options,
     fail,
     load_genome,
+    optimizer_options,
     out_option,
     sensors_option,
 )
@@ -92,7 +93,7 @@ def _absolute_store(init_from: str) -> str:
     show_default=True,
     help="The walker census's 60 (the paper's Fig. 2 protocol: 100).",
 )
-@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
+@optimizer_options
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=RunConfig.seed, show_default=True)
 @click.option("--coef", type=FINITE_UNIT, default=GAConfig.coef, show_default=True, help="Eq. 3 (adaptive only).")
 @click.option(
@@ -156,6 +157,7 @@ def evolve(
     settings,
     sensors,
     generations,
+    optimizer,
     population,
     seed,
     coef,
@@ -174,7 +176,7 @@ def evolve(
     report,
     print_config,
 ):
-    """Run the paper's GA on one engine or several; store every generation; write the champion."""
+    """Run the paper's GA (or CMA-ES) on one engine or several; store every generation; write the champion."""
     engines = check_engine_list(backend)
     cfg = presets.run_config(
         preset,
@@ -190,7 +192,8 @@ def evolve(
         select_by=select_by,
         select_on=",".join(check_engine_list(select_on, "--select-on")) if select_on else select_on,
         strategy=strategy,
-        population=population,
+        optimizer=optimizer,
+        population=presets.population(optimizer, population),
         coef=coef,
         mutation_probability=mutation_probability,
         symmetry=symmetry,

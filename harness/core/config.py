@@ -14,6 +14,8 @@ from backends.base import ActuatorSpec, WorldSpec
 from .genome import STRATEGIES
 from .walker import WALKER_RULE_VERSION, WALKER_RULES
 
+OPTIMIZERS = ("ga", "cma", "sep-cma")  # the paper's GA; CMA-ES, full and diagonal (harness.core.cmaes)
+
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 FITNESS_VERSION = 3  # bump on any change to the fitness or the fall rule (CHANGELOG.md)
 # The versions this harness computes: 3, and 4 (3 times the walk factor: what walker rule
@@ -227,12 +229,17 @@ class GAConfig:
     coef: float = 0.005  # Eq. 3, adaptive strategy only
     neurons: int = 0  # 0 = one per actuated joint
     symmetry: str = "none"  # 'bilateral': mirrored joints share genes (genome.gene_index)
+    optimizer: str = "ga"  # 'ga' (the paper's), 'cma' or 'sep-cma' (CMA-ES, harness.core.cmaes)
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
             raise ConfigError(f"ga.strategy must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}")
-        if not 2 <= self.population <= 100000:
-            raise ConfigError(f"ga.population must be in [2, 100000], got {self.population}")
+        if self.optimizer not in OPTIMIZERS:
+            raise ConfigError(f"ga.optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.population == 0 and self.optimizer == "ga":
+            raise ConfigError("ga.population 0 (the optimiser's default from the dimension) is CMA-ES's only")
+        if not (self.population == 0 or 2 <= self.population <= 100000):
+            raise ConfigError(f"ga.population must be in [2, 100000] (CMA-ES: or 0), got {self.population}")
         if not 0 <= self.generations <= 100000:
             raise ConfigError(f"ga.generations must be in [0, 100000], got {self.generations}")
         if not 0 < self.truncation <= 1:
@@ -241,7 +248,7 @@ class GAConfig:
             raise ConfigError(f"ga.mutation_variance must be >= 0, got {self.mutation_variance}")
         if not 0 <= self.mutation_probability <= 1:
             raise ConfigError(f"ga.mutation_probability must be in [0, 1], got {self.mutation_probability}")
-        if not 0 <= self.elites < self.population:
+        if not 0 <= self.elites < max(self.population, 2):
             raise ConfigError(f"ga.elites must be in [0, population), got {self.elites}")
         if self.symmetry not in ("none", "bilateral"):
             raise ConfigError(f"ga.symmetry must be none or bilateral, got {self.symmetry!r}")

@@ -177,6 +177,7 @@ def seeded_runs(
     address: str = "auto",
     allow_code_change: bool = False,
     sources: dict | None = None,
+    optimizer: str = "ga",
     **run_options,
 ) -> list:
     """Seeds 1..n_runs of a strategy (or of each strategy in a list, strategy by strategy);
@@ -185,7 +186,8 @@ def seeded_runs(
     re-running a multi-run experiment continues where it stopped. ``executor`` 'local': one run
     after the other, each over this machine's cores; 'ray': every run at once as a Ray task on
     the cluster at ``address``, the same results. ``sources``: seed -> 'STORE:RUN', the run
-    that seed's generation 0 comes from (a curriculum's later stage). ``run_options``:
+    that seed's generation 0 comes from (a curriculum's later stage); ``optimizer``: GAConfig's
+    (population 0: CMA-ES's default from the number of genes). ``run_options``:
     RunConfig's combine, randomize, conditions, select_on."""
     cfgs, previous = [], []
     for name in [strategy] if isinstance(strategy, str) else list(strategy):
@@ -196,7 +198,13 @@ def seeded_runs(
                 eval=ev,
                 **run_options,
                 **({"init_from": sources[seed]} if sources else {}),
-                ga=GAConfig(strategy=name, generations=generations, population=population, symmetry=symmetry),
+                ga=GAConfig(
+                    strategy=name,
+                    generations=generations,
+                    population=population,
+                    symmetry=symmetry,
+                    optimizer=optimizer,
+                ),
             )
             cfgs.append(cfg)
             found = store.find_run(to_dict(cfg), resolve=lambda d: to_dict(from_dict(RunConfig, d)))

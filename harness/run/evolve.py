@@ -134,7 +134,17 @@ def build_ga(cfg: RunConfig, evaluator: Ensemble):
     n = cfg.ga.neurons or evaluator.n_joints
     extra = len(evaluator.sensor_names) * n
     index = genotype(cfg, n, evaluator, extra)
-    ga = GA(cfg.ga, n, ga_rng(cfg.seed), extra_genes=extra, index=index)
+    if cfg.ga.optimizer == "ga":
+        ga = GA(cfg.ga, n, ga_rng(cfg.seed), extra_genes=extra, index=index)
+    else:
+        from ..core.cmaes import CMA
+
+        if cfg.init_from:
+            raise ConfigError(
+                f"--init-from {cfg.init_from}: a run starts from another's population with the GA only "
+                f"(--optimizer {cfg.ga.optimizer} has none to start from)"
+            )
+        ga = CMA(cfg.ga, n, ga_rng(cfg.seed), extra_genes=extra, index=index)
     if cfg.init_from:
         ga.seed(inherited_population(cfg.init_from, cfg.ga.strategy, cfg.ga.population, ga.n_genes))
     return ga, index
@@ -154,6 +164,8 @@ def inherited_state(init_from: str, strategy: str | None = None) -> dict:
         raise ConfigError(f"--init-from {init_from}: {exc}") from None
     if rec["ga_state"] is None:
         raise ConfigError(f"--init-from {init_from}: run {run} has no finished generation")
+    if "population" not in rec["ga_state"]:
+        raise ConfigError(f"--init-from {init_from}: run {run} was evolved by CMA-ES: it stores no population")
     if strategy is not None and rec["strategy"] != strategy:
         raise ConfigError(
             f"--init-from {init_from}: run {run} was evolved with --strategy {rec['strategy']}, this "

@@ -109,6 +109,14 @@ def run_config(
     )
 
 
+def population(optimizer: str, given: int | None) -> int:
+    """The population a command runs when --population is not given: the GA's 100, or 0 for
+    CMA-ES (pycma's default from the number of genes, harness.core.cmaes.default_population)."""
+    if given is not None:
+        return given
+    return GAConfig.population if optimizer == "ga" else 0
+
+
 def main_job() -> RunConfig:
     """What ``gaitbench evolve`` runs with no options (and ``make evolve``)."""
     return run_config()

@@ -1,21 +1,8 @@
 """The walker census: (evolved on) x (strategy), each cell seeded runs whose champions are
 walked on every engine and classified by the walker rule (current version).
 
-A cell's "evolved on" is one engine or several joined by ',' (the fitness combined over
-them; 'all' for the four), optionally with domain randomisation after '@' and evaluation
-settings of its own (--set's, over the experiment's) in braces:
-'mujoco,ode@friction=0.6:1.2{fitness.antiphase_target=0.75}'.
-A curriculum is stages joined by '>': 'mujoco>all' evolves seed S on MuJoCo, then goes on
-on the four engines from that run's next population (evolve --init-from), every seed
-whatever its first stage gave; the champion judged is the last stage's, under the last
-stage's settings ('mujoco>mujoco{fitness.antiphase_target=0.75}': a curriculum in the fitness).
-``conditions`` (evolve --conditions) applies to every randomised stage: K draws per generation,
-combined by ``combine`` with the engines (a stage without '@' has only the nominal condition).
-A last stage may end in '~ENGINES': its champion is chosen by a walk on those engines
-('mujoco~all': evolved on MuJoCo, selected on the four, so the four no longer test transfer).
-The evolution is the stage's without the '~' (the same runs, found in the store and reused:
-selection changes which individual is judged, not what evolved); each run's champion is then
-selected as ``gaitbench select`` does (OUT/run-N/champion-on-ENGINES[-walkers].json).
+A cell's grammar (one engine or several, randomisation, settings, curricula, '~ENGINES'
+selection) is harness.studies.cells's.
 For each cell: the fraction of runs whose champion walks on its own engine(s), on each of
 the four, and on all four, with Wilson intervals. Reil and Husbands (the paper's
 reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walkers".
@@ -24,10 +11,8 @@ reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walke
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections import Counter
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -35,102 +20,19 @@ import backends
 
 from ..core import genome as genome_mod
 from ..core.config import ConfigError, EvalConfig
-from ..core.ensemble import parse_randomize, randomize_text
 from ..core.evaluate import Evaluator
-from ..core.settings import differences, override, parse_setting, to_dict
+from ..core.settings import differences, to_dict
 from ..core.stats import wilson_interval
 from ..core.walker import WALKER_RULE_VERSION, terms
 from ..run.campaign import seeded_runs
 from ..run.evolve import RunSummary, reselect
 from ..run.store import Store
+from .cells import Stage as Stage
+from .cells import cell_name as cell_name
+from .cells import cell_name_of, parse_stages, stages_name
+from .cells import parse_cell as parse_cell
 
 DEFAULT_CELLS = ("mujoco", "ode", "mujoco,ode", "ode,bullet", "mujoco,ode@friction=0.6:1.2,mass=0.9:1.1")
-
-
-class Stage(NamedTuple):
-    """One stage of a cell, in canonical form: engines 'a,b', randomisation 'k=lo:hi,...'
-    ('' none), settings 'section.field=JSON;...' sorted by field ('' none), the engines its
-    champion is selected on ('' its own fitness)."""
-
-    engines: str
-    randomize: str = ""
-    settings: str = ""
-    select: str = ""
-
-    def eval_config(self, ev: EvalConfig) -> EvalConfig:
-        """``ev`` with this stage's own settings applied."""
-        return override(ev, self.settings.split(";"), option="--cell") if self.settings else ev
-
-
-def _settings_text(inner: str, text: str) -> str:
-    """'b.y=2; a.x=0.5' -> 'a.x=0.5;b.y=2' (values as JSON), each checked as --set checks it."""
-    option, items = f"--cell {text!r}", {}
-    for item in filter(None, (i.strip() for i in inner.split(";"))):
-        key, value = parse_setting(item, option)
-        if key in items:
-            raise ConfigError(f"{option}: {key} set twice; each field once")
-        items[key] = json.dumps(value.strip() if isinstance(value, str) else value)
-    canonical = ";".join(f"{k}={items[k]}" for k in sorted(items))
-    if canonical:
-        override(EvalConfig(), canonical.split(";"), option=option)
-    return canonical
-
-
-def _engines(names: str, text: str) -> str:
-    names = [n.strip() for n in names.split(",")]
-    if names == ["all"]:
-        names = list(backends.known())
-    unknown = [n for n in names if n not in backends.known()]
-    if unknown or len(set(names)) != len(names):
-        raise ConfigError(
-            f"--cell {text!r}: expected ENGINE[,ENGINE...][@RANDOMIZE][{{SETTINGS}}][~ENGINES] with "
-            f"engines among {', '.join(backends.known())}, each once"
-        )
-    return ",".join(names)
-
-
-def parse_cell(text: str) -> Stage:
-    """'mujoco, ode@friction=0.6:1.2{fitness.antiphase_target=0.75}~all' -> Stage('mujoco,ode',
-    'friction=0.6:1.2', 'fitness.antiphase_target=0.75', 'mujoco,bullet,dart,ode') (canonical forms)."""
-    cut = text.rfind("~")
-    select = ""
-    if cut > text.rfind("}"):
-        text, select = text[:cut], _engines(text[cut + 1 :], text)
-    body, brace, inner = text.partition("{")
-    if brace and not inner.rstrip().endswith("}"):
-        raise ConfigError(f"--cell {text!r}: settings go in braces at the stage's end, {{SECTION.FIELD=VALUE;...}}")
-    engines, _, randomize = body.strip().partition("@")
-    return Stage(
-        _engines(engines, text),
-        randomize_text(parse_randomize(randomize)),
-        _settings_text(inner.rstrip()[:-1], text) if brace else "",
-        select,
-    )
-
-
-def cell_name(stage: Stage) -> str:
-    return (
-        stage.engines
-        + (f"@{stage.randomize}" if stage.randomize else "")
-        + (f"{{{stage.settings}}}" if stage.settings else "")
-        + (f"~{stage.select}" if stage.select else "")
-    )
-
-
-def parse_stages(text: str) -> list[Stage]:
-    """'mujoco>all' -> [Stage('mujoco'), Stage('mujoco,bullet,dart,ode')]: a curriculum's stages."""
-    stages = [parse_cell(stage) for stage in text.split(">")]
-    if any(s.select for s in stages[:-1]):
-        raise ConfigError(f"--cell {text!r}: '~ENGINES' selects the champion judged, the last stage's: only there")
-    return stages
-
-
-def cell_name_of(stages: list[Stage]) -> str:
-    return ">".join(cell_name(stage) for stage in stages)
-
-
-def stages_name(text: str) -> str:
-    return cell_name_of(parse_stages(text))
 
 
 class Judges:
@@ -180,6 +82,7 @@ def curriculum_runs(
     where: dict | None,
     conditions: int = 1,
     select_by: str = "fitness",
+    optimizer: str = "ga",
 ) -> tuple[list, list]:
     """Seeds 1..n_runs through every stage, each stage's run of seed S starting from the
     previous stage's run of seed S; (the last stage's RunSummaries, every stage's run ids).
@@ -201,6 +104,7 @@ def curriculum_runs(
             randomize=stage.randomize,
             conditions=conditions if stage.randomize else 1,
             sources=sources,
+            optimizer=optimizer,
             **(where or {}),
         )
         sources = {s.seed: f"{Path(store.path).resolve()}:{s.run_id}" for s in runs}
@@ -217,7 +121,13 @@ def selected(store: Store, run: RunSummary, engines: list, by: str, out_dir) -> 
 
 
 def _run_settings(
-    ev: EvalConfig, symmetry: str, combine: str, conditions: int, stages: list, select_by: str = "fitness"
+    ev: EvalConfig,
+    symmetry: str,
+    combine: str,
+    conditions: int,
+    stages: list,
+    select_by: str = "fitness",
+    optimizer: str = "ga",
 ) -> list[str]:
     """What this row's runs changed from the defaults, besides the cell and sensors (in the report)."""
     several = any(len(st.engines.split(",")) > 1 for st in stages)
@@ -228,6 +138,7 @@ def _run_settings(
         + ([f"combine={combine}"] if combine != "min" and (several or (randomised and conditions > 1)) else [])
         + ([f"conditions={conditions}"] if randomised and conditions > 1 else [])
         + ([f"select_by={select_by}"] if select_by != "fitness" and stages[-1].select else [])
+        + ([f"ga.optimizer={optimizer}"] if optimizer != "ga" else [])
     )
 
 
@@ -331,13 +242,16 @@ def run(
     stage_generations: int | None = None,
     conditions: int = 1,
     select_by: str = "fitness",
+    optimizer: str = "ga",
 ) -> list[dict]:
     """Walker census: one row per (cell, strategy): runs, walkers on their own engines, per
     engine, on all. ``where``: seeded_runs' executor and address (the runs on a Ray cluster);
     ``stage_generations``: a curriculum's later stages' generations (default ``generations``);
     ``conditions``: randomised draws per generation in a randomised stage; ``select_by``: how a
-    '~ENGINES' cell's champion is ranked there (fitness, or walkers first). Stored with its
+    '~ENGINES' cell's champion is ranked there (fitness, or walkers first); ``optimizer``: the GA
+    or CMA-ES (GAConfig.optimizer). Stored with its
     configuration (``conditions`` there only when above 1, ``select_by`` only when not fitness,
+    ``optimizer`` only when not the GA,
     so a census stored before the option existed is found again)."""
     cells = [stages_name(c) for c in cells]
     check_selection(cells, select_by)
@@ -365,6 +279,7 @@ def run(
                     where,
                     conditions,
                     select_by,
+                    optimizer,
                 )
                 champions = [genome_mod.load(s.champion) for s in runs]
                 rows = {j: judge.walk(stages[-1], j, champions) for j in judges}
@@ -374,7 +289,7 @@ def run(
                         **_row(cell_name_of(stages), own, strategy, runs, walked, judges),
                         **({"stage_run_ids": stage_ids} if len(stages) > 1 else {}),
                         "sensors": ev.controller.sensors,
-                        "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by),
+                        "settings": _run_settings(ev, symmetry, combine, conditions, stages, select_by, optimizer),
                     }
                 )
     store.save_experiment(
@@ -391,6 +306,7 @@ def run(
             **({"stage_generations": later} if later else {}),
             **({"conditions": conditions} if conditions > 1 else {}),
             **({"select_by": select_by} if select_by != "fitness" else {}),
+            **({"optimizer": optimizer} if optimizer != "ga" else {}),
         },
         {"cells": cells, "judges": list(backends.known()), "rows": table},
     )

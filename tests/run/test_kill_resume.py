@@ -25,6 +25,7 @@ KILLS = int(os.environ.get("GAITBENCH_KILLS", "4"))
 RUN = {
     "mujoco": ["--population", "60", "--generations", "6"],
     "bullet": ["--population", "6", "--generations", "5", "--threads", "2"],
+    "mujoco-cma": ["--optimizer", "cma", "--generations", "24"],  # CMA-ES: its pickled state, generator in it
 }
 
 
@@ -81,10 +82,11 @@ def _champion(out) -> dict:
     return {"network": doc["network"], "fitness": doc["provenance"]["fitness"]}
 
 
-@pytest.mark.parametrize("engine", ["mujoco", "bullet"])
-def test_killed_at_random_and_resumed_equals_uninterrupted(tmp_path, engine):
+@pytest.mark.parametrize("case", ["mujoco", "bullet", "mujoco-cma"])
+def test_killed_at_random_and_resumed_equals_uninterrupted(tmp_path, case):
+    engine = case.split("-")[0]
     require(engine)
-    args = ["evolve", "--preset", "open-loop", "--backend", engine, "--seed", "11", *RUN[engine]]
+    args = ["evolve", "--preset", "open-loop", "--backend", engine, "--seed", "11", *RUN[case]]
     ref_db, ref_out = tmp_path / "ref.sqlite", tmp_path / "ref"
     t0 = time.perf_counter()
     ref = _start(args, ref_db, ref_out)

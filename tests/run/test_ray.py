@@ -220,11 +220,14 @@ def test_a_run_task_killed_mid_run_resumes_from_the_store_and_changes_nothing(cl
     from harness.run.evolve import evolve
     from harness.run.store import Store
 
-    cfgs = [
+    cfgs = [  # the paper's GA and CMA-ES (its state a pickle with its generator in it)
         RunConfig(
-            backend="mujoco", seed=s, eval=EvalConfig(), ga=GAConfig(strategy="cc-seeded", generations=8, population=40)
+            backend="mujoco",
+            seed=s,
+            eval=EvalConfig(),
+            ga=GAConfig(strategy="cc-seeded", generations=8, population=40 if s == 1 else 0, optimizer=opt),
         )
-        for s in (1, 2)
+        for s, opt in ((1, "ga"), (2, "cma"))
     ]
     with Store(tmp_path / "local.sqlite") as store:
         expected = [evolve(c, store, tmp_path / "local", progress=False).history for c in cfgs]
