@@ -98,8 +98,8 @@ def conformance_cmd(backend, robot, db, as_json):
 
 @main.command("bench")
 @click.option("--backend", default="mujoco", show_default=True, help="An engine, several joined by ',', or all.")
-@click.option("--population", type=click.IntRange(1, 100000), default=100, show_default=True)
-@click.option("--repeats", type=click.IntRange(1, 1000), default=5, show_default=True)
+@click.option("--population", type=click.IntRange(1, 100000), default=bench.POPULATION, show_default=True)
+@click.option("--repeats", type=click.IntRange(1, 1000), default=bench.REPEATS, show_default=True)
 @click.option(
     "--threads", type=click.IntRange(1, 1024), default=None, help="Engine worker threads (default: all cores)."
 )
@@ -131,6 +131,7 @@ def bench_cmd(backend, population, repeats, threads, sensors, with_scaling, addr
             sensors=sensors,
             with_scaling=with_scaling,
             address=address,
+            progress=None if as_json else (lambda text: click.echo(text, err=True)),
         )
     head = (
         f"population {population} x {rows[0]['steps']} control steps of {rows[0]['substeps']} physics steps, "

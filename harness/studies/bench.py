@@ -19,24 +19,29 @@ from ..core.config import EvalConfig, GAConfig
 from ..core.evaluate import Evaluator
 from ..core.genome import n_genes
 
+POPULATION, REPEATS = 50, 3  # bench's defaults: the four engines in minutes (docs: verification, speed)
 
-def _median_rate(fn, steps: int, repeats: int) -> float:
+
+def _median_rate(fn, steps: int, repeats: int, progress=None, what: str = "") -> float:
     rates = []
-    for _ in range(repeats):
+    for i in range(repeats):
         t0 = time.perf_counter()
         fn()
         rates.append(steps / (time.perf_counter() - t0))
+        if progress is not None:
+            progress(f"{what} {i + 1}/{repeats}: {rates[-1]:.0f} control steps/s")
     return statistics.median(rates)
 
 
 def bench(
     backend: str,
-    population: int = 100,
-    repeats: int = 5,
+    population: int = POPULATION,
+    repeats: int = REPEATS,
     strategy: str = "adaptive",
     threads: int | None = None,
     cfg: EvalConfig = EvalConfig(),
     sensors: str = "none",
+    progress=None,
 ) -> dict:
     """Median steps/s of the bare engine and of the full evaluation, same model and controls.
 
@@ -46,8 +51,9 @@ def bench(
     and ended at the fall (the default; ``termination_speedup``), on a random population
     (generation 0, where most individuals fall). With ``sensors``, the same population
     through the closed loop (random sensor weights), full episodes: ``closed_loop_ratio``
-    is its speed over the open loop's.
+    is its speed over the open loop's. ``progress(text)``, when given, hears of every timed call.
     """
+    say = None if progress is None else (lambda text: progress(f"{backend}: {text}"))
     rng = np.random.default_rng(0)
     coef = GAConfig().coef
     with Evaluator(backend, cfg, threads=threads) as ev:
@@ -59,12 +65,12 @@ def bench(
         T = commands.shape[1]
         steps = population * T
         ended = ev.evaluate_genes(genes, strategy, coef).trajectory.ended  # warm-up (thread pool, caches)
-        bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats)
+        bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats, say, "bare engine")
         ev.early_termination = False
-        full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
+        full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats, say, "evaluation")
         ev.early_termination = True
-        early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats)
-        net = _median_rate(lambda: ev.commands(nets), steps, repeats)
+        early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats, say, "ended at fall")
+        net = _median_rate(lambda: ev.commands(nets), steps, repeats, say, "network")
         version = ev.version()
     closed = None
     if sensors != "none":
@@ -73,7 +79,9 @@ def bench(
             extra = rng.uniform(-1, 1, (population, cl.sensor_map.count * cl.n_joints))
             cgenes = np.concatenate([genes, extra], axis=1)
             cl.evaluate_genes(cgenes, strategy, coef)  # warm-up
-            closed = _median_rate(lambda: cl.evaluate_genes(cgenes, strategy, coef), steps, repeats)
+            closed = _median_rate(
+                lambda: cl.evaluate_genes(cgenes, strategy, coef), steps, repeats, say, f"closed loop ({sensors})"
+            )
     k = cfg.world.substeps  # rates below are control steps per second; physics steps are k times as many
     cores = threads or os.cpu_count() or 1
     return {
@@ -206,11 +214,12 @@ def run(
     sensors: str = "none",
     with_scaling: bool = False,
     address: str | None = None,
+    progress=None,
 ) -> list[dict]:
     """``bench`` on each engine (with ``with_scaling``, the 1-worker against all-cores scaling,
     and the Ray executor's on the cluster at ``address`` when given), and the Gymnasium peer
-    measured in the same run; stored."""
-    rows = [bench(name, population, repeats, threads=threads, sensors=sensors) for name in names]
+    measured in the same run; stored. ``progress(text)``: bench's."""
+    rows = [bench(name, population, repeats, threads=threads, sensors=sensors, progress=progress) for name in names]
     for r in rows:
         r["scaling"] = scaling(r["backend"], population, repeats) if with_scaling else None
         r["ray_scaling"] = ray_scaling(r["backend"], address, population, repeats) if with_scaling and address else None

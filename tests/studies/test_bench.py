@@ -27,3 +27,14 @@ def test_scaling_measures_one_worker_against_every_core():
     n = os.cpu_count() or 1
     assert s["workers"] == n and set(s["steps_per_s"]) == {"1", str(n)}
     assert s["efficiency"] == s["steps_per_s"][str(n)] / (n * s["steps_per_s"]["1"]) > 0
+
+
+def test_bench_reports_progress_for_every_timed_call_and_its_ratios_are_its_rates():
+    from harness.studies.bench import bench
+
+    heard = []
+    r = bench("mujoco", population=2, repeats=2, sensors="proprio", progress=heard.append)
+    whats = ("bare engine", "evaluation", "ended at fall", "network", "closed loop (proprio)")
+    assert [h.split(" 1/2")[0].split(" 2/2")[0] for h in heard] == [f"mujoco: {w}" for w in whats for _ in (1, 2)]
+    assert r["ratio"] == r["evaluation_steps_per_s"] / r["bare_steps_per_s"]
+    assert r["closed_loop_ratio"] == r["closed_loop_steps_per_s"] / r["evaluation_steps_per_s"]
