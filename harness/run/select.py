@@ -21,6 +21,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from ..core.config import SELECT_BY, SELECT_RULES, RunConfig
@@ -69,12 +71,79 @@ def first(fitness: np.ndarray, walkers: np.ndarray, by: str = "fitness") -> int:
 def select_on(cfg: RunConfig, store: Store, run_id: int, engines, threads: int | None = None) -> tuple[dict, dict]:
     """The candidate of run ``run_id`` that ``engines`` rank first (``cfg.select_by``), and its scores there."""
     pool = candidates(store, run_id)
-    scores = walk_on(engines, cfg, np.stack([c["genes"] for c in pool]), threads)
-    store.save_selection(run_id, ",".join(engines), pool, scores.parts)  # every candidate's walk, to read later
-    k = first(scores.fitness, np.stack([p[2].walker for p in scores.parts]), cfg.select_by)
+    genes = np.stack([c["genes"] for c in pool])
+    if cfg.select_by == "walkers" and cfg.combine in BOUNDED and len(engines) > 1:
+        k = _contender(cfg, store, run_id, engines, pool, genes, threads)
+        row = walk_on(engines, cfg, genes[k : k + 1], threads).row(0)  # batch-independent: the same scores
+    else:
+        scores = walk_on(engines, cfg, genes, threads)
+        store.save_selection(run_id, ",".join(engines), pool, scores.parts)  # every candidate's walk, to read later
+        k = first(scores.fitness, np.stack([p[2].walker for p in scores.parts]), cfg.select_by)
+        row = scores.row(k)
     chosen = pool[k]
     stored = store.individual(run_id, chosen["generation"], chosen["idx"])
-    return {**stored, "candidates": len(pool)}, scores.row(k)
+    return {**stored, "candidates": len(pool)}, row
+
+
+BOUNDED = ("min", "min-of-means")  # at the nominal condition the least over the engines: walked ones bound it
+
+
+def _contender(cfg, store, run_id, engines, pool, genes, threads, first_full: int = 8) -> int:
+    """Walkers first, walking only the candidates that can still win: every candidate on the
+    first engine; the ``first_full`` with the best bounds on every engine (the incumbent); then
+    engine by engine, only those whose bound (walker on the engines walked, and on every engine
+    left; the least fitness so far) could still beat the incumbent. The champion is the full
+    walk's (a candidate's bound is never below its final rank, so the first ranked is never
+    dropped; ties go to the earlier candidate as there). Each walk is stored."""
+    with contextlib.ExitStack() as stack:
+        judges = {}
+
+        def judge(e: str) -> Ensemble:  # each engine loaded once, on its first walk
+            if e not in judges:
+                judges[e] = stack.enter_context(Ensemble([e], cfg.eval, how=cfg.combine, threads=threads))
+            return judges[e]
+
+        return _contend(cfg, store, run_id, list(engines), pool, genes, judge, first_full)
+
+
+def _contend(cfg, store, run_id, names, pool, genes, judge, first_full) -> int:
+    n = len(pool)
+    walked = np.zeros((n, len(names)), bool)
+    walker = np.zeros((n, len(names)), bool)
+    least = np.full(n, np.inf)
+    label = ",".join(names)
+
+    def walk(rows, e):
+        part = judge(names[e]).evaluate_parts(genes[rows], cfg.ga.strategy, cfg.ga.coef).parts[0][2]
+        store.save_selection(run_id, label, [pool[i] for i in rows], [(names[e], 0, part)])
+        fit = np.where(np.isfinite(part.fitness), part.fitness, -np.inf)
+        walked[rows, e], walker[rows, e] = True, part.walker
+        least[rows] = np.minimum(least[rows], fit)
+
+    def keys(bound: bool):  # (walker count, least fitness) per candidate; the bound counts the engines left
+        return walker.sum(axis=1) + (~walked).sum(axis=1) * bound, least
+
+    def order(count, fit):
+        return np.lexsort((np.arange(n), -fit, -count))
+
+    walk(np.arange(n), 0)
+    top = order(*keys(True))[: min(first_full, n)]
+    for e in range(1, len(names)):
+        walk(top, e)
+    for e in range(1, len(names)):
+        done = walked.all(axis=1)
+        count, fit = keys(False)
+        best = order(np.where(done, count, -1), np.where(done, fit, -np.inf))[0]  # the incumbent
+        ub_count, ub_fit = keys(True)
+        beats = (ub_count > count[best]) | (
+            (ub_count == count[best]) & ((ub_fit > fit[best]) | ((ub_fit == fit[best]) & (np.arange(n) < best)))
+        )
+        rows = np.flatnonzero(beats & ~walked[:, e])
+        if len(rows):
+            walk(rows, e)
+    done = walked.all(axis=1)
+    count, fit = keys(False)
+    return int(order(np.where(done, count, -1), np.where(done, fit, -np.inf))[0])
 
 
 def select_champion(
@@ -102,7 +171,9 @@ def select_champion(
 
 
 def walker_counts(store: Store, run_id: int, engines: str) -> dict:
-    """Of a stored selection's candidates: how many, how many walk on each engine and on all."""
+    """Of a stored selection's candidates: how many, how many were walked and walk on each
+    engine, and on all (a walkers-first selection walks on its later engines only the
+    candidates that can still win: its counts are of those walked)."""
     walks = store.selection_walks(run_id, engines)
     names = engines.split(",")
     by = {}
@@ -110,6 +181,7 @@ def walker_counts(store: Store, run_id: int, engines: str) -> dict:
         by.setdefault((w["generation"], w["idx"]), {})[w["backend"]] = bool(w["walker"])
     return {
         "candidates": len(by),
+        "walked": {e: sum(e in v for v in by.values()) for e in names},
         "walkers": {e: sum(v.get(e, False) for v in by.values()) for e in names},
         "walkers_on_all": sum(all(v.get(e, False) for e in names) for v in by.values()),
     }

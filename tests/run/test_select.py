@@ -193,3 +193,32 @@ def test_a_selection_already_written_is_read_back_and_one_that_does_not_match_is
         again, rescored = reselect(store, summary.run_id, ["mujoco"], tmp / "kept")
     assert again == path and rescored == scores
     assert json.loads(path.read_text())["provenance"]["seed"] == CFG.seed
+
+
+@pytest.mark.parametrize("first_full", [1, 3, 8])
+def test_a_walkers_first_selection_walks_only_contenders_and_picks_the_full_walks_champion(run, first_full):
+    """The contender walk (select._contender) against every candidate walked on every engine:
+    the same candidate, whatever the incumbent it starts from; no more walks than the full one."""
+    import dataclasses
+
+    from harness.run.select import _contender, walk_on
+
+    require("ode")
+    tmp, summary = run
+    engines = ["ode", "mujoco"]
+    cfg = dataclasses.replace(CFG, select_by="walkers", combine="min", select_on=",".join(engines))
+    with Store(tmp / "s.sqlite") as store:
+        pool = candidates(store, summary.run_id)
+        genes = np.stack([c["genes"] for c in pool])
+        full = walk_on(engines, cfg, genes)
+        expected = first(full.fitness, np.stack([p[2].walker for p in full.parts]), "walkers")
+        label = f"ode,mujoco,{first_full}"  # each case's walks stored apart
+        assert _contender(cfg, store, summary.run_id, engines, pool, genes, None, first_full) == expected
+        store.conn.execute("UPDATE selection_walks SET engines = ? WHERE engines = 'ode,mujoco'", (label,))
+        walks = store.selection_walks(summary.run_id, label)
+    assert len([w for w in walks if w["backend"] == "ode"]) == len(pool)  # the first engine: every candidate
+    assert len(walks) <= 2 * len(pool)
+    by = {(w["generation"], w["idx"], w["backend"]): w["fitness"] for w in walks}
+    for e, (_, _, part) in zip(engines, full.parts):  # each stored walk is the full walk's score
+        for c, f in zip(pool, part.fitness):
+            assert by.get((c["generation"], c["idx"], e), f) == f
