@@ -12,7 +12,10 @@
   ``RunConfig.select_by = 'walkers'`` the walker rule ranks first (the candidate that is a
   walker on the most of those engines, then the best fitness among them): a combined fitness
   (a mean over engines) can rank a four-engine walker below a fitter non-walker (docs:
-  findings, walkers: *Walkers first*), and the census counts walkers.
+  findings, walkers: *Walkers first*), and the census counts walkers. Ranked walkers first
+  with ``min`` or ``min-of-means`` (the least over the engines at the nominal condition), the
+  walk is of contenders only: every candidate on the first engine, then on each later engine
+  only those that can still win (``_contender``; the same champion as the full walk).
   A population evolved on one engine holds gaits that walk on all four which its own fitness
   ranks low (docs: findings, walkers:
   *Selection on the four engines*); this picks among what evolution found, so the
