@@ -121,6 +121,8 @@ def filmstrip(gait: dict, frames: int = 10) -> str:
     ax.axhline(0, color="k", lw=0.8)
     ax.set_aspect("equal")
     ax.axis("off")
+    if gait.get("gait_class"):
+        ax.set_title(f"{gait.get('backend', '')}: {gait['gait_class']}".lstrip(": "), fontsize=7)
     return _svg(fig)
 
 
@@ -147,8 +149,10 @@ def heatmap(
     xlabel: str = "walked on",
     vmin=None,
     vmax=None,
+    notes: dict | None = None,
 ) -> str:
-    """matrix[row][column]; rows ``engines`` (evolved on), columns ``columns`` (default the same)."""
+    """matrix[row][column]; rows ``engines`` (evolved on), columns ``columns`` (default the same);
+    ``notes[row][column]``, when given, a second line of text in each cell (the gaits there)."""
     columns = engines if columns is None else columns
     m = np.array([[matrix[s][t] for t in columns] for s in engines], dtype=float)
     fig, ax = _subplots(figsize=(max(4.2, 1.0 + 0.9 * len(columns)), max(3.4, 1.2 + 0.45 * len(engines))))
@@ -156,8 +160,15 @@ def heatmap(
     mid = ((m.max() if vmax is None else vmax) + (m.min() if vmin is None else vmin)) / 2
     for a in range(len(engines)):
         for b in range(len(columns)):
+            text = fmt.format(m[a, b]) + (f"\n{notes[engines[a]][columns[b]]}" if notes else "")
             ax.text(
-                b, a, fmt.format(m[a, b]), ha="center", va="center", color="w" if m[a, b] < mid else "k", fontsize=8
+                b,
+                a,
+                text,
+                ha="center",
+                va="center",
+                color="w" if m[a, b] < mid else "k",
+                fontsize=8 if not notes else 6,
             )
     ax.set_xticks(range(len(columns)), columns, fontsize=7)
     ax.set_yticks(range(len(engines)), engines, fontsize=7)

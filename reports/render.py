@@ -48,6 +48,14 @@ def _latest(items, key):
     return list(out.values())
 
 
+def _gait_notes(t: dict) -> dict:
+    """The transfer matrix's gaits per cell, the commonest first: '3 skip, 2 walk'."""
+    return {
+        s: {e: ", ".join(f"{k} {c}" for c, k in list(t["classes"][s][e].items())[:2]) for e in t["engines"]}
+        for s in t.get("sources", t["engines"])
+    }
+
+
 def _side_by_side(study: dict, gaits: list) -> dict | None:
     """The genome walked on flat ground on the most engines (the newest on ties), one panel
     per engine: what ``gaitbench evolve`` records for its champion."""
@@ -105,7 +113,13 @@ def build_context(study: dict) -> dict:
         rows = t.get("sources", t["engines"])
         transfer = {
             "result": t,
-            "fitness": figures.heatmap(t["fitness"], rows, "mean fitness", columns=t["engines"]),
+            "fitness": figures.heatmap(
+                t["fitness"],
+                rows,
+                "mean fitness (and the champions' gaits)",
+                columns=t["engines"],
+                notes=_gait_notes(t) if t.get("classes") else None,
+            ),
             "kept": figures.heatmap(t["kept"], rows, "fraction of source fitness kept", "{:.0%}", columns=t["engines"]),
         }
     else:
