@@ -24,7 +24,7 @@ import pickle
 import numpy as np
 
 from .config import GAConfig
-from .genome import center_crossing_genes, compact_positions, n_genes
+from .ga import gene_space, initial_genes
 
 SIGMA0 = 0.5  # a quarter of the gene range [-1, 1]
 
@@ -59,19 +59,13 @@ class CMA:
 
         self.cfg = cfg
         self.n_neurons = n_neurons
-        self.full_genes = n_genes(n_neurons, cfg.strategy) + extra_genes
-        self._index, self._keep = index, (None if index is None else compact_positions(index))
-        self.n_genes = self.full_genes if index is None else len(self._keep)
+        self.full_genes, self._index, self._keep, self.n_genes = gene_space(cfg, n_neurons, extra_genes, index)
         self.population_size = cfg.population or default_population(self.n_genes)
         self.generation = 0
         self.evaluations = 0
         self.best_genes = None
         self.best_fitness = -np.inf
-        x0 = rng.uniform(-1.0, 1.0, size=(1, self.n_genes))
-        if cfg.strategy == "cc-seeded":
-            full = x0 if index is None else x0[:, index]
-            x0 = center_crossing_genes(full, n_neurons)
-            x0 = x0 if self._keep is None else x0[:, self._keep]
+        x0 = initial_genes(cfg, n_neurons, rng, (1, self.n_genes), index, self._keep)  # one of the GA's generation 0
         opts = {
             "popsize": self.population_size,
             "bounds": [-1.0, 1.0],

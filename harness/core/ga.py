@@ -16,6 +16,25 @@ from .config import GAConfig
 from .genome import center_crossing_genes, compact_positions, n_genes
 
 
+def gene_space(cfg: GAConfig, n_neurons: int, extra_genes: int, index):
+    """(the network's genes, the genotype map, its compact positions, the genes searched): a
+    genotype map (genome.gene_index) makes the search speak fewer genes than the network has."""
+    full = n_genes(n_neurons, cfg.strategy) + extra_genes
+    keep = None if index is None else compact_positions(index)
+    return full, index, keep, full if index is None else len(keep)
+
+
+def initial_genes(cfg: GAConfig, n_neurons: int, rng, shape: tuple, index, keep) -> np.ndarray:
+    """Draws of generation 0, ``shape`` (count, genes searched): genes uniform in [-1, 1];
+    ``cc-seeded``: Eq. 2 on the network's genes (symmetric weights: symmetric biases)."""
+    pop = rng.uniform(-1.0, 1.0, size=shape)
+    if cfg.strategy == "cc-seeded":
+        full = pop if index is None else pop[:, index]
+        pop = center_crossing_genes(full, n_neurons)
+        pop = pop if keep is None else pop[:, keep]
+    return pop
+
+
 class GA:
     def __init__(
         self,
@@ -30,9 +49,7 @@ class GA:
         the network has (bilateral symmetry); ask and tell then speak the compact genes."""
         self.cfg = cfg
         self.n_neurons = n_neurons
-        self.full_genes = n_genes(n_neurons, cfg.strategy) + extra_genes
-        self._index, self._keep = index, (None if index is None else compact_positions(index))
-        self.n_genes = self.full_genes if index is None else len(self._keep)
+        self.full_genes, self._index, self._keep, self.n_genes = gene_space(cfg, n_neurons, extra_genes, index)
         self.rng = rng
         self.generation = 0
         self.evaluations = 0
@@ -41,12 +58,8 @@ class GA:
         self.population = self._initial_population()
 
     def _initial_population(self) -> np.ndarray:
-        pop = self.rng.uniform(-1.0, 1.0, size=(self.cfg.population, self.n_genes))
-        if self.cfg.strategy == "cc-seeded":  # Eq. 2 on the network's genes (symmetric weights: symmetric biases)
-            full = pop if self._index is None else pop[:, self._index]
-            pop = center_crossing_genes(full, self.n_neurons)
-            pop = pop if self._keep is None else pop[:, self._keep]
-        return pop
+        shape = (self.cfg.population, self.n_genes)
+        return initial_genes(self.cfg, self.n_neurons, self.rng, shape, self._index, self._keep)
 
     def seed(self, population: np.ndarray) -> None:
         """Start from ``population`` (population, genes) instead of the random one (a curriculum:
