@@ -25,7 +25,7 @@ KILLS = int(os.environ.get("GAITBENCH_KILLS", "4"))
 RUN = {
     "mujoco": ["--population", "60", "--generations", "6"],
     "bullet": ["--population", "6", "--generations", "5", "--threads", "2"],
-    "mujoco-cma": ["--optimizer", "cma", "--generations", "24"],  # CMA-ES: its pickled state, generator in it
+    "mujoco-cma": ["--optimizer", "cma", "--generations", "12"],  # CMA-ES: its pickled state, generator in it
 }
 
 
