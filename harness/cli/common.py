@@ -16,6 +16,7 @@ from backends.base import BackendError
 from robots.model import UrdfError
 
 from ..core import genome as genome_mod
+from ..core import profiles
 from ..core.config import FITNESS_VERSION, FITNESS_VERSIONS, OPTIMIZERS, ConfigError, EvalConfig, GAConfig
 from ..core.genome import GenomeError
 from ..core.settings import from_dict, override, parse_setting
@@ -140,6 +141,23 @@ def out_option(help_text: str | None = None):
 
 
 def eval_options(f):
+    """--robot, --world, --actuator, --slope, --set and --profile (its settings go before --set's:
+    the command sees them as the first --set items)."""
+
+    command = f
+
+    @functools.wraps(command)
+    def profiled(*args, profile="fair", settings=(), **kwargs):
+        return command(*args, settings=profiles.settings(profile) + tuple(settings), **kwargs)
+
+    f = click.option(
+        "--profile",
+        type=click.Choice(list(profiles.PROFILES)),
+        default="fair",
+        show_default=True,
+        help="fair: the engines compared on equal terms; paper: the paper's own setting, not equal "
+        "across engines (docs: reference, model).",
+    )(profiled)
     f = click.option(
         "--robot",
         type=click.Path(dir_okay=False, path_type=Path),

@@ -9,6 +9,7 @@ import click
 
 import backends
 
+from ..core import profiles
 from ..core.config import SELECT_BY, SELECT_RULES, ConfigError, EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import COMBINES
 from ..core.evaluate import Evaluator, setup
@@ -234,6 +235,8 @@ def evolve(
             gait.run(champion, summary.champion, list(backends.known()), cfg.eval, "flat", store)  # four panels
             summary.report = str(write(load_study(store.path), Path(out) / "report.html"))
     text = summary_text(summary) + (f"\nreport: {Path(summary.report).resolve()}" if report else "")
+    if cfg.eval.profile != "fair":
+        text += f"\nprofile: {cfg.eval.profile}, {profiles.WORDS[cfg.eval.profile]}"
     emit(summary.to_json(), as_json, text)
 
 

@@ -14,6 +14,7 @@ from backends.base import ActuatorSpec, WorldSpec
 from .genome import STRATEGIES
 from .walker import WALKER_RULE_VERSION, WALKER_RULES
 
+PROFILE_NAMES = ("fair", "paper")  # harness.core.profiles
 OPTIMIZERS = ("ga", "cma", "sep-cma")  # the paper's GA; CMA-ES, full and diagonal (harness.core.cmaes)
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
@@ -186,6 +187,7 @@ class EvalConfig:
     duration: float = 8.0  # s, the episode (the paper's 8 s)
     fitness_version: int = FITNESS_VERSION  # 3, or 4 (3 x the walk factor); a stored result of another is refused
     walker_rule: int = WALKER_RULE_VERSION  # the walker rule applied: 2, or 3 (a walk by biomechanics' definition)
+    profile: str = "fair"  # 'fair', or 'paper' (the paper's setting: harness.core.profiles)
 
     def __post_init__(self):
         if self.fitness_version not in FITNESS_VERSIONS:
@@ -194,6 +196,8 @@ class EvalConfig:
                 f"fitness; this harness computes version {' or '.join(map(str, FITNESS_VERSIONS))} "
                 f"(default {FITNESS_VERSION})"
             )
+        if self.profile not in PROFILE_NAMES:
+            raise ConfigError(f"profile {self.profile!r}: one of {', '.join(PROFILE_NAMES)}")
         if self.walker_rule not in WALKER_RULES:
             raise ConfigError(
                 f"walker_rule {self.walker_rule!r}: this harness classifies walkers with rule "

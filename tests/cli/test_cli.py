@@ -345,3 +345,17 @@ def test_a_genome_file_of_an_earlier_fitness_says_what_to_pass_and_walks_with_it
     assert r.returncode == 0, r.stderr
     row = json.loads(r.stdout)
     assert row["walker_rule"] == 2 and row["gait_class"] == "skip"
+
+
+def test_the_paper_profile_is_a_named_set_of_settings_under_the_commands_own():
+    from harness.core.profiles import PROFILES
+
+    r = gaitbench("evolve", "--profile", "paper", "--set", "fitness.alive_bonus=0.1", "--print-config")
+    assert r.returncode == 0, r.stderr
+    ev = json.loads(r.stdout)["eval"]
+    assert ev["profile"] == "paper" and ev["world"]["substeps"] == 1 and ev["actuator"]["model"] == "velocity"
+    assert ev["fitness"]["progress"] == "total" and ev["fitness"]["alive_bonus"] == 0.1  # --set after the profile
+    fair = json.loads(gaitbench("evolve", "--print-config").stdout)["eval"]
+    assert PROFILES["fair"] == () and fair["profile"] == "fair" and fair["world"]["substeps"] == 10
+    r = gaitbench("evolve", "--profile", "ode-2010", "--print-config")
+    assert r.returncode == 2 and "--profile" in r.stderr
