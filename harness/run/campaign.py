@@ -14,12 +14,15 @@ the experiment with one line, resumable. Champions are re-walked and written her
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+from typing import NamedTuple
 
 from ..core.config import EvalConfig, GAConfig, RunConfig
 from ..core.ensemble import Ensemble
 from ..core.settings import from_dict, to_dict
+from . import cost
 from .champion import write_champion
 from .evolve import RunSummary, build_ga, ensemble_args, evolve, open_run, steps, summary
 from .executor import LocalExecutor, connect
@@ -27,13 +30,27 @@ from .store import Store, StoreError
 
 
 def run_task(cfg_dict: dict, ga_state):
-    """The body of one run's Ray task: its remaining generations (evolve.steps), one core."""
+    """The body of one run's Ray task: its remaining generations (evolve.steps), one core, each
+    with the CPU seconds the task spent on it (its cost, recorded by the driver)."""
     cfg = from_dict(RunConfig, cfg_dict)
     with Ensemble(**ensemble_args(cfg), threads=1) as evaluator:
         ga, index = build_ga(cfg, evaluator)
         if ga_state is not None:
             ga.restore(ga_state)
-        yield from steps(cfg, ga, index, LocalExecutor(evaluator))
+        it = steps(cfg, ga, index, LocalExecutor(evaluator))
+        while True:
+            with cost.Meter() as m:
+                step = next(it, None)
+            if step is None:
+                return
+            yield (*step, m.cpu)
+
+
+class _Spent(NamedTuple):
+    """A generation's wall and CPU seconds in its task (cost.record reads a Meter's two)."""
+
+    wall: float
+    cpu: float
 
 
 class _Bar:
@@ -107,8 +124,10 @@ def ray_runs(
 
     def finish(i):
         t0 = time.perf_counter()
-        with Ensemble(**ensemble_args(cfgs[i])) as evaluator:
+        with Ensemble(**ensemble_args(cfgs[i])) as evaluator, cost.Meter() as m:
             path, scores = write_champion(cfgs[i], store, run_ids[i], evaluator, versions[i], out_dir)
+        if not store.run_meta(run_ids[i]).get("selection_wall_s"):  # a reused run's selection is not redone
+            cost.record(store, run_ids[i], "selection", m, os.cpu_count() or 1)
         return summary(
             cfgs[i],
             store,
@@ -126,7 +145,7 @@ def ray_runs(
             gen = ready[0]
             i, deaths = pending[gen]
             try:
-                generation, genes, scores, state, took = ray.get(next(gen))
+                generation, genes, scores, state, took, cpu = ray.get(next(gen))
             except StopIteration:  # the run is done: its champion now, so an interrupted command keeps it
                 del pending[gen]
                 out[i] = finish(i)
@@ -148,6 +167,7 @@ def ray_runs(
                 pending[launch(i, state)] = (i, deaths + 1)
                 continue
             store.commit_generation(run_ids[i], generation, genes, scores, state, took)
+            cost.record(store, run_ids[i], "evaluation", _Spent(took, cpu), 1)  # the task's one core
             evals[i] += len(genes)
             secs[i] += took
             bar.update(

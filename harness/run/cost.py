@@ -61,14 +61,16 @@ def record(store, run_id: int, phase: str, meter: Meter, cores: int) -> None:
     values = {
         f"{phase}_wall_s": float(meta.get(f"{phase}_wall_s", 0.0)) + meter.wall,
         f"{phase}_cpu_s": float(meta.get(f"{phase}_cpu_s", 0.0)) + meter.cpu,
+        f"{phase}_cores": cores,  # a Ray task's evaluation holds one core, its selection the driver's
         "cores": cores,
     }
     store.set_run_meta(run_id, values)
 
 
 def of_run(store, run_id: int) -> dict | None:
-    """The run's recorded cost: per phase wall and CPU seconds, the cores, the core-seconds
-    (wall x cores) in total; None for a run stored before costs were recorded."""
+    """The run's recorded cost: per phase wall and CPU seconds and the cores it held, the
+    core-seconds (each phase's wall x its cores) in total; None for a run stored before costs
+    were recorded."""
     meta = store.run_meta(run_id)
     if "cores" not in meta:
         return None
@@ -78,8 +80,9 @@ def of_run(store, run_id: int) -> dict | None:
         out[phase] = {
             "wall_s": float(meta.get(f"{phase}_wall_s", 0.0)),
             "cpu_s": float(meta.get(f"{phase}_cpu_s", 0.0)),
+            "cores": int(meta.get(f"{phase}_cores", cores)),
         }
-    wall = sum(out[p]["wall_s"] for p in PHASES)
-    out["wall_s"], out["cpu_s"] = wall, sum(out[p]["cpu_s"] for p in PHASES)
-    out["core_s"] = wall * cores
+    out["wall_s"] = sum(out[p]["wall_s"] for p in PHASES)
+    out["cpu_s"] = sum(out[p]["cpu_s"] for p in PHASES)
+    out["core_s"] = sum(out[p]["wall_s"] * out[p]["cores"] for p in PHASES)
     return out

@@ -24,10 +24,21 @@ def test_short_evolution_improves_on_generation_zero(tmp_path):
 
 
 def test_same_seed_same_history(tmp_path):
+    import os
+
+    from harness.run.cost import of_run
+
     with Store(tmp_path / "a.sqlite") as a, Store(tmp_path / "b.sqlite") as b:
-        h1 = evolve(_cfg(), a, tmp_path / "a", progress=False).history
-        h2 = evolve(_cfg(), b, tmp_path / "b", progress=False).history
+        s1 = evolve(_cfg(), a, tmp_path / "a", progress=False)
+        h1, h2 = s1.history, evolve(_cfg(), b, tmp_path / "b", progress=False).history
+        cost, took = of_run(a, s1.run_id), sum(h["seconds"] for h in a.history(s1.run_id))
     assert h1 == h2
+    # Its cost: each phase's wall on this machine's cores, the evaluation's no less than its generations'.
+    assert cost == s1.cost and cost["cores"] == cost["evaluation"]["cores"] == (os.cpu_count() or 1)
+    assert cost["evaluation"]["wall_s"] >= took * 0.999 > 0 and cost["cpu_s"] > 0
+    assert cost["core_s"] == pytest.approx(
+        sum(cost[p]["wall_s"] * cost[p]["cores"] for p in ("evaluation", "selection"))
+    )
     with Store(tmp_path / "c.sqlite") as c:
         h3 = evolve(_cfg(seed=8), c, tmp_path / "c", progress=False).history
     assert h3 != h1

@@ -249,6 +249,9 @@ def test_a_run_task_killed_mid_run_resumes_from_the_store_and_changes_nothing(cl
     assert killed and "died; started again from generation" in capfd.readouterr().err
     assert [s.history for s in got] == expected
     assert _stored(tmp_path / "ray.sqlite") == _stored(tmp_path / "local.sqlite")
+    for s in got:  # each task's cost: its generations on one core, its selection on the driver's
+        assert s.cost["evaluation"]["cores"] == 1 and s.cost["evaluation"]["cpu_s"] > 0
+        assert s.cost["evaluation"]["wall_s"] > 0 and s.cost["selection"]["cores"] >= 1
 
 
 def test_bench_measures_the_ray_executors_scaling_on_the_cluster(cluster, tmp_path):
