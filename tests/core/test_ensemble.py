@@ -172,17 +172,20 @@ def test_another_fitness_or_rule_version_is_refused():
         EvalConfig(walker_rule=1)
 
 
-@pytest.mark.parametrize("engine", ["mujoco", "ode"])
-def test_a_population_scored_in_slices_scores_as_one_batch(engine):
-    """score_genes bounds memory and interrupt latency by slicing the population; each episode
-    is independent of its batch, so the slices' scores are one call's, bit for bit."""
+@pytest.mark.parametrize("sensors", ["none", "proprio+contact"])
+@pytest.mark.parametrize("engine", ["mujoco", "bullet", "dart", "ode"])
+def test_a_population_scored_in_slices_scores_as_one_batch(engine, sensors):
+    """score_genes bounds memory and interrupt latency by slicing the population, and a
+    selection re-walks its champion alone; each episode is independent of its batch, so the
+    slices' scores are one call's, bit for bit, open and closed loop, on every engine."""
     from conftest import require
 
     require(engine)
-    genes = np.random.default_rng(8).uniform(-1, 1, (7, 42))
-    with Evaluator(engine, EvalConfig()) as ev:
+    cfg = dataclasses.replace(EvalConfig(), controller=dataclasses.replace(EvalConfig().controller, sensors=sensors))
+    with Evaluator(engine, cfg) as ev:
+        genes = np.random.default_rng(8).uniform(-1, 1, (5, 42 + ev.sensor_map.count * ev.n_joints))
         whole = ev.evaluate_genes(genes, "adaptive", 0.005).scores
-        sliced = ev.score_genes(genes, "adaptive", 0.005, batch=3)
+        sliced = ev.score_genes(genes, "adaptive", 0.005, batch=2 if engine in ("mujoco", "ode") else 1)
     for name in ("fitness", "distance", "fell", "diverged", "walker"):
         np.testing.assert_array_equal(getattr(sliced, name), getattr(whole, name), err_msg=name)
     assert sliced.reasons == whole.reasons
