@@ -195,6 +195,8 @@ def _row(cell: str, own: list, strategy: str, runs, walked: list, judges: list) 
                             "gait_class",
                             "walker_v3",
                             "walker_v3_failures",
+                            "walk_factor",
+                            "gait",
                         )
                     }
                     for j in judges
