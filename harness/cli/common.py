@@ -244,6 +244,32 @@ def optimizer_options(f):
     )(f)
 
 
+def campaign_options(f):
+    """What every multi-run experiment takes: --generations, --stage-generations, --optimizer,
+    --population, --db, --out, --executor, --address, --allow-code-change and --json."""
+    for option in reversed(
+        [
+            click.option(
+                "--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True
+            ),
+            click.option(
+                "--stage-generations",
+                type=click.IntRange(1, 100000),
+                default=None,
+                help="Generations of a curriculum's later stages (default: --generations).",
+            ),
+            optimizer_options,
+            db_option(None),
+            out_option(),
+            executor_options("the runs go (ray: every run a task)"),
+            allow_code_change_option,
+            click.option("--json", "as_json", is_flag=True),
+        ]
+    ):
+        f = option(f)
+    return f
+
+
 def sensors_option(f=None, *, default="none"):
     """--sensors; ``default`` None leaves it to the caller (evolve's --preset)."""
     option = click.option(

@@ -14,6 +14,7 @@ from ..studies import strategies as strategies_study
 from ..studies import transfer, walkers
 from .common import (
     allow_code_change_option,
+    campaign_options,
     check_backend,
     check_engine_list,
     db_option,
@@ -21,7 +22,6 @@ from .common import (
     eval_config,
     eval_options,
     executor_options,
-    optimizer_options,
     out_option,
     sensors_option,
     with_sensors,
@@ -88,19 +88,7 @@ def experiment():
     show_default=True,
     help="Seeds 1..N per cell and strategy.",
 )
-@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
-@click.option(
-    "--stage-generations",
-    type=click.IntRange(1, 100000),
-    default=None,
-    help="Generations of a curriculum's later stages (default: --generations).",
-)
-@optimizer_options
-@db_option(None)
-@out_option()
-@executor_options("the runs go (ray: every run a task)")
-@allow_code_change_option
-@click.option("--json", "as_json", is_flag=True)
+@campaign_options
 def walkers_cmd(
     cells,
     strategies,
@@ -197,19 +185,7 @@ def walkers_cmd(
 @click.option(
     "--runs", "n_runs", type=click.IntRange(1, 1000), default=3, show_default=True, help="Seeds per source engine."
 )
-@click.option("--generations", type=click.IntRange(1, 100000), default=GAConfig.generations, show_default=True)
-@click.option(
-    "--stage-generations",
-    type=click.IntRange(1, 100000),
-    default=None,
-    help="Generations of a curriculum's later stages (default: --generations).",
-)
-@click.option("--population", type=click.IntRange(2, 100000), default=GAConfig.population, show_default=True)
-@db_option(None)
-@out_option()
-@executor_options("the runs go (ray: every run a task)")
-@allow_code_change_option
-@click.option("--json", "as_json", is_flag=True)
+@campaign_options
 def transfer_cmd(
     names,
     sources,
@@ -224,6 +200,7 @@ def transfer_cmd(
     n_runs,
     generations,
     stage_generations,
+    optimizer,
     population,
     db,
     out,
@@ -241,7 +218,7 @@ def transfer_cmd(
             engines,
             n_runs,
             generations,
-            population,
+            presets.population(optimizer, population),
             strategy,
             ev,
             store,
@@ -251,6 +228,7 @@ def transfer_cmd(
             combine=combine,
             where={"executor": executor, "address": address, "allow_code_change": allow_code_change},
             stage_generations=stage_generations,
+            optimizer=optimizer,
         )
     width = max(22, *(len(s) + 2 for s in r["sources"]))
     head = "evolved on / walked on".ljust(width) + "".join(f"{t:>20}" for t in engines)

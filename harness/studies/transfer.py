@@ -29,6 +29,7 @@ def matrix(
     combine: str = "min",
     where: dict | None = None,
     stage_generations: int | None = None,
+    optimizer: str = "ga",
 ) -> dict:
     """Evolve on each source (seeds 1..n_runs; default: each engine alone), walk every
     champion on every engine.
@@ -57,6 +58,7 @@ def matrix(
             progress,
             "none",
             where,
+            optimizer=optimizer,
         )
         champions[src] = [genome_mod.load(r.champion) for r in runs]
     judges = list(dict.fromkeys(list(engines) + [n for s in sources for n in own_engines[s]]))
@@ -111,12 +113,26 @@ def run(
     combine: str = "min",
     where: dict | None = None,
     stage_generations: int | None = None,
+    optimizer: str = "ga",
 ) -> dict:
     """The transfer matrix, stored with its configuration. ``where``: seeded_runs' executor and
     address (the runs on a Ray cluster)."""
     later = later_generations(sources or engines, generations, stage_generations)
     r = matrix(
-        engines, n_runs, generations, population, strategy, ev, store, out_dir, progress, sources, combine, where, later
+        engines,
+        n_runs,
+        generations,
+        population,
+        strategy,
+        ev,
+        store,
+        out_dir,
+        progress,
+        sources,
+        combine,
+        where,
+        later,
+        optimizer,
     )
     store.save_experiment(
         "transfer",
@@ -130,6 +146,7 @@ def run(
             "combine": combine,
             "eval": to_dict(ev),
             **({"stage_generations": later} if later else {}),
+            **({"optimizer": optimizer} if optimizer != "ga" else {}),
         },
         r,
     )
