@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from harness.core.settings import to_dict
+from harness.run import presets
 from harness.run.presets import DEFAULT_PRESET, PRESETS, main_job, resolve
 
 from conftest import require
@@ -116,6 +117,7 @@ def test_evolve_with_no_options_is_main_job_and_its_help_shows_main_jobs_values(
         "seed": job.seed,
         "strategy": job.ga.strategy,
         "generations": job.ga.generations,
+        "optimizer": job.ga.optimizer,
         "population": job.ga.population,
         "coef": job.ga.coef,
         "symmetry": job.ga.symmetry,
@@ -123,4 +125,5 @@ def test_evolve_with_no_options_is_main_job_and_its_help_shows_main_jobs_values(
         "preset": DEFAULT_PRESET,
     }
     shown = {p.name: p.default for p in evolve.params if p.name in fields}
+    shown["population"] = presets.population(shown["optimizer"], shown["population"])  # None: the optimiser's
     assert shown == fields
