@@ -78,6 +78,7 @@ nav:
       - "Fig. 2: the strategies": findings/fig2.md
       - The walker census: findings/walkers.md
       - "Gaits by name: the closed loop reclassified": findings/gaits.md
+      - "Rewarding a walk: fitness version 4 and CMA-ES": findings/walks.md
       - Transfer between engines: findings/transfer.md
       - The closed loop: findings/closed-loop.md
       - Robustness: findings/robustness.md

@@ -11,6 +11,7 @@ reference [9]) report ~10 % of runs giving stable walkers. Stored as kind "walke
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections import Counter
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from ..core.evaluate import Evaluator
 from ..core.settings import differences, to_dict
 from ..core.stats import wilson_interval
 from ..core.walker import WALKER_RULE_VERSION, terms
+from ..run import cost
 from ..run.campaign import seeded_runs
 from ..run.evolve import RunSummary, reselect
 from ..run.store import Store
@@ -115,9 +117,18 @@ def curriculum_runs(
 
 
 def selected(store: Store, run: RunSummary, engines: list, by: str, out_dir) -> RunSummary:
-    """``run`` with its champion chosen again by a walk on ``engines`` ranked ``by`` (reselect)."""
-    path, scores = reselect(store, run.run_id, engines, Path(out_dir), by=by)
-    return dataclasses.replace(run, champion=str(path), champion_scores=scores, best_fitness=float(scores["fitness"]))
+    """``run`` with its champion chosen again by a walk on ``engines`` ranked ``by`` (reselect),
+    the walk's cost added to the run's selection (a kept selection is not walked again)."""
+    with cost.Meter() as m:
+        path, scores = reselect(store, run.run_id, engines, Path(out_dir), by=by)
+    cost.record(store, run.run_id, "selection", m, os.cpu_count() or 1)
+    return dataclasses.replace(
+        run,
+        champion=str(path),
+        champion_scores=scores,
+        best_fitness=float(scores["fitness"]),
+        cost=cost.of_run(store, run.run_id),
+    )
 
 
 def _run_settings(

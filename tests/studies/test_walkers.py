@@ -214,6 +214,7 @@ def test_a_selecting_cell_reuses_the_plain_cells_runs_and_ranks_walkers_first(tm
         assert c["champion"].endswith(f"run-{c['run_id']}/champion-on-mujoco-walkers.json")
         assert doc["provenance"]["selected_by"].startswith("walk on mujoco (walkers first, then min)")
     assert chosen["settings"] == ["select_by=walkers"] and plain["settings"] == []
+    assert chosen["core_hours"] > plain["core_hours"]  # the selecting cell's walk is its runs' cost too
     walkers.check_selection(["mujoco", "mujoco>ode~all"], "walkers")
     with pytest.raises(ConfigError, match="no --cell ends in '~ENGINES'"):
         walkers.check_selection(["mujoco", "mujoco>ode"], "walkers")
