@@ -32,9 +32,9 @@ def summary_text(s) -> str:
     k = s.cost
     spent = (
         [
-            f"cost: {k['core_s']:.0f} core-seconds ({k['cores']} cores x {k['wall_s']:.1f} s: evaluation "
-            f"{k['evaluation']['wall_s']:.1f} s, selection {k['selection']['wall_s']:.1f} s), "
-            f"{k['cpu_s']:.0f} CPU-seconds"
+            f"cost: {k['core_s']:.0f} core-seconds (evaluation {k['evaluation']['wall_s']:.1f} s on "
+            f"{k['evaluation'].get('cores', k['cores'])} cores, selection {k['selection']['wall_s']:.1f} s on "
+            f"{k['selection'].get('cores', k['cores'])}), {k['cpu_s']:.0f} CPU-seconds"
         ]
         if k
         else []
