@@ -120,10 +120,6 @@ class CMA:
             return {"generations": self.generation}
         return {}
 
-    @property
-    def sigma(self) -> float:
-        return float(self.es.sigma)
-
     # -- state -------------------------------------------------------------
     def state(self) -> dict:
         """JSON-serialisable: the counters, the best, and the pickled optimiser (its generator in it)."""
@@ -135,7 +131,6 @@ class CMA:
             "evaluations": self.evaluations,
             "best_genes": None if self.best_genes is None else self.best_genes.tolist(),
             "best_fitness": None if not np.isfinite(self.best_fitness) else self.best_fitness,
-            "sigma": self.sigma,
             "es": base64.b64encode(pickle.dumps(self.es)).decode("ascii"),
         }
 

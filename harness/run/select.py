@@ -133,10 +133,14 @@ def _contend(cfg, store, run_id, names, pool, genes, judge, first_full) -> int:
     top = order(*keys(True))[: min(first_full, n)]
     for e in range(1, len(names)):
         walk(top, e)
-    for e in range(1, len(names)):
+
+    def incumbent():  # the first ranked of the candidates walked on every engine
         done = walked.all(axis=1)
         count, fit = keys(False)
-        best = order(np.where(done, count, -1), np.where(done, fit, -np.inf))[0]  # the incumbent
+        return int(order(np.where(done, count, -1), np.where(done, fit, -np.inf))[0]), count, fit
+
+    for e in range(1, len(names)):
+        best, count, fit = incumbent()
         ub_count, ub_fit = keys(True)
         beats = (ub_count > count[best]) | (
             (ub_count == count[best]) & ((ub_fit > fit[best]) | ((ub_fit == fit[best]) & (np.arange(n) < best)))
@@ -144,9 +148,7 @@ def _contend(cfg, store, run_id, names, pool, genes, judge, first_full) -> int:
         rows = np.flatnonzero(beats & ~walked[:, e])
         if len(rows):
             walk(rows, e)
-    done = walked.all(axis=1)
-    count, fit = keys(False)
-    return int(order(np.where(done, count, -1), np.where(done, fit, -np.inf))[0])
+    return incumbent()[0]
 
 
 def select_champion(
