@@ -37,17 +37,12 @@ def run_task(cfg_dict: dict, ga_state):
         ga, index = build_ga(cfg, evaluator)
         if ga_state is not None:
             ga.restore(ga_state)
-        it = steps(cfg, ga, index, LocalExecutor(evaluator))
-        while True:
-            with cost.Meter() as m:
-                step = next(it, None)
-            if step is None:
-                return
+        for step, m in cost.metered(steps(cfg, ga, index, LocalExecutor(evaluator))):
             yield (*step, m.cpu)
 
 
 class _Spent(NamedTuple):
-    """A generation's wall and CPU seconds in its task (cost.record reads a Meter's two)."""
+    """A generation's wall and CPU seconds as its task measured them (what cost.record reads)."""
 
     wall: float
     cpu: float

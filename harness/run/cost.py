@@ -55,8 +55,21 @@ class Meter:
         self.wall, self.cpu = time.perf_counter() - self._wall, cpu_seconds() - self._cpu
 
 
-def record(store, run_id: int, phase: str, meter: Meter, cores: int) -> None:
-    """Add a phase's wall and CPU seconds to the run's (a resumed run's phases add up)."""
+def metered(items):
+    """Each item of an iterator with the Meter of the wall and CPU seconds its production took:
+    (item, meter) pairs (a generation's cost, from the GA's ask to its tell)."""
+    it = iter(items)
+    while True:
+        with Meter() as m:
+            item = next(it, None)
+        if item is None:
+            return
+        yield item, m
+
+
+def record(store, run_id: int, phase: str, meter, cores: int) -> None:
+    """Add a phase's wall and CPU seconds (``meter.wall``, ``meter.cpu``) to the run's (a resumed
+    run's phases add up)."""
     meta = store.run_meta(run_id)
     values = {
         f"{phase}_wall_s": float(meta.get(f"{phase}_wall_s", 0.0)) + meter.wall,

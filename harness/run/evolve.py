@@ -303,14 +303,9 @@ def evolve(
 
 
 def _metered(generations, store: Store, run_id: int, cores: int):
-    """The generations, each one's wall and CPU seconds (from the GA's ask to its tell, the
-    store's write excluded) added to the run's evaluation cost as it is stored."""
-    it = iter(generations)
-    while True:
-        with cost.Meter() as m:
-            step = next(it, None)
-        if step is None:
-            return
+    """The generations, each one's cost (the store's write excluded) added to the run's
+    evaluation cost as it is stored."""
+    for step, m in cost.metered(generations):
         cost.record(store, run_id, "evaluation", m, cores)
         yield step
 
