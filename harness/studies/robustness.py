@@ -17,16 +17,12 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import multiprocessing as mp
-import os
 import shutil
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from backends.parallel import interrupts_held
 from robots.model import read
 from robots.variants import with_masses
 
@@ -34,6 +30,7 @@ from ..core.config import ConfigError, EvalConfig
 from ..core.evaluate import Evaluator
 from ..core.settings import to_dict
 from ..core.stats import wilson_interval
+from ..run import tasks
 
 
 @dataclass(frozen=True)
@@ -173,13 +170,7 @@ def level_trials(
             _level_config(p, level, cfg, tmp, {link: level * float(rng.uniform(0.95, 1.05)) for link in links})
             for _ in range(trials)
         ]
-        workers = min(trials, os.cpu_count() or 1)
-        if workers == 1:
-            return [_one_trial(engine, c, genome) for c in configs]
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            with interrupts_held():  # the submits start the workers
-                results = pool.map(_one_trial, [engine] * trials, configs, [genome] * trials)
-            return list(results)
+        return tasks.ordered(_one_trial, [(engine, c, genome) for c in configs])
     with Evaluator(engine, _level_config(p, level, cfg, tmp)) as ev:
         if p.name not in ("motor_noise", "push", "pose"):
             return [ev.evaluate_genome(genome).scores.row(0)]

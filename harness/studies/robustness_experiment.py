@@ -30,6 +30,7 @@ from ..core import genome as genome_mod
 from ..core.config import ConfigError, EvalConfig
 from ..core.settings import from_dict
 from ..core.stats import friedman, kruskal, mann_whitney
+from ..run import tasks
 from . import coef_control as coef_control_mod
 from . import robustness
 
@@ -183,24 +184,22 @@ def prefetch_on_ray(store, chosen, engines, names, trials: int, seed: int, addre
     each on the cluster at ``address`` and stored here as it arrives (so the pass that follows
     only reads the store); a task whose worker dies is retried once by Ray (a sweep is a pure
     function of its inputs). Returns how many were computed."""
-    from ..run.executor import connect
-
-    ray = connect(address)
-    task = ray.remote(num_cpus=1, max_retries=1)(robustness.compute_part)
-    pending = {}
+    calls, keys = [], []
     for c in chosen:
         _, g, cfg, key = _load(store, c)
         for e in engines:
             for name in names:
                 k = robustness.part_key(key, e, name, cfg, trials, seed)
                 if store.experiment("robustness-part", k) is None:
-                    pending[task.remote(g, e, name, cfg, trials, seed)] = k
-    total = len(pending)
-    while pending:
-        (ref,), _ = ray.wait(list(pending), num_returns=1)
-        store.save_experiment("robustness-part", pending.pop(ref), ray.get(ref))
+                    calls.append((g, e, name, cfg, trials, seed))
+                    keys.append(k)
+    total = len(calls)
+    for done, (i, part) in enumerate(
+        tasks.map_tasks(robustness.compute_part, calls, executor="ray", address=address, retries=1), 1
+    ):
+        store.save_experiment("robustness-part", keys[i], part)
         if progress:
-            progress(total - len(pending), total, None)
+            progress(done, total, None)
     return total
 
 

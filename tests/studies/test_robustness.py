@@ -9,6 +9,7 @@ import pytest
 
 from harness.core.config import ConfigError, EvalConfig, GAConfig, RunConfig
 from harness.core.genome import load
+from harness.run import tasks
 from harness.run.evolve import evolve
 from harness.run.store import Store
 from harness.studies import robustness
@@ -93,7 +94,7 @@ def test_mass_trials_are_the_same_in_parallel_and_alone(champion, monkeypatch):
     g, p = load(path), PERTURBATIONS["mass"]
     with tempfile.TemporaryDirectory() as d:
         spread = robustness.level_trials(g, "mujoco", p, 1, EvalConfig(), 3, 7, d)
-        monkeypatch.setattr(robustness.os, "cpu_count", lambda: 1)
+        monkeypatch.setattr(tasks.os, "cpu_count", lambda: 1)
         alone = robustness.level_trials(g, "mujoco", p, 1, EvalConfig(), 3, 7, d)
     assert [r["fitness"] for r in spread] == [r["fitness"] for r in alone]
     assert len({r["fitness"] for r in spread}) > 1 or len({r["distance"] for r in spread}) > 1  # trials differ
