@@ -29,6 +29,7 @@ import numpy as np
 
 from robots.canonical import engine_urdf
 
+from . import episodes
 from .base import (
     RATE_MODELS,
     ActuatorSpec,
@@ -37,7 +38,6 @@ from .base import (
     JointInfo,
     ModelInfo,
     Policy,
-    Sample,
     Termination,
     Trajectory,
     WorldSpec,
@@ -47,7 +47,6 @@ from .common import (
     check_commands,
     check_forces,
     check_initial,
-    check_policy_commands,
     hold_after,
     initial_lift,
     is_down,
@@ -294,45 +293,46 @@ class MujocoSimulation:
         ``initial`` as ``rollout``'s. Raises Abandoned at the next control step once
         ``abandon`` is set (from another thread: an interrupt)."""
         B, T, k, J = batch, steps, self.substeps, len(self.joint_names)
-        S = T + 1
         push = check_forces(forces, B, T)
         posed = check_initial(initial, B, J)
         spec = self._mj.mjtState.mjSTATE_CTRL | (0 if push is None else self._mj.mjtState.mjSTATE_XFRC_APPLIED)
-        sensors = np.empty((B, S, self.model.nsensordata))
-        state = np.empty((B, S, self._initial_state.size))
+        sensors = np.empty((B, T + 1, self.model.nsensordata))
+        state = np.empty((B, T + 1, self._initial_state.size))
         sensors[:, 0] = self._sensors0
         current = np.repeat(self._initial_state[None, :], B, axis=0)
         for b in range(B if posed is not None else 0):
             current[b], sensors[b, 0] = self._standing_state(posed[b])
-        active, ended = np.arange(B), np.full(B, T)
-        for t in range(T):
-            check_abandon(self.abandon)
-            cmd = check_policy_commands(policy(active, t, self._sample(sensors[active, t])), len(active), J)
+        q, _, link_cols = joint_slices(J)
+        frames = sensors[:, :, link_cols].reshape(B, T + 1, len(self.robot.subtree), 7)
+        assert np.may_share_memory(frames, sensors)  # views: what advance writes, the loop reads
+        rec = episodes.Recording(  # and the loop's divergence marks land in the sensors
+            sensors[:, :, POS],
+            sensors[:, :, QUAT],
+            sensors[:, :, COM],
+            sensors[:, :, q],
+            frames[..., :3],
+            frames[..., 3:],
+        )
+
+        def advance(rows, t, cmd):
             if push is not None:  # the base body's xfrc_applied beside ctrl, as rollout's
-                wrench = np.zeros((len(active), self.model.nbody, 6))
-                wrench[:, self.model.body(self.robot.base).id, :3] = push[active, t]
-                cmd = np.concatenate([cmd, wrench.reshape(len(active), -1)], axis=1)
+                wrench = np.zeros((len(rows), self.model.nbody, 6))
+                wrench[:, self.model.body(self.robot.base).id, :3] = push[rows, t]
+                cmd = np.concatenate([cmd, wrench.reshape(len(rows), -1)], axis=1)
             control = np.repeat(cmd[:, None, :], k + 1, axis=1)
             s, y = self._pool.rollout(
-                self.model, self._datas, current[active], control, nstep=k + 1, control_spec=int(spec)
+                self.model, self._datas, current[rows], control, nstep=k + 1, control_spec=int(spec)
             )
-            current[active] = state[active, t] = s[:, k - 1]
-            sensors[active, t + 1] = y[:, k]
-            if termination is not None:
-                y1 = sensors[active, t + 1]
-                down = is_down(y1[:, COM_Z], sensors[active, 0, COM_Z], y1[:, QUAT], termination)
-                ended[active[down]] = t + 1
-                active = active[~down]
-            if not len(active):
-                break
-        state[:, T] = state[:, T - 1] if T else self._initial_state
-        return self._finish(sensors, state, ended, True, sensors[:, 0].copy())
+            current[rows] = state[rows, t] = s[:, k - 1]
+            sensors[rows, t + 1] = y[:, k]
 
-    def _sample(self, rows: np.ndarray) -> Sample:
-        J, L = len(self.joint_names), len(self.robot.subtree)
-        q, _, links = joint_slices(J)
-        frames = rows[:, links].reshape(len(rows), L, 7)
-        return Sample(rows[:, POS], rows[:, QUAT], rows[:, COM], rows[:, q], frames[..., :3], frames[..., 3:])
+        def nothing(*_):  # the batch starts at the standing state; sample t + 1 is advance's
+            pass
+
+        commands = episodes.policy_commands(policy, J)
+        episodes.run(rec, [np.arange(B)], nothing, nothing, advance, commands, termination, self.abandon)
+        state[:, T] = state[:, T - 1] if T else self._initial_state
+        return self._finish(sensors, state, rec.ended, True, sensors[:, 0].copy())
 
     def _finish(
         self,

@@ -5,9 +5,9 @@ actuated joints), ``_torque(tau)`` (joint torques for the next physics step), ``
 world-frame force on the base's centre of mass for the next physics step), ``_advance()``
 (one physics step), ``_read()`` (base position, base quaternion w-x-y-z, centre of mass)
 and ``_link_frames()`` (origins (L, 3) and quaternions (L, 4) of the link frames of
-``robot.subtree``); its constructor calls ``_load()`` first. The episode loop (``episodes``:
-open loop from a command table, closed loop from a Policy), the torque law at every physics
-step, termination and divergence checks live here, once.
+``robot.subtree``); its constructor calls ``_load()`` first. The torque law at every physics
+step lives here; the episode loop (open loop from a command table, closed loop from a
+Policy) is ``backends.episodes``, one world at a time.
 """
 
 from __future__ import annotations
@@ -17,91 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import ActuatorSpec, Policy, Sample, Termination, Trajectory, WorldSpec, check_abandon
-from .common import (
-    ABSURD,
-    check_commands,
-    check_forces,
-    check_initial,
-    check_policy_commands,
-    hold_after,
-    is_down,
-    joint_torque,
-    load_robot,
-    velocity_gains,
-)
-
-
-def policy_command(policy, n_joints: int):
-    """command(b, t, sample) for ``episodes`` from a Policy, one episode at a time."""
-
-    def command(b, t, sample):
-        return check_policy_commands(policy(np.array([b]), t, sample()), 1, n_joints)[0]
-
-    return command
-
-
-def episodes(sim, B: int, T: int, record_links: bool, termination, command, forces=None, initial=None) -> Trajectory:
-    """The episode loop of engines that step one world at a time: for each episode,
-    ``sim._start_episode()``, then per control step read the sample (``sim._joint_state()``,
-    ``sim._read()``; ``sim._link_frames()`` when links are recorded), stop at a
-    divergence or where ``termination`` says, ask ``command(b, t, sample)`` (``sample()``
-    builds the Sample) and hold it for one control step (``sim._control_step``). Raises
-    Abandoned at the next control step once ``sim.abandon`` is set (an interrupt, from
-    another thread: the batch runs in-process and nothing else can stop it)."""
-    J, L = len(sim.joint_names), len(sim.robot.subtree)
-    links = np.full((B, T + 1, L, 3), np.nan) if record_links else None
-    quats = np.full((B, T + 1, L, 4), np.nan) if record_links else None
-    pos, quat, com = np.full((B, T + 1, 3), np.nan), np.full((B, T + 1, 4), np.nan), np.full((B, T + 1, 3), np.nan)
-    q = np.full((B, T + 1, J), np.nan)
-    diverged = np.zeros(B, dtype=bool)
-    ended = np.full(B, T)
-    for b in range(B):
-        sim._start_episode(None if initial is None else initial[b])
-        for t in range(T + 1):
-            q[b, t] = sim._joint_state()[0]
-            pos[b, t], quat[b, t], com[b, t] = sim._read()
-            if record_links:
-                links[b, t], quats[b, t] = sim._link_frames()
-            if not (np.all(np.isfinite(pos[b, t])) and np.abs(pos[b, t]).max() < ABSURD):
-                diverged[b] = True
-                pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
-                break
-            if termination is not None and is_down(com[b, t, 2], com[b, 0, 2], quat[b, t], termination):
-                ended[b] = t
-                break
-            if t == T:
-                break
-            check_abandon(sim.abandon)
-            sim._control_step(
-                command(
-                    b,
-                    t,
-                    lambda: Sample(
-                        pos[b, t][None],
-                        quat[b, t][None],
-                        com[b, t][None],
-                        q[b, t][None],
-                        links[b, t][None],
-                        quats[b, t][None],
-                    ),
-                ),
-                None if forces is None or not forces[b, t].any() else forces[b, t],
-            )
-    hold_after([pos, quat, com, q, links, quats], ended)
-    return Trajectory(
-        sim.dt,
-        pos,
-        quat,
-        com,
-        q,
-        diverged,
-        ["non-finite state" if d else "" for d in diverged],
-        sim.robot.subtree if record_links else (),
-        links,
-        quats,
-        ended,
-    )
+from . import episodes
+from .base import ActuatorSpec, Policy, Termination, Trajectory, WorldSpec
+from .common import check_commands, check_forces, check_initial, joint_torque, load_robot, velocity_gains
 
 
 class SteppedRollout:
@@ -144,13 +62,12 @@ class SteppedRollout:
     ) -> Trajectory:
         cmd = check_commands(commands, len(self.joint_names))
         B, T, J = cmd.shape
-        return episodes(
-            self,
+        return self._episodes(
             B,
             T,
             record_links,
             termination,
-            lambda b, t, sample: cmd[b, t],
+            episodes.table_commands(cmd),
             check_forces(forces, B, T),
             check_initial(initial, B, J),
         )
@@ -165,16 +82,40 @@ class SteppedRollout:
         initial: np.ndarray | None = None,
     ) -> Trajectory:
         J = len(self.joint_names)
-        return episodes(
-            self,
+        return self._episodes(
             batch,
             steps,
             True,
             termination,
-            policy_command(policy, J),
+            episodes.policy_commands(policy, J),
             check_forces(forces, batch, steps),
             check_initial(initial, batch, J),
         )
+
+    def _episodes(self, B, T, record_links, termination, commands, forces, initial) -> Trajectory:
+        """episodes.run one world at a time: each episode from ``_start_episode``, read by
+        ``_joint_state``, ``_read`` (and ``_link_frames``), advanced by ``_control_step``. Abandoned
+        at the next control step once ``abandon`` is set (the batch runs in this process and
+        nothing else can stop it)."""
+        rec = episodes.Recording.empty(B, T, len(self.joint_names), len(self.robot.subtree), record_links)
+
+        def start(rows):
+            self._start_episode(None if initial is None else initial[rows[0]])
+
+        def read(rows, t):
+            b = rows[0]
+            rec.q[b, t] = self._joint_state()[0]
+            rec.pos[b, t], rec.quat[b, t], rec.com[b, t] = self._read()
+            if record_links:
+                rec.links[b, t], rec.lquat[b, t] = self._link_frames()
+
+        def advance(rows, t, cmd):
+            b = rows[0]
+            self._control_step(cmd[0], None if forces is None or not forces[b, t].any() else forces[b, t])
+
+        groups = (np.array([b]) for b in range(B))
+        episodes.run(rec, groups, start, read, advance, commands, termination, self.abandon)
+        return rec.trajectory(self.dt, self.robot.subtree)
 
     def bare_rollout(self, commands: np.ndarray) -> None:
         """The engine's own loop: the torque law, step, read joints, nothing else (speed baseline)."""

@@ -23,6 +23,7 @@ import numpy as np
 
 from robots.rigid import GEOM_KINDS, body_poses
 
+from .. import episodes
 from ..base import (
     Abandoned,
     ActuatorSpec,
@@ -30,21 +31,15 @@ from ..base import (
     JointInfo,
     ModelInfo,
     Policy,
-    Sample,
     Termination,
     Trajectory,
     WorldSpec,
-    check_abandon,
 )
 from ..common import (
-    ABSURD,
     check_commands,
     check_forces,
     check_initial,
-    check_policy_commands,
-    hold_after,
     initial_lift,
-    is_down,
     load_robot,
     quat_from_matrices,
     quat_to_matrix,
@@ -271,86 +266,48 @@ class OdeSimulation:
         push = check_forces(forces, B, T)
         posed = check_initial(initial, B, J)
         init_pos, init_quat = self._poses(posed) if posed is not None else (None, None)
-        nb = len(self.rigid.body_mass)
-        pos, quat, com = np.full((B, T + 1, 3), np.nan), np.full((B, T + 1, 4), np.nan), np.full((B, T + 1, 3), np.nan)
-        q = np.full((B, T + 1, J), np.nan)
-        links, lquat = np.full((B, T + 1, L, 3), np.nan), np.full((B, T + 1, L, 4), np.nan)
+        nb, idx = len(self.rigid.body_mass), self._subtree_bodies
+        rec = episodes.Recording.empty(B, T, J, L, True)
         bpos, bquat = np.empty((B, nb, 3)), np.empty((B, nb, 4))
-        diverged, ended = np.zeros(B, dtype=bool), np.full(B, T)
         eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
-        try:
+
+        def start(rows):
             if not all(eps):
                 raise BackendError(f"ODE could not start an episode: {self._last_error()}")
-            for b in range(B if posed is not None else 0):
+            for b in rows if posed is not None else ():
                 self._lib.gb_pose(eps[b], ptr(init_pos[b]), ptr(init_quat[b]))
-            active = np.arange(B)
-            for t in range(T + 1):
-                row = [np.empty((B, n)) for n in (3, 4, 3, J)]
-                for b in active:
-                    self._lib.gb_read(
-                        eps[b],
-                        ptr(row[0][b]),
-                        ptr(row[1][b]),
-                        ptr(row[2][b]),
-                        ptr(row[3][b]),
-                        None,
-                        ptr(bpos[b]),
-                        ptr(bquat[b]),
-                    )
-                pos[active, t], quat[active, t], com[active, t], q[active, t] = (r[active] for r in row)
-                idx = self._subtree_bodies
-                R = quat_to_matrix(bquat[active][:, idx])
-                links[active, t] = bpos[active][:, idx] + np.einsum("blij,lj->bli", R, self.rigid.link_offset[idx])
-                lquat[active, t] = quat_from_matrices(np.einsum("blij,ljk->blik", R, self.rigid.link_rotation[idx]))
-                bad = ~(np.all(np.isfinite(pos[active, t]), axis=1) & (np.abs(pos[active, t]).max(axis=1) < ABSURD))
-                for b in active[bad]:
-                    diverged[b] = True
-                    pos[b, t:] = quat[b, t:] = com[b, t:] = q[b, t:] = np.nan
-                active = active[~bad]
-                if termination is not None and len(active):
-                    down = is_down(com[active, t, 2], com[active, 0, 2], quat[active, t], termination)
-                    ended[active[down]] = t
-                    active = active[~down]
-                if t == T or not len(active):
-                    break
-                check_abandon(self.abandon)
-                cmd = check_policy_commands(
-                    policy(
-                        active,
-                        t,
-                        Sample(
-                            pos[active, t],
-                            quat[active, t],
-                            com[active, t],
-                            q[active, t],
-                            links[active, t],
-                            lquat[active, t],
-                        ),
-                    ),
-                    len(active),
-                    J,
+
+        def read(rows, t):
+            row = [np.empty((B, n)) for n in (3, 4, 3, J)]
+            for b in rows:
+                self._lib.gb_read(
+                    eps[b],
+                    ptr(row[0][b]),
+                    ptr(row[1][b]),
+                    ptr(row[2][b]),
+                    ptr(row[3][b]),
+                    None,
+                    ptr(bpos[b]),
+                    ptr(bquat[b]),
                 )
-                for k, b in enumerate(active):
-                    f = None if push is None or not push[b, t].any() else push[b, t]  # a row of a C-contiguous array
-                    self._lib.gb_step_force(eps[b], ptr(cmd[k]), None if f is None else ptr(f))
+            rec.pos[rows, t], rec.quat[rows, t], rec.com[rows, t], rec.q[rows, t] = (r[rows] for r in row)
+            R = quat_to_matrix(bquat[rows][:, idx])
+            rec.links[rows, t] = bpos[rows][:, idx] + np.einsum("blij,lj->bli", R, self.rigid.link_offset[idx])
+            rec.lquat[rows, t] = quat_from_matrices(np.einsum("blij,ljk->blik", R, self.rigid.link_rotation[idx]))
+
+        def advance(rows, t, cmd):
+            for k, b in enumerate(rows):
+                f = None if push is None or not push[b, t].any() else push[b, t]  # a row of a C-contiguous array
+                self._lib.gb_step_force(eps[b], ptr(cmd[k]), None if f is None else ptr(f))
+
+        try:
+            commands = episodes.policy_commands(policy, J)
+            episodes.run(rec, [np.arange(B)], start, read, advance, commands, termination, self.abandon)
         finally:
             for e in eps:
                 if e:
                     self._lib.gb_end(e)
-        hold_after([pos, quat, com, q, links, lquat], ended)
-        return Trajectory(
-            self.dt,
-            pos,
-            quat,
-            com,
-            q,
-            diverged,
-            ["non-finite state" if d else "" for d in diverged],
-            self.robot.subtree,
-            links,
-            lquat,
-            ended,
-        )
+        return rec.trajectory(self.dt, self.robot.subtree)
 
     def _last_error(self) -> str:
         """ODE's message of the last error in this thread (the shim's handler keeps it)."""
