@@ -29,7 +29,6 @@ import numpy as np
 
 from robots.canonical import engine_urdf
 
-from . import episodes
 from .base import (
     RATE_MODELS,
     ActuatorSpec,
@@ -54,6 +53,8 @@ from .common import (
     load_robot,
     velocity_gains,
 )
+from .episodes import Recording, policy_commands
+from .episodes import run as run_episodes
 from .mujoco_sensors import COM, COM_Z, POS, QUAT, add_sensors, joint_slices
 
 CHUNK = 100  # control steps per rollout call
@@ -305,7 +306,7 @@ class MujocoSimulation:
         q, _, link_cols = joint_slices(J)
         frames = sensors[:, :, link_cols].reshape(B, T + 1, len(self.robot.subtree), 7)
         assert np.may_share_memory(frames, sensors)  # views: what advance writes, the loop reads
-        rec = episodes.Recording(  # and the loop's divergence marks land in the sensors
+        rec = Recording(  # and the loop's divergence marks land in the sensors
             sensors[:, :, POS],
             sensors[:, :, QUAT],
             sensors[:, :, COM],
@@ -329,8 +330,8 @@ class MujocoSimulation:
         def nothing(*_):  # the batch starts at the standing state; sample t + 1 is advance's
             pass
 
-        commands = episodes.policy_commands(policy, J)
-        episodes.run(rec, [np.arange(B)], nothing, nothing, advance, commands, termination, self.abandon)
+        commands = policy_commands(policy, J)
+        run_episodes(rec, [np.arange(B)], nothing, nothing, advance, commands, termination, self.abandon)
         state[:, T] = state[:, T - 1] if T else self._initial_state
         return self._finish(sensors, state, rec.ended, True, sensors[:, 0].copy())
 

@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import episodes
 from .base import ActuatorSpec, Policy, Termination, Trajectory, WorldSpec
 from .common import check_commands, check_forces, check_initial, joint_torque, load_robot, velocity_gains
+from .episodes import Recording, policy_commands, table_commands
+from .episodes import run as run_episodes
 
 
 class SteppedRollout:
@@ -67,7 +68,7 @@ class SteppedRollout:
             T,
             record_links,
             termination,
-            episodes.table_commands(cmd),
+            table_commands(cmd),
             check_forces(forces, B, T),
             check_initial(initial, B, J),
         )
@@ -87,7 +88,7 @@ class SteppedRollout:
             steps,
             True,
             termination,
-            episodes.policy_commands(policy, J),
+            policy_commands(policy, J),
             check_forces(forces, batch, steps),
             check_initial(initial, batch, J),
         )
@@ -97,7 +98,7 @@ class SteppedRollout:
         ``_joint_state``, ``_read`` (and ``_link_frames``), advanced by ``_control_step``. Abandoned
         at the next control step once ``abandon`` is set (the batch runs in this process and
         nothing else can stop it)."""
-        rec = episodes.Recording.empty(B, T, len(self.joint_names), len(self.robot.subtree), record_links)
+        rec = Recording.empty(B, T, len(self.joint_names), len(self.robot.subtree), record_links)
 
         def start(rows):
             self._start_episode(None if initial is None else initial[rows[0]])
@@ -114,7 +115,7 @@ class SteppedRollout:
             self._control_step(cmd[0], None if forces is None or not forces[b, t].any() else forces[b, t])
 
         groups = (np.array([b]) for b in range(B))
-        episodes.run(rec, groups, start, read, advance, commands, termination, self.abandon)
+        run_episodes(rec, groups, start, read, advance, commands, termination, self.abandon)
         return rec.trajectory(self.dt, self.robot.subtree)
 
     def bare_rollout(self, commands: np.ndarray) -> None:

@@ -23,7 +23,6 @@ import numpy as np
 
 from robots.rigid import GEOM_KINDS, body_poses
 
-from .. import episodes
 from ..base import (
     Abandoned,
     ActuatorSpec,
@@ -45,6 +44,8 @@ from ..common import (
     quat_to_matrix,
     velocity_gains,
 )
+from ..episodes import Recording, policy_commands
+from ..episodes import run as run_episodes
 from ..parallel import ParallelRollout
 from .binding import CHECKS, AbandonFlag, Model, lib, ptr
 
@@ -267,7 +268,7 @@ class OdeSimulation:
         posed = check_initial(initial, B, J)
         init_pos, init_quat = self._poses(posed) if posed is not None else (None, None)
         nb, idx = len(self.rigid.body_mass), self._subtree_bodies
-        rec = episodes.Recording.empty(B, T, J, L, True)
+        rec = Recording.empty(B, T, J, L, True)
         bpos, bquat = np.empty((B, nb, 3)), np.empty((B, nb, 4))
         eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
 
@@ -301,8 +302,8 @@ class OdeSimulation:
                 self._lib.gb_step_force(eps[b], ptr(cmd[k]), None if f is None else ptr(f))
 
         try:
-            commands = episodes.policy_commands(policy, J)
-            episodes.run(rec, [np.arange(B)], start, read, advance, commands, termination, self.abandon)
+            commands = policy_commands(policy, J)
+            run_episodes(rec, [np.arange(B)], start, read, advance, commands, termination, self.abandon)
         finally:
             for e in eps:
                 if e:
