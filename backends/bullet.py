@@ -239,7 +239,7 @@ class BulletSimulation(SteppedRollout):
             )
         return ModelInfo(masses, inertias, tuple(joints))
 
-    def close(self) -> None:
+    def _close(self) -> None:
         if self.client is not None:
             self.p.disconnect(physicsClientId=self.client)
             self.client = None

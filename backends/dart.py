@@ -230,7 +230,7 @@ class DartSimulation(SteppedRollout):
             )
         return ModelInfo(masses, inertias, tuple(joints))
 
-    def close(self) -> None:
+    def _close(self) -> None:
         self.world = None
 
 

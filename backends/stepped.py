@@ -22,6 +22,11 @@ from .common import check_commands, check_forces, check_initial, joint_torque, l
 from .episodes import Recording, policy_commands, table_commands
 from .episodes import run as run_episodes
 
+# A closed loop's episodes stepped side by side, each in a world of its own (this one and clones
+# made once): the policy is asked once per control step for all of them, and its cost is per
+# call (the contact sensor's foot geometry, the network step), not per episode.
+LOCKSTEP = 16
+
 
 class SteppedRollout:
     joint_names: tuple
@@ -37,6 +42,18 @@ class SteppedRollout:
         self.kv = velocity_gains(actuator, self.rigid, self.joint_names, world)
         self.substeps = world.substeps
         self.abandon = threading.Event()  # set from another thread: the batch in progress stops (episodes)
+        self._clones = []  # the other worlds of a lockstep group (LOCKSTEP)
+
+    def _world(self, i: int):
+        """The i-th world of a lockstep group: this one, then clones of it (same robot and settings)."""
+        while len(self._clones) < i:
+            self._clones.append(type(self)(self.urdf, self.world_spec, self.actuator))
+        return self if i == 0 else self._clones[i - 1]
+
+    def close(self) -> None:
+        for w in [self, *self._clones]:
+            w._close()
+        self._clones = []
 
     def _control_step(self, command: np.ndarray, force: np.ndarray | None = None) -> None:
         """Hold ``command`` (and ``force`` on the base, ``_push``) for one control step: the
@@ -71,6 +88,7 @@ class SteppedRollout:
             table_commands(cmd),
             check_forces(forces, B, T),
             check_initial(initial, B, J),
+            1,
         )
 
     def closed_loop(
@@ -91,30 +109,35 @@ class SteppedRollout:
             policy_commands(policy, J),
             check_forces(forces, batch, steps),
             check_initial(initial, batch, J),
+            LOCKSTEP,
         )
 
-    def _episodes(self, B, T, record_links, termination, commands, forces, initial) -> Trajectory:
-        """episodes.run one world at a time: each episode from ``_start_episode``, read by
-        ``_joint_state``, ``_read`` (and ``_link_frames``), advanced by ``_control_step``. Abandoned
-        at the next control step once ``abandon`` is set (the batch runs in this process and
-        nothing else can stop it)."""
+    def _episodes(self, B, T, record_links, termination, commands, forces, initial, group: int) -> Trajectory:
+        """episodes.run in groups of ``group`` episodes stepped side by side (an open loop: one at
+        a time), episode b in world b % group (``_world``): each started by ``_start_episode``,
+        read by ``_joint_state``, ``_read`` (and ``_link_frames``), advanced by ``_control_step``.
+        Abandoned at the next control step once ``abandon`` is set (the batch runs in this
+        process and nothing else can stop it)."""
         rec = Recording.empty(B, T, len(self.joint_names), len(self.robot.subtree), record_links)
 
         def start(rows):
-            self._start_episode(None if initial is None else initial[rows[0]])
+            for b in rows:
+                self._world(b % group)._start_episode(None if initial is None else initial[b])
 
         def read(rows, t):
-            b = rows[0]
-            rec.q[b, t] = self._joint_state()[0]
-            rec.pos[b, t], rec.quat[b, t], rec.com[b, t] = self._read()
-            if record_links:
-                rec.links[b, t], rec.lquat[b, t] = self._link_frames()
+            for b in rows:
+                w = self._world(b % group)
+                rec.q[b, t] = w._joint_state()[0]
+                rec.pos[b, t], rec.quat[b, t], rec.com[b, t] = w._read()
+                if record_links:
+                    rec.links[b, t], rec.lquat[b, t] = w._link_frames()
 
         def advance(rows, t, cmd):
-            b = rows[0]
-            self._control_step(cmd[0], None if forces is None or not forces[b, t].any() else forces[b, t])
+            for k, b in enumerate(rows):
+                push = None if forces is None or not forces[b, t].any() else forces[b, t]
+                self._world(b % group)._control_step(cmd[k], push)
 
-        groups = (np.array([b]) for b in range(B))
+        groups = (np.arange(start, min(B, start + group)) for start in range(0, B, group))
         run_episodes(rec, groups, start, read, advance, commands, termination, self.abandon)
         return rec.trajectory(self.dt, self.robot.subtree)
 
