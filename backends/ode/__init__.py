@@ -260,16 +260,15 @@ class OdeSimulation:
         initial: np.ndarray | None = None,
     ) -> Trajectory:
         """The batch in lockstep through the shim's stepping calls: per control step one
-        gb_read and one gb_step_force per running episode (a control step of world.substeps
-        physics steps in C, the push of ``forces`` on the base when not zero, as gb_rollout),
-        and one policy call for all of them; ``initial`` poses each episode by gb_pose."""
+        gb_read_many and one gb_step_many for the running episodes (a control step of
+        world.substeps physics steps in C, the push of ``forces`` on the base when not zero, as
+        gb_rollout), and one policy call for all of them; ``initial`` poses each episode by gb_pose."""
         B, T, J, L = batch, steps, len(self.joint_names), len(self.robot.subtree)
         push = check_forces(forces, B, T)
         posed = check_initial(initial, B, J)
         init_pos, init_quat = self._poses(posed) if posed is not None else (None, None)
         nb, idx = len(self.rigid.body_mass), self._subtree_bodies
         rec = Recording.empty(B, T, J, L, True)
-        bpos, bquat = np.empty((B, nb, 3)), np.empty((B, nb, 4))
         eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
 
         def start(rows):
@@ -278,28 +277,22 @@ class OdeSimulation:
             for b in rows if posed is not None else ():
                 self._lib.gb_pose(eps[b], ptr(init_pos[b]), ptr(init_quat[b]))
 
+        def handles(rows):
+            return (ctypes.c_void_p * len(rows))(*[eps[b] for b in rows])
+
         def read(rows, t):
-            row = [np.empty((B, n)) for n in (3, 4, 3, J)]
-            for b in rows:
-                self._lib.gb_read(
-                    eps[b],
-                    ptr(row[0][b]),
-                    ptr(row[1][b]),
-                    ptr(row[2][b]),
-                    ptr(row[3][b]),
-                    None,
-                    ptr(bpos[b]),
-                    ptr(bquat[b]),
-                )
-            rec.pos[rows, t], rec.quat[rows, t], rec.com[rows, t], rec.q[rows, t] = (r[rows] for r in row)
-            R = quat_to_matrix(bquat[rows][:, idx])
-            rec.links[rows, t] = bpos[rows][:, idx] + np.einsum("blij,lj->bli", R, self.rigid.link_offset[idx])
+            n = len(rows)
+            pos, quat, com, q = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3)), np.empty((n, J))
+            bpos, bquat = np.empty((n, nb, 3)), np.empty((n, nb, 4))
+            self._lib.gb_read_many(handles(rows), n, ptr(pos), ptr(quat), ptr(com), ptr(q), ptr(bpos), ptr(bquat))
+            rec.pos[rows, t], rec.quat[rows, t], rec.com[rows, t], rec.q[rows, t] = pos, quat, com, q
+            R = quat_to_matrix(bquat[:, idx])
+            rec.links[rows, t] = bpos[:, idx] + np.einsum("blij,lj->bli", R, self.rigid.link_offset[idx])
             rec.lquat[rows, t] = quat_from_matrices(np.einsum("blij,ljk->blik", R, self.rigid.link_rotation[idx]))
 
         def advance(rows, t, cmd):
-            for k, b in enumerate(rows):
-                f = None if push is None or not push[b, t].any() else push[b, t]  # a row of a C-contiguous array
-                self._lib.gb_step_force(eps[b], ptr(cmd[k]), None if f is None else ptr(f))
+            f = None if push is None else np.ascontiguousarray(push[rows, t])
+            self._lib.gb_step_many(handles(rows), len(rows), ptr(cmd), None if f is None else ptr(f))
 
         try:
             commands = policy_commands(policy, J)

@@ -137,6 +137,10 @@ def lib():
         lib.gb_step.argtypes = [ctypes.c_void_p, D]
         lib.gb_step_force.restype = ctypes.c_int
         lib.gb_step_force.argtypes = [ctypes.c_void_p, D, D]
+        lib.gb_read_many.restype = None
+        lib.gb_read_many.argtypes = [ctypes.POINTER(ctypes.c_void_p), ctypes.c_int, D, D, D, D, D, D]
+        lib.gb_step_many.restype = None
+        lib.gb_step_many.argtypes = [ctypes.POINTER(ctypes.c_void_p), ctypes.c_int, D, D]
         lib.gb_pose.restype = None
         lib.gb_pose.argtypes = [ctypes.c_void_p, D, D]
         lib.gb_end.restype = None

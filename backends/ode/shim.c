@@ -368,6 +368,27 @@ int gb_step_force(gb_episode *e, const double *command, const double *force) {
 
 int gb_step(gb_episode *e, const double *command) { return gb_step_force(e, command, NULL); }
 
+/* A lockstep closed loop's calls for n episodes at once, one call per control step instead of one
+ * per episode: gb_read of episode i into row i of each (n, size) array (joint rates not read),
+ * and gb_step_force of episode i with row i of ``command`` (n, nmotor) and, when ``force`` is not
+ * NULL and its row i is not zero, row i of ``force`` (n, 3). */
+void gb_read_many(gb_episode *const *eps, int n, double *base_pos, double *base_quat, double *com,
+                  double *joint_pos, double *body_pos, double *body_quat) {
+    for (int i = 0; i < n; i++) {
+        const gb_model *m = eps[i]->m;
+        gb_read(eps[i], base_pos + 3 * i, base_quat + 4 * i, com + 3 * i, joint_pos + (size_t)m->nmotor * i, NULL,
+                body_pos + (size_t)3 * m->nbody * i, body_quat + (size_t)4 * m->nbody * i);
+    }
+}
+
+void gb_step_many(gb_episode *const *eps, int n, const double *command, const double *force) {
+    for (int i = 0; i < n; i++) {
+        const double *f = force ? force + 3 * i : NULL;
+        if (f && f[0] == 0.0 && f[1] == 0.0 && f[2] == 0.0) f = NULL;
+        gb_step_force(eps[i], command + (size_t)eps[i]->m->nmotor * i, f);
+    }
+}
+
 /* What ODE itself holds of the model it was given (the import-parity check reads this, not the
  * model handed in): each body's mass, its inertia about its centre of mass in its own frame
  * (nbody x 9, row-major) and its orientation (nbody x 4, w x y z); each joint's axis in the
