@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from backends import stepped
-from conftest import require
 from harness.core import genome as genome_mod
 from harness.core.config import EvalConfig
 from harness.core.evaluate import Evaluator
 from harness.core.settings import from_dict
+
+from conftest import require
 
 EXAMPLE = "examples/walker.json"
 
