@@ -121,6 +121,7 @@ def _cfg(**kw):
     return RunConfig(backend="mujoco,ode", seed=3, ga=GAConfig(population=12, generations=4), **kw)
 
 
+@pytest.mark.slow  # 30-40 s: two engines evolved, interrupted and resumed (make test-slow)
 def test_randomised_run_across_engines_resumes_bit_identical(tmp_path):
     cfg = _cfg(randomize="friction=0.6:1.2,mass=0.9:1.1", conditions=2, combine="mean")
     with Store(tmp_path / "full.sqlite") as store:

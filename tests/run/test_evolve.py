@@ -29,8 +29,8 @@ def test_same_seed_same_history(tmp_path):
     from harness.run.cost import of_run
 
     with Store(tmp_path / "a.sqlite") as a, Store(tmp_path / "b.sqlite") as b:
-        s1 = evolve(_cfg(), a, tmp_path / "a", progress=False)
-        h1, h2 = s1.history, evolve(_cfg(), b, tmp_path / "b", progress=False).history
+        s1 = evolve(_cfg(generations=3), a, tmp_path / "a", progress=False)
+        h1, h2 = s1.history, evolve(_cfg(generations=3), b, tmp_path / "b", progress=False).history
         cost, took = of_run(a, s1.run_id), sum(h["seconds"] for h in a.history(s1.run_id))
     assert h1 == h2
     # Its cost: each phase's wall on this machine's cores, the evaluation's no less than its generations'.
@@ -40,7 +40,7 @@ def test_same_seed_same_history(tmp_path):
         sum(cost[p]["wall_s"] * cost[p]["cores"] for p in ("evaluation", "selection"))
     )
     with Store(tmp_path / "c.sqlite") as c:
-        h3 = evolve(_cfg(seed=8), c, tmp_path / "c", progress=False).history
+        h3 = evolve(_cfg(generations=3, seed=8), c, tmp_path / "c", progress=False).history
     assert h3 != h1
 
 
@@ -199,6 +199,7 @@ def test_a_symmetric_run_resumes_bit_identical_and_writes_a_symmetric_champion(t
     assert g.evaluation["controller"]["initial_state"] == [1, 1, 1, -1, -1, -1]
 
 
+@pytest.mark.slow  # 30-40 s; make test keeps the curriculum cell of tests/studies/test_walkers.py
 def test_init_from_continues_another_runs_population_on_another_engine(tmp_path):
     """--init-from (a curriculum): generation 0 is the source run's next population, in rank
     order, repeated to the population size; the run is reproducible; a source of another

@@ -82,6 +82,7 @@ def _champion(out) -> dict:
     return {"network": doc["network"], "fitness": doc["provenance"]["fitness"]}
 
 
+@pytest.mark.slow  # 30-110 s a case (KILLS runs killed at seeded moments); make test keeps the interrupt tests
 @pytest.mark.parametrize("case", ["mujoco", "bullet", "mujoco-cma"])
 def test_killed_at_random_and_resumed_equals_uninterrupted(tmp_path, case):
     engine = case.split("-")[0]

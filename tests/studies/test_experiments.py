@@ -270,6 +270,7 @@ def test_a_curriculum_source_in_transfer_is_the_walker_census_cell_run_for_run(t
         assert r["walkers"][cell][e] == row["on"][e]
 
 
+@pytest.mark.slow  # 60-85 s; make test keeps robustness_experiment.run through the coef-control test
 def test_robustness_experiment_sweeps_each_census_champion_and_ranks_them(tmp_path, monkeypatch):
     """A tiny walker census (two strategies, two runs each), its champions swept on a slope on
     three engines: every champion once, the standing areas are the sweep's own fractions, the
