@@ -214,11 +214,8 @@ class OdeSimulation:
         diverged = status != 0
         reasons = [self._last_error() if s == 2 else "non-finite state" if s else "" for s in status]
         links = lquat = None
-        if record_links:  # link frame = body (COM) frame moved back by the inertial offset
-            idx = self._subtree_bodies
-            R = quat_to_matrix(bquat[:, :, idx])
-            links = bpos[:, :, idx] + np.einsum("btlij,lj->btli", R, self.rigid.link_offset[idx])
-            lquat = quat_from_matrices(np.einsum("btlij,ljk->btlik", R, self.rigid.link_rotation[idx]))
+        if record_links:
+            links, lquat = self._link_frames(bpos, bquat)
         return Trajectory(
             self.dt,
             pos,
@@ -232,6 +229,15 @@ class OdeSimulation:
             lquat,
             ended.astype(np.int64),
         )
+
+    def _link_frames(self, bpos: np.ndarray, bquat: np.ndarray) -> tuple:
+        """(..., L, 3) and (..., L, 4): the subtree's link frames from the bodies' (..., nbody, 3)
+        positions and (..., nbody, 4) quaternions: a link frame is its body's (COM) frame moved
+        back by the inertial offset."""
+        idx = self._subtree_bodies
+        R = quat_to_matrix(bquat[..., idx, :])
+        links = bpos[..., idx, :] + np.einsum("...lij,lj->...li", R, self.rigid.link_offset[idx])
+        return links, quat_from_matrices(np.einsum("...lij,ljk->...lik", R, self.rigid.link_rotation[idx]))
 
     def _poses(self, posed: np.ndarray) -> tuple:
         """(B, nbody, 3) and (B, nbody, 4): every body placed by the kinematics at each pose,
@@ -267,7 +273,7 @@ class OdeSimulation:
         push = check_forces(forces, B, T)
         posed = check_initial(initial, B, J)
         init_pos, init_quat = self._poses(posed) if posed is not None else (None, None)
-        nb, idx = len(self.rigid.body_mass), self._subtree_bodies
+        nb = len(self.rigid.body_mass)
         rec = Recording.empty(B, T, J, L, True)
         eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
 
@@ -286,9 +292,7 @@ class OdeSimulation:
             bpos, bquat = np.empty((n, nb, 3)), np.empty((n, nb, 4))
             self._lib.gb_read_many(handles(rows), n, ptr(pos), ptr(quat), ptr(com), ptr(q), ptr(bpos), ptr(bquat))
             rec.pos[rows, t], rec.quat[rows, t], rec.com[rows, t], rec.q[rows, t] = pos, quat, com, q
-            R = quat_to_matrix(bquat[:, idx])
-            rec.links[rows, t] = bpos[:, idx] + np.einsum("blij,lj->bli", R, self.rigid.link_offset[idx])
-            rec.lquat[rows, t] = quat_from_matrices(np.einsum("blij,ljk->blik", R, self.rigid.link_rotation[idx]))
+            rec.links[rows, t], rec.lquat[rows, t] = self._link_frames(bpos, bquat)
 
         def advance(rows, t, cmd):
             f = None if push is None else np.ascontiguousarray(push[rows, t])
