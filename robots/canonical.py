@@ -122,12 +122,18 @@ def urdf_text(robot: RobotModel, omit: tuple = ()) -> str:
 def engine_urdf(robot: RobotModel, omit: tuple = ()) -> Path:
     """The path of the merged robot's URDF (written once per content, atomically)."""
     text = urdf_text(robot, omit)
-    CACHE.mkdir(parents=True, exist_ok=True)
     path = (
         CACHE
         / f"{re.sub(r'[^A-Za-z0-9_-]', '_', robot.name)[:40]}-{hashlib.sha256(text.encode()).hexdigest()[:20]}.urdf"
     )
+    return write_once(path, text)
+
+
+def write_once(path: Path, text: str) -> Path:
+    """``text`` at ``path`` unless a file is there (the name is the content's hash), written
+    atomically: a reader never sees half a file, and processes writing the same one race safely."""
     if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
         os.replace(tmp, path)

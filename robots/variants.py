@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
 from pathlib import Path
 
-from .canonical import urdf_text
+from .canonical import urdf_text, write_once
 from .model import RobotModel, read
 
 
@@ -41,10 +40,4 @@ def scaled(robot: RobotModel, scales: dict, effort_scale: float = 1.0) -> RobotM
 def with_masses(path: Path | str, scales: dict, out_dir: Path | str, effort_scale: float = 1.0) -> Path:
     """The URDF at ``path`` as ``scaled`` makes it, written into ``out_dir``."""
     text = urdf_text(scaled(read(path), scales, effort_scale))
-    out = Path(out_dir) / f"{Path(path).stem}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
-    if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, out)
-    return out
+    return write_once(Path(out_dir) / f"{Path(path).stem}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf", text)
