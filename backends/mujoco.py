@@ -1,4 +1,5 @@
-"""MuJoCo adapter: URDF through MjSpec, population rollouts with mujoco.rollout.
+"""MuJoCo adapter: URDF through MjSpec, population rollouts with mujoco.rollout, closed loops
+on mujoco.batch (one native call per control step), split over worker processes.
 
 - The URDF importer welds the root to the world; for the '3d' world a free joint is
   added to the root body before compiling. A root link named 'world' becomes the
@@ -56,6 +57,7 @@ from .common import (
 from .episodes import Recording, policy_commands
 from .episodes import run as run_episodes
 from .mujoco_sensors import COM, COM_Z, POS, QUAT, add_sensors, joint_slices
+from .parallel import ParallelRollout
 
 CHUNK = 100  # control steps per rollout call
 # The 'motor' model: MuJoCo's velocity actuator at kv = MOTOR_CLOSURE M_jj / h, implicit: one step
@@ -98,7 +100,11 @@ class MujocoBackend:
         return mujoco.__version__
 
     def load(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None = None):
-        return MujocoSimulation(Path(urdf), world, actuator, threads)
+        """The open loop on ``threads`` native threads (``mujoco.rollout``); the closed loop, whose
+        policy runs in Python between control steps, over as many worker processes, each with
+        its share of the batch and of the policy (backends.parallel)."""
+        inner = MujocoSimulation(Path(urdf), world, actuator, threads)
+        return ParallelRollout.load(MujocoWorker, urdf, world, actuator, threads, inner, closed_loop_only=True)
 
 
 class MujocoSimulation:
@@ -172,6 +178,7 @@ class MujocoSimulation:
         self._datas = [mujoco.MjData(self.model) for _ in range(self._nthread)]
         self._data = mujoco.MjData(self.model)
         self._pool = rollout.Rollout(nthread=self._nthread if self._nthread > 1 else 0)
+        self._sims = None  # the closed loop's mujoco.batch.Batch (_batch)
         self._spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self._initial_state, self._sensors0 = self._standing_state()
 
@@ -287,22 +294,24 @@ class MujocoSimulation:
         forces: np.ndarray | None = None,
         initial: np.ndarray | None = None,
     ) -> Trajectory:
-        """The batch in lockstep: per control step, the policy reads every running episode's
-        sample and ``mujoco.rollout`` advances them all one control step in native code
-        (substeps + 1 physics steps, the last one only to read the sensors after the
-        substeps, as ``rollout`` reads them: its state is discarded); ``forces`` and
-        ``initial`` as ``rollout``'s. Raises Abandoned at the next control step once
-        ``abandon`` is set (from another thread: an interrupt)."""
+        """The batch in lockstep on ``mujoco.batch`` (one persistent MjData per episode, stepped on
+        the thread pool in native code): per control step the policy reads every running
+        episode's sample, and one call advances them all the substeps and computes the position-
+        and velocity-dependent stages at the new state (mjSTAGE_VEL, what ``mj_step1`` computes),
+        which holds the sensors of the state after the substeps as ``rollout`` reads them at the
+        start of the next step, and from which the next step continues. The physics of ``mj_step``
+        exactly, without the discarded extra step per control step a ``rollout`` call needs to read
+        them. ``forces`` and ``initial`` as ``rollout``'s. Raises Abandoned at the next control
+        step once ``abandon`` is set (from another thread: an interrupt)."""
+        mj, m = self._mj, self.model
         B, T, k, J = batch, steps, self.substeps, len(self.joint_names)
         push = check_forces(forces, B, T)
         posed = check_initial(initial, B, J)
-        spec = self._mj.mjtState.mjSTATE_CTRL | (0 if push is None else self._mj.mjtState.mjSTATE_XFRC_APPLIED)
-        sensors = np.empty((B, T + 1, self.model.nsensordata))
-        state = np.empty((B, T + 1, self._initial_state.size))
+        sims = self._batch(B)
+        ctrl, xfrc, clock_now, sensed = (sims.bind(f) for f in ("ctrl", "xfrc_applied", "time", "sensordata"))
+        sensors = np.empty((B, T + 1, m.nsensordata))
+        clock = np.empty((B, T + 1, 1))  # each sample's time (_finish's reset test)
         sensors[:, 0] = self._sensors0
-        current = np.repeat(self._initial_state[None, :], B, axis=0)
-        for b in range(B if posed is not None else 0):
-            current[b], sensors[b, 0] = self._standing_state(posed[b])
         q, _, link_cols = joint_slices(J)
         frames = sensors[:, :, link_cols].reshape(B, T + 1, len(self.robot.subtree), 7)
         assert np.may_share_memory(frames, sensors)  # views: what advance writes, the loop reads
@@ -314,26 +323,50 @@ class MujocoSimulation:
             frames[..., :3],
             frames[..., 3:],
         )
+        base = m.body(self.robot.base).id
+
+        def start(rows):
+            sims.reset(rows, stage=mj.mjtStage.mjSTAGE_NONE)  # ctrl and xfrc_applied too
+            sims.state[rows] = self._integration_state(self._initial_state)
+            for b in rows if posed is not None else ():
+                state, sensors[b, 0] = self._standing_state(posed[b])
+                sims.state[b] = self._integration_state(state)
+            sims.forward(rows, stage=mj.mjtStage.mjSTAGE_VEL)
 
         def advance(rows, t, cmd):
-            if push is not None:  # the base body's xfrc_applied beside ctrl, as rollout's
-                wrench = np.zeros((len(rows), self.model.nbody, 6))
-                wrench[:, self.model.body(self.robot.base).id, :3] = push[rows, t]
-                cmd = np.concatenate([cmd, wrench.reshape(len(rows), -1)], axis=1)
-            control = np.repeat(cmd[:, None, :], k + 1, axis=1)
-            s, y = self._pool.rollout(
-                self.model, self._datas, current[rows], control, nstep=k + 1, control_spec=int(spec)
-            )
-            current[rows] = state[rows, t] = s[:, k - 1]
-            sensors[rows, t + 1] = y[:, k]
+            ctrl[rows] = cmd
+            if push is not None:  # the base body's xfrc_applied, held for the substeps as rollout's
+                xfrc[rows, base, :3] = push[rows, t]
+            sims.step(rows, nstep=k, stage=mj.mjtStage.mjSTAGE_VEL)
+            sensors[rows, t + 1] = sensed[rows]
+            clock[rows, t, 0] = clock_now[rows]
 
-        def nothing(*_):  # the batch starts at the standing state; sample t + 1 is advance's
+        def nothing(*_):  # sample 0 is the standing state's; sample t + 1 is advance's
             pass
 
         commands = policy_commands(policy, J)
-        run_episodes(rec, [np.arange(B)], nothing, nothing, advance, commands, termination, self.abandon)
-        state[:, T] = state[:, T - 1] if T else self._initial_state
-        return self._finish(sensors, state, rec.ended, True, sensors[:, 0].copy())
+        run_episodes(rec, [np.arange(B)], start, nothing, advance, commands, termination, self.abandon)
+        clock[:, T] = clock[:, T - 1] if T else 0.0
+        return self._finish(sensors, clock, rec.ended, True, sensors[:, 0].copy())
+
+    def _batch(self, n: int):
+        """The closed loop's ``mujoco.batch.Batch`` of n persistent simulations, kept for the next
+        batch of the same size (a population's, generation after generation)."""
+        if self._sims is None or self._sims.nsim != n:
+            from mujoco import batch
+
+            self._sims = batch.Batch(self.model, n, nthread=self._nthread, persistent=True)
+        return self._sims
+
+    def _integration_state(self, full: np.ndarray) -> np.ndarray:
+        """A mjSTATE_FULLPHYSICS state as the row a ``mujoco.batch`` simulation is (mjSTATE_INTEGRATION)."""
+        mj, m, d = self._mj, self.model, self._data
+        mj.mj_resetData(m, d)
+        mj.mj_setState(m, d, full, self._spec_state)
+        spec = mj.mjtState.mjSTATE_INTEGRATION
+        row = np.empty(mj.mj_stateSize(m, spec))
+        mj.mj_getState(m, d, row, spec)
+        return row
 
     def _finish(
         self,
@@ -396,3 +429,10 @@ class MujocoSimulation:
         if self._pool is not None:
             self._pool.close()
             self._pool = None
+
+
+class MujocoWorker(MujocoSimulation):
+    """A closed-loop worker process's simulation: one thread (the processes are the parallelism)."""
+
+    def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec):
+        super().__init__(urdf, world, actuator, threads=1)

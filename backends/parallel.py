@@ -108,16 +108,20 @@ def _concat(parts, record_links: bool) -> Trajectory:
 
 
 class ParallelRollout:
-    def __init__(self, inner, spec: tuple, workers: int):
+    def __init__(self, inner, spec: tuple, workers: int, closed_loop_only: bool = False):
         self._inner, self._spec, self._workers, self._pool = inner, spec, workers, None
+        self._closed_only = closed_loop_only  # the open loop stays in ``inner`` (its own threads)
 
     @classmethod
-    def load(cls, simulation, urdf, world, actuator, threads: int | None):
-        """``simulation(urdf, world, actuator)`` here, plus one more per worker when threads > 1."""
+    def load(cls, simulation, urdf, world, actuator, threads: int | None, inner=None, closed_loop_only=False):
+        """``simulation(urdf, world, actuator)`` here (or ``inner``, built by the caller), plus one
+        more per worker when threads > 1; ``closed_loop_only``: only closed loops go to the
+        workers (an engine whose open loop is a batch in native threads: MuJoCo's)."""
         urdf = Path(urdf)
-        inner = simulation(urdf, world, actuator)
+        inner = simulation(urdf, world, actuator) if inner is None else inner
         workers = worker_count(threads)
-        return inner if workers == 1 else cls(inner, (simulation, urdf, world, actuator), workers)
+        spec = (simulation, urdf, world, actuator)
+        return inner if workers == 1 else cls(inner, spec, workers, closed_loop_only)
 
     def __getattr__(self, name):  # model_info, reset, step, joint_names, dt, tree, ...
         return getattr(self._inner, name)
@@ -136,7 +140,7 @@ class ParallelRollout:
         self, commands: np.ndarray, record_links: bool = False, termination=None, forces=None, initial=None
     ) -> Trajectory:
         commands = np.asarray(commands, dtype=np.float64)
-        if commands.ndim != 3 or commands.shape[0] < 2:
+        if self._closed_only or commands.ndim != 3 or commands.shape[0] < 2:
             return self._inner.rollout(
                 commands, record_links=record_links, termination=termination, forces=forces, initial=initial
             )
@@ -166,7 +170,7 @@ class ParallelRollout:
         )
 
     def bare_rollout(self, commands: np.ndarray) -> None:
-        if commands.shape[0] < 2:
+        if self._closed_only or commands.shape[0] < 2:
             return self._inner.bare_rollout(commands)
         self._pool_map(_bare, self._chunks(commands))
 

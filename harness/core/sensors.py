@@ -18,7 +18,7 @@ import numpy as np
 
 from backends.common import arcsin
 
-from .walker import WalkerRule, ground_points
+from .walker import WalkerRule, ground_heights
 
 SENSOR_SETS = ("none", "proprio", "proprio+contact")
 PITCH_RATE_SCALE = 5.0  # rad/s
@@ -75,6 +75,6 @@ class SensorMap:
         ]
         if self.feet:
             idx = list(self.feet)
-            z = ground_points(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))[..., 2]
+            z = ground_heights(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))
             parts.append(np.where(z < WalkerRule().contact_height, 1.0, -1.0))
         return np.clip(np.concatenate(parts, axis=1), -1.0, 1.0), pitch

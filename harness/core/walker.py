@@ -134,6 +134,26 @@ def ground_points(link_pos: np.ndarray, link_quat: np.ndarray, feet: list) -> np
     return out
 
 
+def ground_heights(link_pos: np.ndarray, link_quat: np.ndarray, feet: list) -> np.ndarray:
+    """(n, F, 3) and (n, F, 4) -> (n, F): the height of each foot's lowest collision point, as
+    ground_points' z (equal to rounding), for the closed loop's contact sensor at every control
+    step: a foot of corner points (boxes, meshes) needs only the third row of its rotation,
+    (2 (xz - wy), 2 (yz + wx), w^2 - x^2 - y^2 + z^2) / |q|^2, not the whole matrix; round
+    shapes take ground_points' path."""
+    if any(geo.round for geo in feet):
+        return ground_points(link_pos, link_quat, feet)[..., 2]
+    w, x, y, z = np.moveaxis(link_quat, -1, 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = 1.0 / (w * w + x * x + y * y + z * z)
+    row = (
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z], axis=-1) * scale[..., None]
+    )
+    out = np.empty(link_pos.shape[:-1])
+    for f, geo in enumerate(feet):
+        out[..., f] = link_pos[..., f, 2] + (row[..., f, :] @ geo.points.T).min(axis=-1)
+    return out
+
+
 @dataclass
 class FootStats:
     """Per individual and foot, (B, F): median stance slip (m/s, NaN without two consecutive

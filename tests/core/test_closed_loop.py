@@ -133,3 +133,24 @@ def test_a_soft_start_is_the_same_in_the_open_and_the_closed_loop(name):
     # The first control step holds the standing posture (the robot stands still under it); without
     # the soft start the network's first command has moved the joints by then.
     assert np.abs(a.trajectory.joint_pos[:, 1]).max() < 1e-6 < 1e-2 < np.abs(c.trajectory.joint_pos[:, 1]).max()
+
+
+def test_the_contact_sensors_foot_heights_are_the_ground_points_heights():
+    """The closed loop's fast path (a rotation's third row) against the general one, on the
+    biped's box feet in random poses (non-unit quaternions too), and a round foot's path."""
+    from harness.core.walker import FootGeometry, foot_geometry, ground_heights, ground_points
+    from robots.biped import urdf_path
+    from robots.model import Shape, read
+
+    robot = read(urdf_path("planar"))
+    feet = foot_geometry(robot, ["left_foot", "right_foot"])
+    rng = np.random.default_rng(3)
+    pos = rng.normal(0.0, 0.5, (200, 2, 3))
+    quat = rng.normal(0.0, 1.0, (200, 2, 4)) * rng.uniform(0.5, 2.0, (200, 2, 1))
+    expected = ground_points(pos, quat, feet)[..., 2]
+    np.testing.assert_allclose(ground_heights(pos, quat, feet), expected, rtol=0, atol=1e-12)
+    assert np.ptp(expected) > 1.0  # the poses differ: the test is not of one pose
+    ball = FootGeometry(np.zeros((0, 3)), ((Shape("sphere", np.array([0.05]), np.eye(4)), np.eye(4)),))
+    np.testing.assert_array_equal(
+        ground_heights(pos, quat, [ball, ball]), ground_points(pos, quat, [ball, ball])[..., 2]
+    )
