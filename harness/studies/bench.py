@@ -6,6 +6,7 @@ ratio is what the harness keeps of the engine's own batch speed.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import statistics
@@ -33,6 +34,21 @@ def _median_rate(fn, steps: int, repeats: int, progress=None, what: str = "") ->
     return statistics.median(rates)
 
 
+def _paired_rates(fns: list, steps: int, repeats: int, progress=None, what: list = ()) -> list:
+    """Each of ``fns`` timed in turn, ``repeats`` rounds: a ratio of two is taken within a round,
+    so that a machine whose speed drifts over minutes (other jobs, a shared host) moves both
+    of a pair alike. Rates (control steps/s) per function, one per round."""
+    rates = [[] for _ in fns]
+    for i in range(repeats):
+        for fn, out, name in zip(fns, rates, what):
+            t0 = time.perf_counter()
+            fn()
+            out.append(steps / (time.perf_counter() - t0))
+            if progress is not None:
+                progress(f"{name} {i + 1}/{repeats}: {out[-1]:.0f} control steps/s")
+    return rates
+
+
 def bench(
     backend: str,
     population: int = POPULATION,
@@ -51,12 +67,14 @@ def bench(
     and ended at the fall (the default; ``termination_speedup``), on a random population
     (generation 0, where most individuals fall). With ``sensors``, the same population
     through the closed loop (random sensor weights), full episodes: ``closed_loop_ratio``
-    is its speed over the open loop's. ``progress(text)``, when given, hears of every timed call.
+    is its speed over the open loop's, the median of the ratios of rounds in which each is
+    timed once, one after the other. ``progress(text)``, when given, hears of every timed call.
     """
     say = None if progress is None else (lambda text: progress(f"{backend}: {text}"))
     rng = np.random.default_rng(0)
     coef = GAConfig().coef
-    with Evaluator(backend, cfg, threads=threads) as ev:
+    with contextlib.ExitStack() as stack:
+        ev = stack.enter_context(Evaluator(backend, cfg, threads=threads))
         genes = rng.uniform(-1, 1, (population, n_genes(ev.n_joints, strategy)))
         if not hasattr(ev.sim, "bare_rollout"):
             raise NotImplementedError(f"backend {backend!r} has no bare_rollout baseline")
@@ -67,21 +85,22 @@ def bench(
         ended = ev.evaluate_genes(genes, strategy, coef).trajectory.ended  # warm-up (thread pool, caches)
         bare = _median_rate(lambda: ev.sim.bare_rollout(commands), steps, repeats, say, "bare engine")
         ev.early_termination = False
-        full = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats, say, "evaluation")
+        timed = [lambda: ev.evaluate_genes(genes, strategy, coef)]
+        if sensors != "none":
+            ccfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, sensors=sensors))
+            cl = stack.enter_context(Evaluator(backend, ccfg, threads=threads, early_termination=False))
+            extra = rng.uniform(-1, 1, (population, cl.sensor_map.count * cl.n_joints))
+            cgenes = np.concatenate([genes, extra], axis=1)
+            cl.evaluate_genes(cgenes, strategy, coef)  # warm-up
+            timed.append(lambda: cl.evaluate_genes(cgenes, strategy, coef))
+        rates = _paired_rates(timed, steps, repeats, say, ["evaluation", f"closed loop ({sensors})"])
+        full = statistics.median(rates[0])
+        closed = None if len(rates) < 2 else statistics.median(rates[1])
+        closed_ratio = None if len(rates) < 2 else statistics.median(c / o for o, c in zip(*rates))
         ev.early_termination = True
         early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats, say, "ended at fall")
         net = _median_rate(lambda: ev.commands(nets), steps, repeats, say, "network")
         version = ev.version()
-    closed = None
-    if sensors != "none":
-        ccfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, sensors=sensors))
-        with Evaluator(backend, ccfg, threads=threads, early_termination=False) as cl:
-            extra = rng.uniform(-1, 1, (population, cl.sensor_map.count * cl.n_joints))
-            cgenes = np.concatenate([genes, extra], axis=1)
-            cl.evaluate_genes(cgenes, strategy, coef)  # warm-up
-            closed = _median_rate(
-                lambda: cl.evaluate_genes(cgenes, strategy, coef), steps, repeats, say, f"closed loop ({sensors})"
-            )
     k = cfg.world.substeps  # rates below are control steps per second; physics steps are k times as many
     cores = threads or os.cpu_count() or 1
     return {
@@ -103,7 +122,7 @@ def bench(
         "populations_per_s": early / steps,
         "sensors": sensors,
         "closed_loop_steps_per_s": closed,
-        "closed_loop_ratio": None if closed is None else closed / full,
+        "closed_loop_ratio": closed_ratio,
         "cores": cores,
         "sim_s_per_wall_s_per_core": full * cfg.world.dt / cores,
         "physics_steps_per_s_per_core": full * k / cores,
