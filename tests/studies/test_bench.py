@@ -38,6 +38,6 @@ def test_bench_reports_progress_for_every_timed_call_and_its_ratios_are_its_rate
     order = ["bare engine"] * 2 + ["evaluation", closed] * 2 + ["ended at fall"] * 2 + ["network"] * 2  # rounds: pairs
     assert [h.split(" 1/2")[0].split(" 2/2")[0] for h in heard] == [f"mujoco: {w}" for w in order]
     assert r["ratio"] == r["evaluation_steps_per_s"] / r["bare_steps_per_s"]
-    rate = {(w, i): float(h.split(": ")[-1].split()[0]) for h in heard for w in order for i in "12" if f"{w} {i}/2" in h}
+    rate = {(w, i): float(h.split(": ")[-1].split()[0]) for h in heard for w in order for i in "12" if f"{w} {i}/" in h}
     per_round = sorted(rate[(closed, i)] / rate[("evaluation", i)] for i in "12")
     assert per_round[0] * 0.99 <= r["closed_loop_ratio"] <= per_round[1] * 1.01  # the median of the rounds' ratios
