@@ -207,13 +207,20 @@ class Ensemble:
             return [(e, 0, ev) for e, ev in self._nominal.items()], [{}]
         conds = self.conditions(generation)
         if self._key != generation:
-            for ev in self._current.values():
+            previous, self._current = self._current, {}
+            for k, c in enumerate(conds):
+                for e in self.engines:
+                    cfg, old = self.condition_config(c), previous.pop((e, k), None)
+                    if old is not None and old.engine_key == (e, cfg.robot_path(), cfg.world, cfg.actuator):
+                        # the same engine model (a launch or a controller drawn anew): its simulation
+                        # carries over, its worker processes with it
+                        self._current[e, k] = Evaluator(e, cfg, threads=self.threads, sim=old.sim)
+                    else:
+                        if old is not None:
+                            old.close()
+                        self._current[e, k] = Evaluator(e, cfg, threads=self.threads)
+            for ev in previous.values():
                 ev.close()
-            self._current = {
-                (e, k): Evaluator(e, self.condition_config(c), threads=self.threads)
-                for k, c in enumerate(conds)
-                for e in self.engines
-            }
             self._key = generation
         return [(e, k, ev) for (e, k), ev in self._current.items()], conds
 

@@ -101,7 +101,18 @@ def setup(cfg: EvalConfig) -> Setup:
 
 
 class Evaluator:
-    def __init__(self, backend: str, cfg: EvalConfig, threads: int | None = None, early_termination: bool = True):
+    def __init__(
+        self,
+        backend: str,
+        cfg: EvalConfig,
+        threads: int | None = None,
+        early_termination: bool = True,
+        sim=None,
+    ):
+        """``sim``: an engine simulation of the same robot, world and actuator (``engine_key``),
+        taken over from an evaluator that is done with it (the ensemble's conditions from one
+        generation to the next), instead of loading one: no engine and no worker processes
+        started again."""
         self.cfg = cfg
         self.early_termination = early_termination
         self.backend_name = backend
@@ -111,7 +122,12 @@ class Evaluator:
         self.robot, self.motor, self.feet, self.sensor_map = s.robot, s.motor, s.feet, s.sensor_map
         self.hip_index, self.hip_weights, self._foot_geometry = s.hip_index, s.hip_weights, s.foot_geometry
         self.leg_length, self.rule = s.leg_length, WalkerRule(version=cfg.walker_rule)
-        self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads)
+        self.sim = self.backend.load(self.urdf, cfg.world, cfg.actuator, threads=threads) if sim is None else sim
+
+    @property
+    def engine_key(self) -> tuple:
+        """What the engine's simulation is built from: evaluators with equal keys can share one."""
+        return self.backend_name, self.urdf, self.cfg.world, self.cfg.actuator
 
     def alternation(self, joint_pos: np.ndarray) -> np.ndarray:
         """(..., T) the signal whose sign changes count as stepping (alternation_weights)."""

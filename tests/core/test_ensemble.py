@@ -190,3 +190,16 @@ def test_a_population_scored_in_slices_scores_as_one_batch(engine, sensors):
     for name in ("fitness", "distance", "fell", "diverged", "walker"):
         np.testing.assert_array_equal(getattr(sliced, name), getattr(whole, name), err_msg=name)
     assert sliced.reasons == whole.reasons
+
+
+def test_a_conditions_simulation_carries_over_to_the_next_generation_only_when_its_engine_model_is_the_same():
+    """A launch drawn anew changes no engine model: the condition's simulation (and its worker
+    processes) is taken over; a friction drawn anew is a new world, so a new simulation."""
+    with Ensemble(["mujoco"], EvalConfig(), randomize=parse_randomize("soft_start=0:0.2"), conditions=2) as ens:
+        first = [ev.sim for _, _, ev in ens._evaluators(0)[0]]
+        pairs, conds = ens._evaluators(1)
+        assert [ev.sim for _, _, ev in pairs] == first and len(set(map(id, first))) == 2
+        assert [ev.cfg.controller.soft_start for _, _, ev in pairs] == [c["soft_start"] for c in conds]
+    with Ensemble(["mujoco"], EvalConfig(), randomize=parse_randomize("friction=0.6:1.2"), conditions=1) as ens:
+        first = ens._evaluators(0)[0][0][2].sim
+        assert ens._evaluators(1)[0][0][2].sim is not first
