@@ -103,6 +103,7 @@ class MujocoSimulation:
         self._sims = None  # the closed loop's mujoco.batch.Batch (_batch)
         self._spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self._initial_state, self._sensors0 = self._standing_state()
+        self._initial_row = self._integration_state(self._initial_state)  # the closed loop's start, as a batch row
 
     # -- set-up -------------------------------------------------------------
     def _standing_state(self, angles=None) -> tuple[np.ndarray, np.ndarray]:
@@ -205,7 +206,8 @@ class MujocoSimulation:
                 active = active[~hit]
             if not len(active):
                 break
-        return self._finish(sensors, state, ended, record_links, sensors0)
+        times = np.concatenate([np.zeros((B, 1)), state[:, :-1, 0]], axis=1)  # state[:, t]: after sample t's step
+        return self._finish(sensors, times, ended, record_links, sensors0)
 
     def closed_loop(
         self,
@@ -232,7 +234,7 @@ class MujocoSimulation:
         sims = self._batch(B)
         ctrl, xfrc, clock_now, sensed = (sims.bind(f) for f in ("ctrl", "xfrc_applied", "time", "sensordata"))
         sensors = np.empty((B, T + 1, m.nsensordata))
-        clock = np.empty((B, T + 1, 1))  # each sample's time (_finish's reset test)
+        clock = np.zeros((B, T + 1))  # each sample's simulation time (_finish's reset test)
         sensors[:, 0] = self._sensors0
         q, _, link_cols = joint_slices(J)
         frames = sensors[:, :, link_cols].reshape(B, T + 1, len(self.robot.subtree), 7)
@@ -249,7 +251,7 @@ class MujocoSimulation:
 
         def start(rows):
             sims.reset(rows, stage=mj.mjtStage.mjSTAGE_NONE)  # ctrl and xfrc_applied too
-            sims.state[rows] = self._integration_state(self._initial_state)
+            sims.state[rows] = self._initial_row
             for b in rows if posed is not None else ():
                 state, sensors[b, 0] = self._standing_state(posed[b])
                 sims.state[b] = self._integration_state(state)
@@ -261,14 +263,13 @@ class MujocoSimulation:
                 xfrc[rows, base, :3] = push[rows, t]
             sims.step(rows, nstep=k, stage=mj.mjtStage.mjSTAGE_VEL)
             sensors[rows, t + 1] = sensed[rows]
-            clock[rows, t, 0] = clock_now[rows]
+            clock[rows, t + 1] = clock_now[rows]
 
         def nothing(*_):  # sample 0 is the standing state's; sample t + 1 is advance's
             pass
 
         commands = policy_commands(policy, J)
         run_episodes(rec, [np.arange(B)], start, nothing, advance, commands, termination, self.abandon)
-        clock[:, T] = clock[:, T - 1] if T else 0.0
         return self._finish(sensors, clock, rec.ended, True, sensors[:, 0].copy())
 
     def _batch(self, n: int):
@@ -293,19 +294,19 @@ class MujocoSimulation:
     def _finish(
         self,
         sensors: np.ndarray,
-        state: np.ndarray,
+        times: np.ndarray,
         ended: np.ndarray,
         record_links: bool,
         sensors0: np.ndarray | None = None,
     ) -> Trajectory:
-        """Hold after the ends, detect MuJoCo's resets and non-finite samples, split the sensors."""
+        """Hold after the ends, detect MuJoCo's resets and non-finite samples, split the sensors;
+        ``times`` (B, S): the simulation time of each sample up to its episode's end."""
         B, S, _ = sensors.shape
         J = len(self.joint_names)
-        hold_after([state, sensors], ended)
+        hold_after([sensors], ended)
         # MuJoCo resets unstable data (to time 0) within a step: sample t's time is then not
         # t dt; its sensors may already be the reset model's. A reset in the very first step
         # shows as sample 0 differing from the standing state's sensors.
-        times = np.concatenate([np.zeros((B, 1)), state[:, :-1, 0]], axis=1)
         t = np.arange(S)
         back = (np.abs(times - t * self.dt) > 0.5 * self.world.physics_dt) & (t[None] <= ended[:, None])
         back[:, 0] = np.any(sensors[:, 0] != (self._sensors0 if sensors0 is None else sensors0), axis=1)

@@ -27,7 +27,7 @@ import numpy as np
 from robots.variants import with_masses
 
 from .config import ConfigError, EvalConfig
-from .evaluate import Evaluator
+from .evaluate import Evaluator, engine_key
 from .fitness import Scores, concat_scores
 
 COMBINES = ("min", "mean", "blend", "min-of-means")
@@ -209,9 +209,10 @@ class Ensemble:
         if self._key != generation:
             previous, self._current = self._current, {}
             for k, c in enumerate(conds):
+                cfg = self.condition_config(c)
                 for e in self.engines:
-                    cfg, old = self.condition_config(c), previous.pop((e, k), None)
-                    if old is not None and old.engine_key == (e, cfg.robot_path(), cfg.world, cfg.actuator):
+                    old = previous.pop((e, k), None)
+                    if old is not None and old.engine_key == engine_key(e, cfg):
                         # the same engine model (a launch or a controller drawn anew): its simulation
                         # carries over, its worker processes with it
                         self._current[e, k] = Evaluator(e, cfg, threads=self.threads, sim=old.sim)

@@ -100,6 +100,11 @@ def setup(cfg: EvalConfig) -> Setup:
     )
 
 
+def engine_key(backend: str, cfg: EvalConfig) -> tuple:
+    """What an engine's simulation is built from: evaluators with equal keys can share one."""
+    return backend, cfg.robot_path(), cfg.world, cfg.actuator
+
+
 class Evaluator:
     def __init__(
         self,
@@ -126,8 +131,7 @@ class Evaluator:
 
     @property
     def engine_key(self) -> tuple:
-        """What the engine's simulation is built from: evaluators with equal keys can share one."""
-        return self.backend_name, self.urdf, self.cfg.world, self.cfg.actuator
+        return engine_key(self.backend_name, self.cfg)
 
     def alternation(self, joint_pos: np.ndarray) -> np.ndarray:
         """(..., T) the signal whose sign changes count as stepping (alternation_weights)."""

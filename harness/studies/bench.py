@@ -24,14 +24,7 @@ POPULATION, REPEATS = 50, 3  # bench's defaults: the four engines in minutes (do
 
 
 def _median_rate(fn, steps: int, repeats: int, progress=None, what: str = "") -> float:
-    rates = []
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        rates.append(steps / (time.perf_counter() - t0))
-        if progress is not None:
-            progress(f"{what} {i + 1}/{repeats}: {rates[-1]:.0f} control steps/s")
-    return statistics.median(rates)
+    return statistics.median(_paired_rates([fn], steps, repeats, progress, [what])[0])
 
 
 def _paired_rates(fns: list, steps: int, repeats: int, progress=None, what: list = ()) -> list:
