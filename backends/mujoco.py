@@ -81,10 +81,12 @@ class MujocoBackend:
         policy runs in Python between control steps, over as many worker processes, each with
         its share of the batch and of the policy (backends.parallel)."""
         inner = MujocoSimulation(Path(urdf), world, actuator, threads)
-        return ParallelRollout.load(MujocoWorker, urdf, world, actuator, threads, inner, closed_loop_only=True)
+        return ParallelRollout.load(MujocoWorker, urdf, world, actuator, threads, inner)
 
 
 class MujocoSimulation:
+    native_open_loop = True  # rollout is a batch on native threads (backends.parallel leaves it here)
+
     def __init__(self, urdf: Path, world: WorldSpec, actuator: ActuatorSpec, threads: int | None):
         mujoco, rollout = _import()
         self._mj = mujoco

@@ -108,20 +108,22 @@ def _concat(parts, record_links: bool) -> Trajectory:
 
 
 class ParallelRollout:
-    def __init__(self, inner, spec: tuple, workers: int, closed_loop_only: bool = False):
+    def __init__(self, inner, spec: tuple, workers: int):
         self._inner, self._spec, self._workers, self._pool = inner, spec, workers, None
-        self._closed_only = closed_loop_only  # the open loop stays in ``inner`` (its own threads)
+        # An engine whose open loop is a batch in its own native threads (MuJoCo's rollout) says
+        # so; only its closed loop, whose policy runs in Python, goes to the workers.
+        self._closed_only = bool(getattr(inner, "native_open_loop", False))
 
     @classmethod
-    def load(cls, simulation, urdf, world, actuator, threads: int | None, inner=None, closed_loop_only=False):
+    def load(cls, simulation, urdf, world, actuator, threads: int | None, inner=None):
         """``simulation(urdf, world, actuator)`` here (or ``inner``, built by the caller), plus one
-        more per worker when threads > 1; ``closed_loop_only``: only closed loops go to the
-        workers (an engine whose open loop is a batch in native threads: MuJoCo's)."""
+        more per worker when threads > 1. An ``inner`` with ``native_open_loop`` true keeps the
+        open loop (and the bare rollout) to itself: only closed loops go to the workers."""
         urdf = Path(urdf)
         inner = simulation(urdf, world, actuator) if inner is None else inner
         workers = worker_count(threads)
         spec = (simulation, urdf, world, actuator)
-        return inner if workers == 1 else cls(inner, spec, workers, closed_loop_only)
+        return inner if workers == 1 else cls(inner, spec, workers)
 
     def __getattr__(self, name):  # model_info, reset, step, joint_names, dt, tree, ...
         return getattr(self._inner, name)

@@ -103,3 +103,23 @@ def test_a_policy_giving_bad_commands_gets_the_same_message_on_every_engine(name
             sim.closed_loop(_Broken(_commands(batch=1)), 1, 20)
     finally:
         sim.close()
+
+
+def test_mujocos_open_loop_stays_on_its_native_threads():
+    """At two threads MuJoCo's open loop is one rollout call on native threads, started in no
+    worker process; its closed loop, whose policy runs in Python, goes to worker processes."""
+    import multiprocessing
+
+    import backends
+
+    require("mujoco")
+    sim = backends.get("mujoco").load(urdf_path("planar"), WorldSpec(), ActuatorSpec(), threads=2)
+    try:
+        cmd = _commands(batch=4, steps=40)
+        before = len(multiprocessing.active_children())
+        sim.rollout(cmd)
+        assert len(multiprocessing.active_children()) == before
+        sim.closed_loop(Replay(cmd), len(cmd), cmd.shape[1])
+        assert len(multiprocessing.active_children()) == before + 2
+    finally:
+        sim.close()
