@@ -22,11 +22,12 @@ from .walker import WalkerRule, ground_heights
 
 SENSOR_SETS = ("none", "proprio", "proprio+contact")
 PITCH_RATE_SCALE = 5.0  # rad/s
+CONTACT_HEIGHT = WalkerRule().contact_height  # m, the walker rule's stance height
 
 
 def pitch_of(quat: np.ndarray) -> np.ndarray:
     """(..., 4) w, x, y, z -> the rotation about y (rad)."""
-    w, x, y, z = np.moveaxis(quat, -1, 0)
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
     return arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
 
 
@@ -68,13 +69,13 @@ class SensorMap:
         prev = np.full_like(pitch, np.nan) if previous_pitch is None else previous_pitch
         with np.errstate(invalid="ignore"):
             rate = np.where(np.isfinite(prev), (pitch - prev) / dt, 0.0)  # 0 at the first step
-        parts = [
-            (sample.joint_pos - self.mid) / self.half,
-            (pitch / (np.pi / 2))[:, None],
-            (rate / PITCH_RATE_SCALE)[:, None],
-        ]
+        J = len(self.mid)
+        out = np.empty((len(pitch), self.count))  # filled in place: this runs at every control step
+        np.divide(sample.joint_pos - self.mid, self.half, out=out[:, :J])
+        np.divide(pitch, np.pi / 2, out=out[:, J])
+        np.divide(rate, PITCH_RATE_SCALE, out=out[:, J + 1])
         if self.feet:
             idx = list(self.feet)
             z = ground_heights(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))
-            parts.append(np.where(z < WalkerRule().contact_height, 1.0, -1.0))
-        return np.clip(np.concatenate(parts, axis=1), -1.0, 1.0), pitch
+            out[:, J + 2 :] = np.where(z < CONTACT_HEIGHT, 1.0, -1.0)
+        return np.clip(out, -1.0, 1.0, out=out), pitch

@@ -142,12 +142,12 @@ def ground_heights(link_pos: np.ndarray, link_quat: np.ndarray, feet: list) -> n
     shapes take ground_points' path."""
     if any(geo.round for geo in feet):
         return ground_points(link_pos, link_quat, feet)[..., 2]
-    w, x, y, z = np.moveaxis(link_quat, -1, 0)
+    w, x, y, z = link_quat[..., 0], link_quat[..., 1], link_quat[..., 2], link_quat[..., 3]
     with np.errstate(invalid="ignore", divide="ignore"):
         scale = 1.0 / (w * w + x * x + y * y + z * z)
-    row = (
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z], axis=-1) * scale[..., None]
-    )
+    row = np.empty(link_quat.shape[:-1] + (3,))
+    row[..., 0], row[..., 1], row[..., 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z
+    row *= scale[..., None]
     out = np.empty(link_pos.shape[:-1])
     for f, geo in enumerate(feet):
         out[..., f] = link_pos[..., f, 2] + (row[..., f, :] @ geo.points.T).min(axis=-1)
