@@ -184,7 +184,7 @@ class ClosedLoopPolicy:
 
     def __call__(self, indices, t, sample):
         i = np.asarray(indices)
-        if len(i) == len(self.y) and (len(i) == 0 or (i[0] == 0 and np.all(np.diff(i) == 1))):
+        if len(i) == len(self.y) and (i == np.arange(len(i))).all():
             i = slice(None)  # every episode, in order (no fall yet): views instead of gathered copies
         s, self.pitch[i] = self.sensors.read(sample, self.pitch[i], self.dt)
         if t % self.cfg.physics_per_network_step == 0:
