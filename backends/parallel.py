@@ -111,8 +111,8 @@ class ParallelRollout:
     def __init__(self, inner, spec: tuple, workers: int):
         self._inner, self._spec, self._workers, self._pool = inner, spec, workers, None
         # An engine whose open loop is a batch in its own native threads (MuJoCo's rollout) says
-        # so; only its closed loop, whose policy runs in Python, goes to the workers.
-        self._closed_only = bool(getattr(inner, "native_open_loop", False))
+        # so: its open loop stays in ``inner``; only its closed loop (a policy in Python) goes out.
+        self._native_open_loop = bool(getattr(inner, "native_open_loop", False))
 
     @classmethod
     def load(cls, simulation, urdf, world, actuator, threads: int | None, inner=None):
@@ -142,7 +142,7 @@ class ParallelRollout:
         self, commands: np.ndarray, record_links: bool = False, termination=None, forces=None, initial=None
     ) -> Trajectory:
         commands = np.asarray(commands, dtype=np.float64)
-        if self._closed_only or commands.ndim != 3 or commands.shape[0] < 2:
+        if self._native_open_loop or commands.ndim != 3 or commands.shape[0] < 2:
             return self._inner.rollout(
                 commands, record_links=record_links, termination=termination, forces=forces, initial=initial
             )
@@ -172,7 +172,7 @@ class ParallelRollout:
         )
 
     def bare_rollout(self, commands: np.ndarray) -> None:
-        if self._closed_only or commands.shape[0] < 2:
+        if self._native_open_loop or commands.shape[0] < 2:
             return self._inner.bare_rollout(commands)
         self._pool_map(_bare, self._chunks(commands))
 
