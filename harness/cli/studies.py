@@ -227,3 +227,73 @@ def report_cmd(db, out, run_ids):
         fail(f"--run {', '.join(map(str, unknown))}: no such run in {db}")
     path = write(study, out)
     click.echo(f"report: {path} ({path.stat().st_size / 1e6:.2f} MB)")
+
+
+@main.command("reference")
+@click.argument("params_file", required=False, type=click.Path(path_type=Path))
+@click.option("--backend", default="all", show_default=True, help="Walk on an engine, several joined by ',', or all.")
+@click.option(
+    "--search",
+    "search_on",
+    default="",
+    help="Tune the parameters by CMA-ES on these engines instead (ENGINE[,ENGINE...]; the worst engine's "
+    "score counts), starting from PARAMS_FILE if given, else the box's centre.",
+)
+@click.option("--generations", type=click.IntRange(1, 100000), default=200, show_default=True, help="With --search.")
+@click.option("--seed", type=int, default=2, show_default=True, help="With --search: pycma's seed.")
+@click.option("--out", type=click.Path(path_type=Path), help="With --search: write the parameters found here.")
+@click.option("--json", "as_json", is_flag=True)
+def reference_cmd(params_file, backend, search_on, generations, seed, out, as_json):
+    """A hand-made walking controller (SIMBICON's state machine and balance feedback) on the biped,
+    walked on each engine and judged by walker rule 3: what a walk looks like on every engine, and
+    whether the biped can walk step-through at all (docs: findings, reference walk). Default
+    PARAMS_FILE: examples/reference-walk.json."""
+    from ..core.evaluate import Evaluator
+    from ..studies import reference
+    from .common import check_engine_list
+
+    engines = check_engine_list(backend)
+    start = None if params_file is None and search_on else reference.load(params_file or reference.EXAMPLE)
+    if search_on:
+        tuned = check_engine_list(search_on, option="--search")
+        evaluators = [Evaluator(b, reference.config()) for b in tuned]
+        try:
+            best = reference.search(
+                evaluators,
+                seed,
+                generations,
+                x0=start,
+                sigma0=0.25 if start is None else 0.1,
+                progress=None if as_json else _search_progress,
+            )
+        finally:
+            for ev in evaluators:
+                ev.close()
+        start = best["values"]
+        if out is not None:
+            cmd = f"gaitbench reference --search {search_on} --generations {generations} --seed {seed}"
+            provenance = {k: best[k] for k in ("generation", "score", "walks")}
+            reference.save(out, start, {"command": cmd, **provenance})
+    rows = []
+    for b in engines:
+        with Evaluator(b, reference.config()) as ev:
+            sc, _ = reference.walk(ev, start)
+            rows.append(reference.summary(b, sc.row(0)))
+    lines = [_reference_line(r) for r in rows]
+    emit({"parameters": dict(zip(reference.NAMES, map(float, start))), "engines": rows}, as_json, "\n".join(lines))
+
+
+def _search_progress(generation: int, top: float, best: float, walks: bool) -> None:
+    kept = "a version-3 walk on every engine searched" if walks else "no walk yet"
+    click.echo(f"generation {generation}: best of generation {top:.3f}, kept {best:.3f} ({kept})", err=True)
+
+
+def _reference_line(r: dict) -> str:
+    si = "-" if r["step_time_si"] is None else f"{r['step_time_si']:.2f}"
+    fails = f"  fails: {', '.join(r['walker_v3_failures'])}" if r["walker_v3_failures"] else ""
+    return (
+        f"{r['backend']:<7} {r['gait_class']:<8} walker v3={r['walker_v3']!s:<5} {r['distance']:5.2f} m  duty "
+        f"{r['duty_factor'][0]:.2f}/{r['duty_factor'][1]:.2f}  flight {r['flight']:.3f}  double support "
+        f"{r['double_support']:.2f}  step-time SI {si}  pitch {r['mean_pitch']:.2f} rad  "
+        f"hip sign changes {r['hip_sign_changes']}{fails}"
+    )

@@ -138,6 +138,11 @@ class Evaluator:
         return joint_pos[..., list(self.hip_index)] @ self.hip_weights
 
     @property
+    def foot_geometry(self) -> list:
+        """Each foot's collision shapes (walker.foot_geometry), in ``feet``'s order."""
+        return self._foot_geometry
+
+    @property
     def sensor_names(self) -> tuple:
         return self.sensor_map.names
 
@@ -179,7 +184,7 @@ class Evaluator:
             traj = self.sim.closed_loop(
                 policy, nets.batch, T, termination=self._termination(record_links), forces=forces, initial=initial
             )
-            return Evaluation(self._score(traj), traj, policy.outputs)
+            return Evaluation(self.score_trajectory(traj), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
         if noise is not None:
             commands = commands + noise
@@ -199,13 +204,14 @@ class Evaluator:
         traj = self.sim.rollout(
             commands, record_links=True, termination=self._termination(full), forces=forces, initial=initial
         )
-        return self._score(traj), traj
+        return self.score_trajectory(traj), traj
 
     def _termination(self, full: bool) -> Termination | None:
         fit = self.cfg.fitness
         return Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not full else None
 
-    def _score(self, traj) -> Scores:
+    def score_trajectory(self, traj) -> Scores:
+        """A rollout's scores under these settings (any policy's: harness.studies.reference)."""
         return score(
             traj,
             self.cfg.fitness,
