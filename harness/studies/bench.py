@@ -20,7 +20,8 @@ from ..core.config import EvalConfig, GAConfig
 from ..core.evaluate import Evaluator
 from ..core.genome import n_genes
 
-POPULATION, REPEATS = 50, 3  # bench's defaults: the four engines in minutes (docs: verification, speed)
+# the four engines in a few minutes; --population 50 or 100 is the long form (docs: verification, speed)
+POPULATION, REPEATS = 10, 3
 
 
 def _median_rate(fn, steps: int, repeats: int, progress=None, what: str = "") -> float:
