@@ -26,9 +26,13 @@ def example():
     return reference.load(reference.EXAMPLE)
 
 
-def test_the_example_is_a_version_3_walk_on_mujoco(mujoco, example):
-    scores, _ = reference.walk(mujoco, example)
-    row = reference.summary("mujoco", scores.row(0))
+@pytest.mark.parametrize("backend", ["mujoco", "ode", "bullet"])
+def test_the_example_is_a_version_3_walk_on_three_engines(backend, example):
+    """Tuned on MuJoCo and ODE, it walks on Bullet too (docs: findings, reference walk)."""
+    require(backend)
+    with Evaluator(backend, reference.config(), threads=1) as ev:
+        scores, _ = reference.walk(ev, example)
+    row = reference.summary(backend, scores.row(0))
     assert row["gait_class"] == "walk" and row["walker_v3"], row["walker_v3_failures"]
     assert min(row["duty_factor"]) >= 0.5  # each foot down at least half the time
     assert row["double_support"] > 0  # both feet down between steps
