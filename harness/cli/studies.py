@@ -271,7 +271,8 @@ def reference_cmd(params_file, backend, search_on, generations, seed, out, as_js
                 ev.close()
         start = best["values"]
         if out is not None:
-            cmd = f"gaitbench reference --search {search_on} --generations {generations} --seed {seed}"
+            source = "" if params_file is None else f"{params_file} "
+            cmd = f"gaitbench reference {source}--search {search_on} --generations {generations} --seed {seed}"
             provenance = {k: best[k] for k in ("generation", "score", "walks")}
             reference.save(out, start, {"command": cmd, **provenance})
     rows = []

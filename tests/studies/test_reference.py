@@ -26,9 +26,9 @@ def example():
     return reference.load(reference.EXAMPLE)
 
 
-@pytest.mark.parametrize("backend", ["mujoco", "ode", "bullet"])
-def test_the_example_is_a_version_3_walk_on_three_engines(backend, example):
-    """Tuned on MuJoCo and ODE, it walks on Bullet too (docs: findings, reference walk)."""
+@pytest.mark.parametrize("backend", ["mujoco", "bullet", "dart", "ode"])
+def test_the_example_is_a_version_3_walk_on_every_engine(backend, example):
+    """The same parameters, one walk by rule 3 on each of the four (docs: findings, reference walk)."""
     require(backend)
     with Evaluator(backend, reference.config(), threads=1) as ev:
         scores, _ = reference.walk(ev, example)
