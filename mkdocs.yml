@@ -80,6 +80,7 @@ nav:
       - The walker census: findings/walkers.md
       - "Gaits by name: the closed loop reclassified": findings/gaits.md
       - "Rewarding a walk: fitness version 4 and CMA-ES": findings/walks.md
+      - "A reference walk: can this biped walk step-through?": findings/reference-walk.md
       - Transfer between engines: findings/transfer.md
       - The closed loop: findings/closed-loop.md
       - Robustness: findings/robustness.md
