@@ -252,6 +252,10 @@ def reference_cmd(params_file, backend, search_on, generations, seed, out, as_js
     from ..studies import reference
     from .common import check_engine_list
 
+    ctx = click.get_current_context()
+    given = [f"--{n}" for n in ("generations", "seed", "out") if ctx.get_parameter_source(n).name == "COMMANDLINE"]
+    if given and not search_on:
+        fail(f"{', '.join(given)}: only with --search ENGINES (they set the search)")
     engines = check_engine_list(backend)
     start = None if params_file is None and search_on else reference.load(params_file or reference.EXAMPLE)
     if search_on:

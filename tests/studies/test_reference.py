@@ -84,3 +84,13 @@ def test_a_bad_file_gets_one_line_naming_it(tmp_path, doc, words):
     )
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.count("\n") == 1 and str(path) in r.stderr and words in r.stderr
+
+
+def test_a_search_option_without_search_is_refused():
+    r = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "reference", "--out", "x.json", "--backend", "mujoco"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and r.stdout == "" and "--out: only with --search" in r.stderr
