@@ -242,8 +242,16 @@ def report_cmd(db, out, run_ids):
 @click.option("--generations", type=click.IntRange(1, 100000), default=200, show_default=True, help="With --search.")
 @click.option("--seed", type=int, default=2, show_default=True, help="With --search: pycma's seed.")
 @click.option("--out", type=click.Path(path_type=Path), help="With --search: write the parameters found here.")
+@click.option("--slope", type=float, default=None, help="Ground slope in degrees, uphill along +x.")
+@click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="SECTION.FIELD=VALUE",
+    help="Any evaluation setting, repeatable: world.friction=0.8 (docs: reference, settings).",
+)
 @click.option("--json", "as_json", is_flag=True)
-def reference_cmd(params_file, backend, search_on, generations, seed, out, as_json):
+def reference_cmd(params_file, backend, search_on, generations, seed, out, slope, settings, as_json):
     """A hand-made walking controller (SIMBICON's state machine and balance feedback) on the biped,
     walked on each engine and judged by walker rule 3: what a walk looks like on every engine, and
     whether the biped can walk step-through at all (docs: findings, reference walk). Default
@@ -257,10 +265,11 @@ def reference_cmd(params_file, backend, search_on, generations, seed, out, as_js
     if given and not search_on:
         fail(f"{', '.join(given)}: only with --search ENGINES (they set the search)")
     engines = check_engine_list(backend)
+    cfg = eval_config(reference.config(), None, None, None, slope, settings)
     start = None if params_file is None and search_on else reference.load(params_file or reference.EXAMPLE)
     if search_on:
         tuned = check_engine_list(search_on, option="--search")
-        evaluators = [Evaluator(b, reference.config()) for b in tuned]
+        evaluators = [Evaluator(b, cfg) for b in tuned]
         try:
             best = reference.search(
                 evaluators,
@@ -281,7 +290,7 @@ def reference_cmd(params_file, backend, search_on, generations, seed, out, as_js
             reference.save(out, start, {"command": cmd, **provenance})
     rows = []
     for b in engines:
-        with Evaluator(b, reference.config()) as ev:
+        with Evaluator(b, cfg) as ev:
             sc, _ = reference.walk(ev, start)
             rows.append(reference.summary(b, sc.row(0)))
     lines = [_reference_line(r) for r in rows]
