@@ -94,3 +94,18 @@ def test_a_search_option_without_search_is_refused():
         timeout=120,
     )
     assert r.returncode == 2 and r.stdout == "" and "--out: only with --search" in r.stderr
+
+
+def test_the_world_options_reach_the_walk():
+    """The shipped walk is tuned to the flat: uphill at 2 degrees it falls back on MuJoCo
+    (docs: findings, reference walk, the margins' table)."""
+    require("mujoco")
+    r = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "reference", "--backend", "mujoco", "--slope", "2", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    row = json.loads(r.stdout)["engines"][0]
+    assert row["fell"] and row["distance"] < 0
