@@ -11,7 +11,7 @@ from ..core import genome as genome_mod
 from ..core.genome import GenomeError
 from ..run.store import Store
 from ..studies import gait, oscillation, phase, rhythm
-from .common import FINITE_UNIT, check_backend, db_option, emit, eval_config, fail, load_genome
+from .common import FINITE_UNIT, check_backend, check_engine_list, db_option, emit, eval_config, fail, load_genome
 from .group import main
 
 _CENSUS = oscillation.CensusConfig()  # the census's defaults, in one place
@@ -258,7 +258,6 @@ def reference_cmd(params_file, backend, search_on, generations, seed, out, slope
     PARAMS_FILE: examples/reference-walk.json."""
     from ..core.evaluate import Evaluator
     from ..studies import reference
-    from .common import check_engine_list
 
     ctx = click.get_current_context()
     given = [f"--{n}" for n in ("generations", "seed", "out") if ctx.get_parameter_source(n).name == "COMMANDLINE"]

@@ -182,7 +182,7 @@ class Evaluator:
                 noise=noise,
             )
             traj = self.sim.closed_loop(
-                policy, nets.batch, T, termination=self._termination(record_links), forces=forces, initial=initial
+                policy, nets.batch, T, termination=self.termination(record_links), forces=forces, initial=initial
             )
             return Evaluation(self.score_trajectory(traj), traj, policy.outputs)
         commands, outputs = command_sequences(nets, self.cfg.controller, self.motor, self.cfg.physics_steps)
@@ -202,11 +202,12 @@ class Evaluator:
         ``forces`` (B, T, 3): pushes on the base; ``initial`` (B, J): joint angles at t = 0
         (backends.base.Simulation.rollout)."""
         traj = self.sim.rollout(
-            commands, record_links=True, termination=self._termination(full), forces=forces, initial=initial
+            commands, record_links=True, termination=self.termination(full), forces=forces, initial=initial
         )
         return self.score_trajectory(traj), traj
 
-    def _termination(self, full: bool) -> Termination | None:
+    def termination(self, full: bool = False) -> Termination | None:
+        """Where an episode ends early under these settings (None: run to the end; ``full`` asks for it)."""
         fit = self.cfg.fitness
         return Termination(fit.fall_height, fit.fall_tilt) if self.early_termination and not full else None
 

@@ -25,8 +25,6 @@ from pathlib import Path
 
 import numpy as np
 
-from backends.base import Termination
-
 from ..core.config import ConfigError, EvalConfig
 from ..core.evaluate import Evaluator
 from ..core.sensors import CONTACT_HEIGHT, pitch_of
@@ -88,7 +86,7 @@ class ReferencePolicy:
         lo, scale = evaluator.motor.offset, evaluator.motor.scale
         self.lo, self.hi = np.minimum(lo, lo + scale), np.maximum(lo, lo + scale)
         self.dt, self.joints = evaluator.cfg.world.dt, len(robot.actuated)
-        self.p = {k: np.asarray(values, dtype=np.float64)[:, i] for i, k in enumerate(NAMES)}
+        self.values = np.asarray(values, dtype=np.float64)  # (B, 17), columns in NAMES' order
         n = len(values)
         self.stance, self.tau = np.zeros(n, dtype=int), np.zeros(n)
         self.prev_x, self.prev_pitch = np.full(n, np.nan), np.full(n, np.nan)
@@ -97,15 +95,14 @@ class ReferencePolicy:
         i = np.asarray(indices)
         sub = object.__new__(ReferencePolicy)
         sub.__dict__.update(self.__dict__)
-        sub.p = {k: v[i].copy() for k, v in self.p.items()}
-        for name in ("stance", "tau", "prev_x", "prev_pitch"):
+        for name in ("values", "stance", "tau", "prev_x", "prev_pitch"):
             setattr(sub, name, getattr(self, name)[i].copy())
         return sub
 
     def __call__(self, indices, t, sample):
         i = np.asarray(indices)
         n, rows = len(i), np.arange(len(i))
-        p = {k: v[i] for k, v in self.p.items()}
+        p = dict(zip(NAMES, self.values[i].T))
         pitch, x = pitch_of(sample.base_quat), sample.com[:, 0]
         with np.errstate(invalid="ignore"):
             v = np.where(np.isfinite(self.prev_x[i]), (x - self.prev_x[i]) / self.dt, 0.0)
@@ -144,21 +141,20 @@ def config() -> EvalConfig:
 def walk(evaluator: Evaluator, values: np.ndarray):
     """(B, 17) parameter values -> (Scores, Trajectory) of B closed-loop episodes, ended at the fall."""
     values = np.atleast_2d(values)
-    fit = evaluator.cfg.fitness
     traj = evaluator.sim.closed_loop(
         ReferencePolicy(evaluator, values),
         len(values),
         evaluator.cfg.physics_steps,
-        termination=Termination(fit.fall_height, fit.fall_tilt),
+        termination=evaluator.termination(),
     )
     return evaluator.score_trajectory(traj), traj
 
 
-def objective(row: dict) -> float:
+def objective(row: dict, duration: float) -> float:
     """The search's score of one episode (higher is better): the distance walked, weighted by
     fitness version 4's walk factor (a quarter of the credit without it) and by the share of the
     episode survived, plus 0.05 per episode survived (a stand beats an early fall)."""
-    alive = (row["fall_time"] if row["fell"] else 8.0) / 8.0
+    alive = (row["fall_time"] if row["fell"] else duration) / duration
     factor = row["walk_factor"] or 0.0
     return max(row["distance"], 0.0) * (0.25 + 0.75 * factor) * alive + 0.05 * alive
 
@@ -181,7 +177,7 @@ def search(
         for ev in evaluators:
             sc, _ = walk(ev, from_unit(x))
             rows = [sc.row(k) for k in range(len(x))]
-            scores.append([objective(r) for r in rows])
+            scores.append([objective(r, ev.cfg.duration) for r in rows])
             walks.append([r["walker_v3"] for r in rows])
         worst, walks = np.min(scores, axis=0), np.all(walks, axis=0)
         es.tell(list(x), list(-worst))
