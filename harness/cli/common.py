@@ -20,6 +20,7 @@ from ..core import genome as genome_mod
 from ..core import profiles
 from ..core.config import FITNESS_VERSION, FITNESS_VERSIONS, OPTIMIZERS, ConfigError, EvalConfig, GAConfig
 from ..core.genome import GenomeError
+from ..core.sensors import SENSOR_SETS
 from ..core.settings import from_dict, override, parse_setting
 from ..core.walker import WALKER_RULE_VERSION, WALKER_RULES
 from ..run.store import DEFAULT_DB, StoreError
@@ -279,10 +280,10 @@ def sensors_option(f=None, *, default="none"):
     """--sensors; ``default`` None leaves it to the caller (evolve's --preset)."""
     option = click.option(
         "--sensors",
-        type=click.Choice(["none", "proprio", "proprio+contact"]),
+        type=click.Choice(list(SENSOR_SETS)),
         default=default,
         show_default=default is not None,
-        help="Closed loop: proprioception into the network (none: open loop, the paper's)"
+        help="Closed loop: proprioception (and contact, and the centre of mass) into the network (none: open loop)"
         + (" [preset]." if default is None else "."),
     )
     return option(f) if f is not None else option

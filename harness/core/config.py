@@ -12,6 +12,7 @@ from typing import NamedTuple
 from backends.base import ActuatorSpec, WorldSpec
 
 from .genome import STRATEGIES
+from .sensors import SENSOR_SETS
 from .walker import WALKER_RULE_VERSION, WALKER_RULES
 
 PROFILE_NAMES = ("fair", "paper")  # harness.core.profiles
@@ -56,7 +57,7 @@ class ControllerConfig:
     physics_per_network_step: int = 1
     reach_time: float = 1.0  # s, velocity model: v_max = joint range / reach_time
     spring_band: float = 0.8  # rad, half-width of the spring model's band (0.5 let no knee clear the swing foot)
-    sensors: str = "none"  # 'none' (open loop, the paper's), 'proprio', 'proprio+contact' (harness.core.sensors)
+    sensors: str = "none"  # one of SENSOR_SETS: 'none' is the open loop, the paper's (harness.core.sensors)
     initial_state: tuple = ()
     invert_outputs: tuple = ()  # joints driven by 1 - o (a mirrored network's legs in anti-phase)
     soft_start: float = 0.0  # s (0: the network's commands from the first control step, the paper's)
@@ -69,8 +70,8 @@ class ControllerConfig:
             for v in self.initial_state
         ):
             raise ConfigError(f"controller.initial_state must be finite numbers in +-100, got {self.initial_state!r}")
-        if self.sensors not in ("none", "proprio", "proprio+contact"):
-            raise ConfigError(f"controller.sensors must be none, proprio or proprio+contact, got {self.sensors!r}")
+        if self.sensors not in SENSOR_SETS:
+            raise ConfigError(f"controller.sensors must be one of {', '.join(SENSOR_SETS)}, got {self.sensors!r}")
         if not 0 <= self.warmup <= 100000:
             raise ConfigError(f"controller.warmup must be in [0, 100000], got {self.warmup}")
         if not 0 < self.network_dt <= 1:

@@ -178,7 +178,7 @@ class ClosedLoopPolicy:
         self.y, self.theta, self.o = warm.states[-1].copy(), warm.biases[-1].copy(), warm.outputs[-1].copy()
         self.coef = nets.coef if nets.bias_mode == "adaptive" else None
         self.cfg, self.motor, self.sensors, self.dt = cfg, motor, sensors, dt
-        self.pitch = np.full(nets.batch, np.nan)
+        self.previous = np.full((nets.batch, 2), np.nan)  # pitch, centre of mass x (sensors.read)
         self.outputs = np.full((steps, nets.batch, n), np.nan)
         self.noise = None if noise is None else np.asarray(noise, dtype=np.float64)
 
@@ -186,7 +186,7 @@ class ClosedLoopPolicy:
         i = np.asarray(indices)
         if len(i) == len(self.y) and (i == np.arange(len(i))).all():
             i = slice(None)  # every episode, in order (no fall yet): views instead of gathered copies
-        s, self.pitch[i] = self.sensors.read(sample, self.pitch[i], self.dt)
+        s, self.previous[i] = self.sensors.read(sample, self.previous[i], self.dt)
         if t % self.cfg.physics_per_network_step == 0:
             ext = np.einsum("bs,bsn->bn", s, self.v[i])
             self.y[i], self.theta[i], self.o[i] = euler_step(
@@ -200,7 +200,7 @@ class ClosedLoopPolicy:
         i = np.asarray(indices)
         sub = object.__new__(ClosedLoopPolicy)
         sub.__dict__.update(self.__dict__)
-        for name in ("w", "rate", "v", "y", "theta", "o", "pitch"):
+        for name in ("w", "rate", "v", "y", "theta", "o", "previous"):
             setattr(sub, name, getattr(self, name)[i].copy())
         sub.outputs = self.outputs[:, i].copy()
         sub.noise = None if self.noise is None else self.noise[i].copy()

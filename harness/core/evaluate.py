@@ -88,6 +88,7 @@ def setup(cfg: EvalConfig) -> Setup:
             f"{urdf} has {len(names)} actuated joints (one neuron each)"
         )
     geometry = foot_geometry(robot, feet)
+    leg = leg_length(robot, feet, hips, geometry)
     return Setup(
         robot,
         motor,
@@ -95,8 +96,8 @@ def setup(cfg: EvalConfig) -> Setup:
         tuple(names.index(h) for h in hips),
         alternation_weights(robot, hips),
         geometry,
-        SensorMap.build(cfg.controller.sensors, robot, feet, geometry),
-        leg_length(robot, feet, hips, geometry),
+        SensorMap.build(cfg.controller.sensors, robot, feet, geometry, leg),
+        leg,
     )
 
 

@@ -5,8 +5,15 @@ The same rule on every engine, from what every engine records (``backends.base.S
 - ``pitch``: the pelvis's pitch (rotation about the world's y axis, forward positive),
   asin(2 (w y - z x)), divided by pi / 2;
 - ``pitch_rate``: its change since the last control step, per second, divided by 5 rad/s;
-- ``contact:FOOT`` (``proprio+contact`` only): +1 when the foot's ground point (the walker
-  rule's: the lowest point of its collision shapes) is within 5 mm of the floor, else -1.
+- ``contact:FOOT`` (``proprio+contact`` and ``proprio+contact+com``): +1 when the foot's ground
+  point (the walker rule's: the lowest point of its collision shapes) is within 5 mm of the floor,
+  else -1;
+- ``com_speed`` (``proprio+contact+com`` only): the centre of mass's forward (x) speed since the
+  last control step, divided by sqrt(g L) (a Froude-scaled speed, L the leg length standing);
+- ``com_ahead:FOOT`` (``proprio+contact+com`` only): how far the centre of mass is ahead of the
+  foot link's origin along x, divided by L. These two are what SIMBICON's balance feedback places
+  the swing foot from (Yin, Loken and van de Panne 2007; the reference walk,
+  ``harness.studies.reference``): a network given them can learn that law, one without them cannot.
 Every value is clipped to [-1, 1]. They enter Eq. 1 as I_i = sum_s v_si s_s.
 """
 
@@ -20,7 +27,8 @@ from backends.common import arcsin
 
 from .walker import WalkerRule, ground_heights
 
-SENSOR_SETS = ("none", "proprio", "proprio+contact")
+SENSOR_SETS = ("none", "proprio", "proprio+contact", "proprio+contact+com")
+GRAVITY = 9.81  # m/s^2, for the Froude-scaled speed (the worlds' gravity)
 PITCH_RATE_SCALE = 5.0  # rad/s
 CONTACT_HEIGHT = WalkerRule().contact_height  # m, the walker rule's stance height
 
@@ -39,17 +47,22 @@ class SensorMap:
     half: np.ndarray  # (J,) joint range half-widths
     feet: tuple = ()  # indices into the Sample's links
     geometry: tuple = ()  # each foot's collision shapes (walker.foot_geometry)
+    leg: float = 0.0  # the leg length standing (m), for the centre of mass's read-outs; 0: none
 
     @classmethod
-    def build(cls, kind: str, robot, feet: tuple, geometry: list) -> SensorMap:
+    def build(cls, kind: str, robot, feet: tuple, geometry: list, leg: float | None = None) -> SensorMap:
         if kind not in SENSOR_SETS:
             raise ValueError(f"sensors must be one of {', '.join(SENSOR_SETS)}, got {kind!r}")
         lo = np.array([l[0] for l in robot.limits])
         hi = np.array([l[1] for l in robot.limits])
         names = ([f"q:{j}" for j in robot.actuated] + ["pitch", "pitch_rate"]) if kind != "none" else []
-        contact = kind == "proprio+contact"
+        contact, com = kind.startswith("proprio+contact"), kind.endswith("+com")
         if contact:
             names += [f"contact:{f}" for f in feet]
+        if com:
+            if not leg:
+                raise ValueError(f"sensors {kind!r} need a leg length (hips above the feet); this robot has none")
+            names += ["com_speed"] + [f"com_ahead:{f}" for f in feet]
         return cls(
             kind,
             tuple(names),
@@ -57,18 +70,20 @@ class SensorMap:
             np.maximum((hi - lo) / 2, 1e-9),
             tuple(robot.subtree.index(f) for f in feet) if contact else (),
             tuple(geometry) if contact else (),
+            float(leg) if com else 0.0,
         )
 
     @property
     def count(self) -> int:
         return len(self.names)
 
-    def read(self, sample, previous_pitch: np.ndarray | None, dt: float):
-        """(n, S) sensor values and the pitch (n,) to pass back at the next step."""
-        pitch = pitch_of(sample.base_quat)
-        prev = np.full_like(pitch, np.nan) if previous_pitch is None else previous_pitch
+    def read(self, sample, previous: np.ndarray | None, dt: float):
+        """(n, S) sensor values, and (n, 2) the pitch and the centre of mass's x to pass back as
+        ``previous`` at the next step (None or NaN at the first: the rates read 0 there)."""
+        pitch, x = pitch_of(sample.base_quat), sample.com[:, 0]
+        prev = np.full((len(pitch), 2), np.nan) if previous is None else previous
         with np.errstate(invalid="ignore"):
-            rate = np.where(np.isfinite(prev), (pitch - prev) / dt, 0.0)  # 0 at the first step
+            rate = np.where(np.isfinite(prev[:, 0]), (pitch - prev[:, 0]) / dt, 0.0)
         J = len(self.mid)
         out = np.empty((len(pitch), self.count))  # filled in place: this runs at every control step
         np.divide(sample.joint_pos - self.mid, self.half, out=out[:, :J])
@@ -77,5 +92,11 @@ class SensorMap:
         if self.feet:
             idx = list(self.feet)
             z = ground_heights(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))
-            out[:, J + 2 :] = np.where(z < CONTACT_HEIGHT, 1.0, -1.0)
-        return np.clip(out, -1.0, 1.0, out=out), pitch
+            F = len(idx)
+            out[:, J + 2 : J + 2 + F] = np.where(z < CONTACT_HEIGHT, 1.0, -1.0)
+            if self.leg:
+                with np.errstate(invalid="ignore"):
+                    speed = np.where(np.isfinite(prev[:, 1]), (x - prev[:, 1]) / dt, 0.0)
+                out[:, J + 2 + F] = speed / np.sqrt(GRAVITY * self.leg)
+                out[:, J + 3 + F :] = (x[:, None] - sample.link_pos[:, idx, 0]) / self.leg
+        return np.clip(out, -1.0, 1.0, out=out), np.stack([pitch, x], axis=1)

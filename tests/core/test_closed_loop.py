@@ -58,8 +58,8 @@ def test_zero_sensor_weights_are_the_open_loop_under_pushes_poses_and_motor_nois
 
 
 def test_standing_sensors_read_as_documented():
-    with Evaluator("mujoco", _closed()) as ev:
-        names = ev.sensor_names
+    with Evaluator("mujoco", _closed("proprio+contact+com")) as ev:
+        names, leg, feet = ev.sensor_names, ev.leg_length, [ev.robot.subtree.index(f) for f in ev.feet]
         tr = ev.sim.rollout(np.zeros((1, 1, 6)), record_links=True)
         from backends.base import Sample
 
@@ -71,13 +71,23 @@ def test_standing_sensors_read_as_documented():
             tr.link_pos[:, 0],
             tr.link_quat[:, 0],
         )
-        s, pitch = ev.sensor_map.read(sample, None, 0.01)
-    values = dict(zip(names, s[0]))
+        s, previous = ev.sensor_map.read(sample, None, 0.01)
+        moved = dataclasses.replace(sample, com=sample.com + np.array([0.002, 0.0, 0.0]))
+        s2, previous2 = ev.sensor_map.read(moved, previous, 0.01)
+    values, later = dict(zip(names, s[0])), dict(zip(names, s2[0]))
     lo, hi = -0.523598775598, 2.356194490192  # the hip's URDF range: q = 0 reads 2 (0 - mid) / range
     assert values["q:left_hip"] == pytest.approx(-(lo + hi) / (hi - lo), abs=1e-6)
     assert values["pitch"] == pytest.approx(0, abs=1e-6) and values["pitch_rate"] == 0.0
     assert values["contact:left_foot"] == values["contact:right_foot"] == 1.0  # standing on both feet
-    assert len(names) == 6 + 2 + 2
+    assert len(names) == 6 + 2 + 2 + 3
+    # the centre of mass: no speed at the first read; 2 mm in 10 ms is 0.2 m/s, over sqrt(g L)
+    assert values["com_speed"] == 0.0
+    assert later["com_speed"] == pytest.approx(0.2 / np.sqrt(9.81 * leg), rel=1e-9)
+    for k, foot in zip(feet, ev.feet):
+        ahead = (sample.com[0, 0] - sample.link_pos[0, k, 0]) / leg
+        assert values[f"com_ahead:{foot}"] == pytest.approx(ahead, abs=1e-12)
+        assert later[f"com_ahead:{foot}"] == pytest.approx(ahead + 0.002 / leg, abs=1e-12)
+    np.testing.assert_array_equal(previous2[:, 1], moved.com[:, 0])
 
 
 def test_sensing_changes_the_gait_and_a_genome_keeps_its_sensors(tmp_path):
