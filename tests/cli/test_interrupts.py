@@ -132,7 +132,7 @@ def test_studies_end_an_interrupt_with_the_same_line(tmp_path, command):
         preexec_fn=_as_from_a_terminal,
     )
     _interrupt_when_busy(proc, [signal.SIGINT, signal.SIGINT], 0.02, cpu_seconds=2.0)
-    assert proc.returncode == 2
+    assert proc.returncode == 2, (proc.returncode, proc.stderr.read())  # what it printed, if it died otherwise
     _one_line(proc)
 
 
