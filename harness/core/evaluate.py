@@ -96,7 +96,7 @@ def setup(cfg: EvalConfig) -> Setup:
         tuple(names.index(h) for h in hips),
         alternation_weights(robot, hips),
         geometry,
-        SensorMap.build(cfg.controller.sensors, robot, feet, geometry, leg),
+        SensorMap.build(cfg.controller.sensors, robot, feet, geometry, leg, cfg.world.gravity),
         leg,
     )
 

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from backends.base import WorldSpec
 from backends.common import arcsin
 
 from .walker import WalkerRule, ground_heights
 
 SENSOR_SETS = ("none", "proprio", "proprio+contact", "proprio+contact+com")
-GRAVITY = 9.81  # m/s^2, for the Froude-scaled speed (the worlds' gravity)
 PITCH_RATE_SCALE = 5.0  # rad/s
 CONTACT_HEIGHT = WalkerRule().contact_height  # m, the walker rule's stance height
 
@@ -48,9 +48,13 @@ class SensorMap:
     feet: tuple = ()  # indices into the Sample's links
     geometry: tuple = ()  # each foot's collision shapes (walker.foot_geometry)
     leg: float = 0.0  # the leg length standing (m), for the centre of mass's read-outs; 0: none
+    speed_scale: float = 1.0  # sqrt(g L) (m/s), the centre of mass's speed over it is Froude-scaled
 
     @classmethod
-    def build(cls, kind: str, robot, feet: tuple, geometry: list, leg: float | None = None) -> SensorMap:
+    def build(
+        cls, kind: str, robot, feet: tuple, geometry: list, leg: float | None = None, gravity: float = WorldSpec.gravity
+    ) -> SensorMap:
+        """``leg`` and ``gravity`` (the world's, m/s^2): the centre of mass's scales (``+com`` only)."""
         if kind not in SENSOR_SETS:
             raise ValueError(f"sensors must be one of {', '.join(SENSOR_SETS)}, got {kind!r}")
         lo = np.array([l[0] for l in robot.limits])
@@ -71,6 +75,7 @@ class SensorMap:
             tuple(robot.subtree.index(f) for f in feet) if contact else (),
             tuple(geometry) if contact else (),
             float(leg) if com else 0.0,
+            float(np.sqrt(gravity * leg)) if com else 1.0,
         )
 
     @property
@@ -92,11 +97,11 @@ class SensorMap:
         if self.feet:
             idx = list(self.feet)
             z = ground_heights(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))
-            F = len(idx)
-            out[:, J + 2 : J + 2 + F] = np.where(z < CONTACT_HEIGHT, 1.0, -1.0)
-            if self.leg:
-                with np.errstate(invalid="ignore"):
-                    speed = np.where(np.isfinite(prev[:, 1]), (x - prev[:, 1]) / dt, 0.0)
-                out[:, J + 2 + F] = speed / np.sqrt(GRAVITY * self.leg)
-                out[:, J + 3 + F :] = (x[:, None] - sample.link_pos[:, idx, 0]) / self.leg
+            out[:, J + 2 : J + 2 + len(idx)] = np.where(z < CONTACT_HEIGHT, 1.0, -1.0)
+        if self.leg:  # the centre of mass's set (it has the contacts' feet too)
+            c = J + 2 + len(self.feet)
+            with np.errstate(invalid="ignore"):
+                speed = np.where(np.isfinite(prev[:, 1]), (x - prev[:, 1]) / dt, 0.0)
+            out[:, c] = speed / self.speed_scale
+            out[:, c + 1 :] = (x[:, None] - sample.link_pos[:, list(self.feet), 0]) / self.leg
         return np.clip(out, -1.0, 1.0, out=out), np.stack([pitch, x], axis=1)
