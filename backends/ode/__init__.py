@@ -12,6 +12,9 @@
 - Contacts: floor plane, ``dContactApprox1`` friction pyramid with mu = friction,
   restitution 0, world ERP 0.2 and CFM 1e-6, robot geoms against the floor only.
 - Joint stops: dParamStopERP 0.2 -> STOP_ERP, dParamFudgeFactor 1 -> 0.
+- Read-outs: the link frames of the robot's subtree are composed in C from each body's pose
+  and the frame's fixed offset (the closed loop reads them at every control step: composing
+  them in numpy and scipy there cost a tenth of its time).
 """
 
 from __future__ import annotations
@@ -82,7 +85,15 @@ class OdeSimulation:
             len(r.joint_type),
             len(self.joint_names),
         )
-        arrays = {"body_quat": quat_from_matrices(r.body_rot), "geom_quat": quat_from_matrices(r.geom_rot)}
+        links = [r.body_names.index(n) for n in self.robot.subtree]  # the link frames read out, in C
+        m.nlink = len(links)
+        arrays = {
+            "body_quat": quat_from_matrices(r.body_rot),
+            "geom_quat": quat_from_matrices(r.geom_rot),
+            "link_body": np.array(links, dtype=np.int32),
+            "link_offset": r.link_offset[links],
+            "link_quat": quat_from_matrices(r.link_rotation[links]),
+        }
         meshes = [f"'{r.body_names[b]}'" for b, t in zip(r.geom_body, r.geom_type) if t == GEOM_KINDS["mesh"]]
         if meshes:
             raise BackendError(
@@ -96,6 +107,9 @@ class OdeSimulation:
             "body_pos",
             "body_quat",
             "body_com_weight",
+            "link_body",
+            "link_offset",
+            "link_quat",
             "geom_body",
             "geom_type",
             "geom_size",
@@ -131,7 +145,6 @@ class OdeSimulation:
             raise BackendError(f"{urdf}: the ODE shim refuses the model: {CHECKS.get(code, code)}")
         self._model = m
         self.abandon = AbandonFlag(m)  # Evaluator.abort: the batch in progress stops before its next episode
-        self._subtree_bodies = [r.body_names.index(n) for n in self.robot.subtree]
 
     def model_info(self) -> ModelInfo:
         """Read back from the bodies and joints ODE built (gb_info), not from the model handed
@@ -187,9 +200,9 @@ class OdeSimulation:
         m.terminate = int(termination is not None)
         if termination is not None:
             m.com_fraction, m.cos_tilt = termination.com_fraction, termination.cos_tilt
-        nb = len(self.rigid.body_mass)
-        bpos = np.empty((B, T + 1, nb, 3)) if record_links else None
-        bquat = np.empty((B, T + 1, nb, 4)) if record_links else None
+        L = self._model.nlink
+        links = np.empty((B, T + 1, L, 3)) if record_links else None
+        lquat = np.empty((B, T + 1, L, 4)) if record_links else None
         rc = self._lib.gb_rollout(
             ctypes.byref(self._model),
             B,
@@ -200,8 +213,8 @@ class OdeSimulation:
             ptr(com),
             ptr(q),
             ptr(status),
-            None if bpos is None else ptr(bpos),
-            None if bquat is None else ptr(bquat),
+            None if links is None else ptr(links),
+            None if lquat is None else ptr(lquat),
             ptr(ended),
             None if push is None else ptr(push),
             None if init_pos is None else ptr(init_pos),
@@ -213,9 +226,6 @@ class OdeSimulation:
             raise BackendError(f"ODE could not start an episode: {self._last_error()}")
         diverged = status != 0
         reasons = [self._last_error() if s == 2 else "non-finite state" if s else "" for s in status]
-        links = lquat = None
-        if record_links:
-            links, lquat = self._link_frames(bpos, bquat)
         return Trajectory(
             self.dt,
             pos,
@@ -229,15 +239,6 @@ class OdeSimulation:
             lquat,
             ended.astype(np.int64),
         )
-
-    def _link_frames(self, bpos: np.ndarray, bquat: np.ndarray) -> tuple:
-        """(..., L, 3) and (..., L, 4): the subtree's link frames from the bodies' (..., nbody, 3)
-        positions and (..., nbody, 4) quaternions: a link frame is its body's (COM) frame moved
-        back by the inertial offset."""
-        idx = self._subtree_bodies
-        R = quat_to_matrix(bquat[..., idx, :])
-        links = bpos[..., idx, :] + np.einsum("...lij,lj->...li", R, self.rigid.link_offset[idx])
-        return links, quat_from_matrices(np.einsum("...lij,ljk->...lik", R, self.rigid.link_rotation[idx]))
 
     def _poses(self, posed: np.ndarray) -> tuple:
         """(B, nbody, 3) and (B, nbody, 4): every body placed by the kinematics at each pose,
@@ -273,7 +274,6 @@ class OdeSimulation:
         push = check_forces(forces, B, T)
         posed = check_initial(initial, B, J)
         init_pos, init_quat = self._poses(posed) if posed is not None else (None, None)
-        nb = len(self.rigid.body_mass)
         rec = Recording.empty(B, T, J, L, True)
         eps = [self._lib.gb_begin(ctypes.byref(self._model)) for _ in range(B)]
 
@@ -289,10 +289,10 @@ class OdeSimulation:
         def read(rows, t):
             n = len(rows)
             pos, quat, com, q = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3)), np.empty((n, J))
-            bpos, bquat = np.empty((n, nb, 3)), np.empty((n, nb, 4))
-            self._lib.gb_read_many(handles(rows), n, ptr(pos), ptr(quat), ptr(com), ptr(q), ptr(bpos), ptr(bquat))
+            links, lquat = np.empty((n, L, 3)), np.empty((n, L, 4))
+            self._lib.gb_read_many(handles(rows), n, ptr(pos), ptr(quat), ptr(com), ptr(q), ptr(links), ptr(lquat))
             rec.pos[rows, t], rec.quat[rows, t], rec.com[rows, t], rec.q[rows, t] = pos, quat, com, q
-            rec.links[rows, t], rec.lquat[rows, t] = self._link_frames(bpos, bquat)
+            rec.links[rows, t], rec.lquat[rows, t] = links, lquat
 
         def advance(rows, t, cmd):
             f = None if push is None else np.ascontiguousarray(push[rows, t])

@@ -33,6 +33,10 @@ class Model(ctypes.Structure):
         ("body_pos", D),
         ("body_quat", D),
         ("body_com_weight", D),
+        ("nlink", ctypes.c_int),
+        ("link_body", I),
+        ("link_offset", D),
+        ("link_quat", D),
         ("geom_body", I),
         ("geom_type", I),
         ("geom_size", D),
@@ -95,6 +99,7 @@ CHECKS = {
     6: "a joint's motor index out of range",
     7: "motors not numbered 0..n-1 once each",
     8: "a geom of an unknown type",
+    9: "a link frame on a body out of range",
 }
 
 

@@ -35,6 +35,10 @@ typedef struct {
     const double *body_pos;     /* nbody x 3, COM in the world at t = 0 */
     const double *body_quat;    /* nbody x 4 (w, x, y, z) */
     const double *body_com_weight; /* nbody: mass counted in the robot's centre of mass */
+    int nlink;                  /* the link frames read out (the robot's subtree, in its order) */
+    const int *link_body;       /* nlink: the body each link frame is fixed to */
+    const double *link_offset;  /* nlink x 3: the frame's origin from the body's COM, body frame */
+    const double *link_quat;    /* nlink x 4 (w, x, y, z): the frame's orientation in the body's frame */
     const int *geom_body;       /* ngeom */
     const int *geom_type;       /* ngeom: 0 box, 1 sphere, 2 cylinder, 3 capsule (along the geom's z) */
     const double *geom_size;    /* ngeom x 3: box full sizes; sphere (r); cylinder, capsule (r, length) */
@@ -156,6 +160,9 @@ int gb_check(const gb_model *m) {
     if (m->nmotor < 0 || m->nmotor > 64) return 1;
     if (m->nbody < 1 || m->nbody > 256 || m->njoint < 0 || m->njoint > 256 || m->ngeom < 0) return 2;
     if (m->base_body < 0 || m->base_body >= m->nbody) return 3;
+    if (m->nlink < 0 || m->nlink > 256) return 2;
+    for (int l = 0; l < m->nlink; l++)
+        if (m->link_body[l] < 0 || m->link_body[l] >= m->nbody) return 9;
     for (int g = 0; g < m->ngeom; g++)
         if (m->geom_body[g] < 0 || m->geom_body[g] >= m->nbody) return 4;
     for (int g = 0; g < m->ngeom; g++)
@@ -296,12 +303,28 @@ void gb_pose(gb_episode *e, const double *pos, const double *quat) {
     }
 }
 
+/* Link frame l of episode e: its origin p + R o and its orientation q (x) r, normalised with
+ * w >= 0 (R, q the body's rotation and quaternion as ODE holds them; o, r the model's offset). */
+static void link_frame(const gb_episode *e, int l, double *pos, double *quat) {
+    const gb_model *m = e->m;
+    dBodyID body = e->bodies[m->link_body[l]];
+    const dReal *p = dBodyGetPosition(body), *R = dBodyGetRotation(body), *q = dBodyGetQuaternion(body);
+    const double *o = m->link_offset + 3 * l, *r = m->link_quat + 4 * l;
+    for (int k = 0; k < 3; k++) pos[k] = p[k] + R[4 * k] * o[0] + R[4 * k + 1] * o[1] + R[4 * k + 2] * o[2];
+    double w = q[0] * r[0] - q[1] * r[1] - q[2] * r[2] - q[3] * r[3];
+    double x = q[0] * r[1] + q[1] * r[0] + q[2] * r[3] - q[3] * r[2];
+    double y = q[0] * r[2] - q[1] * r[3] + q[2] * r[0] + q[3] * r[1];
+    double z = q[0] * r[3] + q[1] * r[2] - q[2] * r[1] + q[3] * r[0];
+    double s = (w < 0 ? -1.0 : 1.0) / sqrt(w * w + x * x + y * y + z * z);
+    quat[0] = w * s, quat[1] = x * s, quat[2] = y * s, quat[3] = z * s;
+}
+
 int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *com, double *joint_pos,
-            double *joint_vel, double *body_pos, double *body_quat) {
+            double *joint_vel, double *link_pos, double *link_quat) {
     const gb_model *m = e->m;
     if (e->failed) { /* NaN everywhere: the harness reads it as diverged */
-        double *outs[7] = {base_pos, base_quat, com, joint_pos, joint_vel, body_pos, body_quat};
-        int sizes[7] = {3, 4, 3, m->nmotor, m->nmotor, 3 * m->nbody, 4 * m->nbody};
+        double *outs[7] = {base_pos, base_quat, com, joint_pos, joint_vel, link_pos, link_quat};
+        int sizes[7] = {3, 4, 3, m->nmotor, m->nmotor, 3 * m->nlink, 4 * m->nlink};
         for (int o = 0; o < 7; o++)
             if (outs[o]) for (int k = 0; k < sizes[o]; k++) outs[o][k] = NAN;
         return 0;
@@ -323,12 +346,8 @@ int gb_read(const gb_episode *e, double *base_pos, double *base_quat, double *co
         if (joint_pos) joint_pos[k] = joint_value(e->joints[j], m->joint_type[j]);
         if (joint_vel) joint_vel[k] = joint_rate(e->joints[j], m->joint_type[j]);
     }
-    if (body_pos && body_quat)
-        for (int i = 0; i < m->nbody; i++) {
-            const dReal *bp = dBodyGetPosition(e->bodies[i]), *bq = dBodyGetQuaternion(e->bodies[i]);
-            for (int k = 0; k < 3; k++) body_pos[i * 3 + k] = bp[k];
-            for (int k = 0; k < 4; k++) body_quat[i * 4 + k] = bq[k];
-        }
+    if (link_pos && link_quat)
+        for (int l = 0; l < m->nlink; l++) link_frame(e, l, link_pos + 3 * l, link_quat + 4 * l);
     return finite;
 }
 
@@ -373,11 +392,11 @@ int gb_step(gb_episode *e, const double *command) { return gb_step_force(e, comm
  * and gb_step_force of episode i with row i of ``command`` (n, nmotor) and, when ``force`` is not
  * NULL and its row i is not zero, row i of ``force`` (n, 3). */
 void gb_read_many(gb_episode *const *eps, int n, double *base_pos, double *base_quat, double *com,
-                  double *joint_pos, double *body_pos, double *body_quat) {
+                  double *joint_pos, double *link_pos, double *link_quat) {
     for (int i = 0; i < n; i++) {
         const gb_model *m = eps[i]->m;
         gb_read(eps[i], base_pos + 3 * i, base_quat + 4 * i, com + 3 * i, joint_pos + (size_t)m->nmotor * i, NULL,
-                body_pos + (size_t)3 * m->nbody * i, body_quat + (size_t)4 * m->nbody * i);
+                link_pos + (size_t)3 * m->nlink * i, link_quat + (size_t)4 * m->nlink * i);
     }
 }
 
@@ -440,17 +459,17 @@ void gb_end(gb_episode *e) {
 
 /* Copy sample t of episode b over samples t+1 .. steps (an episode that ended early). */
 static void hold(const gb_model *m, int b, int t, int steps, double *base_pos, double *base_quat, double *com,
-                 double *joint_pos, double *body_pos, double *body_quat) {
-    int J = m->nmotor, nb = m->nbody;
+                 double *joint_pos, double *link_pos, double *link_quat) {
+    int J = m->nmotor, nb = m->nlink;
     size_t o = (size_t)b * (steps + 1) + t;
     for (int r = t + 1; r <= steps; r++) {
         size_t w = (size_t)b * (steps + 1) + r;
         for (int k = 0; k < 3; k++) { base_pos[w * 3 + k] = base_pos[o * 3 + k]; com[w * 3 + k] = com[o * 3 + k]; }
         for (int k = 0; k < 4; k++) base_quat[w * 4 + k] = base_quat[o * 4 + k];
         for (int k = 0; k < J; k++) joint_pos[w * J + k] = joint_pos[o * J + k];
-        if (body_pos && body_quat) {
-            for (int k = 0; k < nb * 3; k++) body_pos[w * nb * 3 + k] = body_pos[o * nb * 3 + k];
-            for (int k = 0; k < nb * 4; k++) body_quat[w * nb * 4 + k] = body_quat[o * nb * 4 + k];
+        if (link_pos && link_quat) {
+            for (int k = 0; k < nb * 3; k++) link_pos[w * nb * 3 + k] = link_pos[o * nb * 3 + k];
+            for (int k = 0; k < nb * 4; k++) link_quat[w * nb * 4 + k] = link_quat[o * nb * 4 + k];
         }
     }
 }
@@ -465,12 +484,12 @@ static int is_down(const gb_model *m, const double *com, double com_z0, const do
  * -2: abandoned, m->abandon set before an episode);
  * status[b] = 0 ok, 1 non-finite or absurd state, 2 an ODE error (the rest of that episode
  * is NaN). ended[b]: the last simulated sample (steps, or the first
- * sample that is down when m->terminate; the samples after it repeat it). body_pos
- * (B x (T+1) x nbody x 3) and body_quat (... x 4) are filled when not NULL; forces (B x T x 3,
+ * sample that is down when m->terminate; the samples after it repeat it). link_pos
+ * (B x (T+1) x nlink x 3) and link_quat (... x 4) are filled when not NULL; forces (B x T x 3,
  * or NULL): a force on the base's centre of mass held over each control step. */
 int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
                double *base_pos, double *base_quat, double *com, double *joint_pos, int *status,
-               double *body_pos, double *body_quat, int *ended, const double *forces,
+               double *link_pos, double *link_quat, int *ended, const double *forces,
                const double *init_pos, const double *init_quat) {
     int J = m->nmotor;
     for (int b = 0; b < batch; b++) {
@@ -484,8 +503,8 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
             size_t o = (size_t)b * (steps + 1) + t;
             double *jp = joint_pos + o * J;
             ok = gb_read(e, base_pos + o * 3, base_quat + o * 4, com + o * 3, jp, NULL,
-                         body_pos ? body_pos + o * m->nbody * 3 : NULL,
-                         body_quat ? body_quat + o * m->nbody * 4 : NULL);
+                         link_pos ? link_pos + o * m->nlink * 3 : NULL,
+                         link_quat ? link_quat + o * m->nlink * 4 : NULL);
             if (!ok) { /* fill the rest with NaN: the harness reads it as diverged */
                 for (int r = t; r <= steps; r++) {
                     size_t w = (size_t)b * (steps + 1) + r;
@@ -497,7 +516,7 @@ int gb_rollout(const gb_model *m, int batch, int steps, const double *commands,
             }
             if (m->terminate && is_down(m, com + o * 3, com[(size_t)b * (steps + 1) * 3 + 2], base_quat + o * 4)) {
                 ended[b] = t;
-                hold(m, b, t, steps, base_pos, base_quat, com, joint_pos, body_pos, body_quat);
+                hold(m, b, t, steps, base_pos, base_quat, com, joint_pos, link_pos, link_quat);
                 break;
             }
             if (t == steps) break;

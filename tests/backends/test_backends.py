@@ -333,3 +333,44 @@ def test_a_posed_start_reads_its_angles_and_stands_where_the_kinematics_say(worl
         q[name] = posed.joint_pos
     for a, b in itertools.combinations(q, 2):  # the same spring law from the same pose: a few mrad apart
         assert np.sqrt(np.mean((q[a] - q[b]) ** 2)) < 0.02, (a, b)
+
+
+ROTATED_INERTIA = """<robot name="rotated_inertia">
+  <link name="body"><inertial><mass value="4"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/></inertial>
+    <collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision></link>
+  <link name="leg"><inertial><origin xyz="0.02 0.01 -0.15" rpy="0.3 0 0.2"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.011" iyz="0" izz="0.004"/></inertial>
+    <collision><origin xyz="0 0 -0.15"/><geometry><box size="0.05 0.05 0.3"/></geometry></collision></link>
+  <joint name="swing" type="revolute"><parent link="body"/><child link="leg"/><origin xyz="0 0 -0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="20" velocity="5"/></joint>
+</robot>
+"""
+
+
+def test_link_frames_are_the_urdf_frames_on_every_engine(tmp_path):
+    """A link whose centre of mass is offset and whose inertia axes are rotated from its frame,
+    started with its joint at 0.5 rad: before any step, every engine reports the URDF link
+    frames (origin and orientation), not the bodies' centre-of-mass frames, and all four agree
+    to 1e-6 (Bullet's frames are 1.5e-8 m from the others' here; a composition in the wrong
+    order is off by the inertial rotation, 0.3 rad: centimetres at the leg's 0.15 m)."""
+    path = tmp_path / "rotated.urdf"
+    path.write_text(ROTATED_INERTIA)
+    frames = {}
+    for e in ENGINES:
+        require(e)
+        sim = backends.get(e).load(path, WorldSpec(world="3d"), ActuatorSpec(model="velocity"))
+        try:
+            tr = sim.rollout(np.zeros((1, 1, 1)), record_links=True, initial=np.array([[0.5]]))
+        finally:
+            sim.close()
+        names = list(tr.link_names)
+        pos, quat = tr.link_pos[0, 0], tr.link_quat[0, 0]
+        quat = quat * np.sign(quat[:, :1])  # q and -q are one rotation
+        frames[e] = (pos[[names.index("body"), names.index("leg")]], quat[[names.index("body"), names.index("leg")]])
+    pos, quat = frames[ENGINES[0]]
+    half = 0.25  # the leg's frame is the body's turned 0.5 rad about y
+    np.testing.assert_allclose(quat[1], [math.cos(half), 0, math.sin(half), 0], atol=1e-9)
+    np.testing.assert_allclose(pos[1] - pos[0], [0, 0, -0.05], atol=1e-9)
+    for e, (p, q) in frames.items():
+        np.testing.assert_allclose(p, pos, atol=1e-6, err_msg=e)
+        np.testing.assert_allclose(q, quat, atol=1e-6, err_msg=e)
