@@ -28,7 +28,14 @@ from backends.common import arcsin
 
 from .walker import WalkerRule, ground_heights
 
-SENSOR_SETS = ("none", "proprio", "proprio+contact", "proprio+contact+com")
+# Each sensor set: (proprioception, foot contact, centre of mass) read or not.
+SENSOR_READS = {
+    "none": (False, False, False),
+    "proprio": (True, False, False),
+    "proprio+contact": (True, True, False),
+    "proprio+contact+com": (True, True, True),
+}
+SENSOR_SETS = tuple(SENSOR_READS)
 PITCH_RATE_SCALE = 5.0  # rad/s
 CONTACT_HEIGHT = WalkerRule().contact_height  # m, the walker rule's stance height
 
@@ -59,8 +66,8 @@ class SensorMap:
             raise ValueError(f"sensors must be one of {', '.join(SENSOR_SETS)}, got {kind!r}")
         lo = np.array([l[0] for l in robot.limits])
         hi = np.array([l[1] for l in robot.limits])
-        names = ([f"q:{j}" for j in robot.actuated] + ["pitch", "pitch_rate"]) if kind != "none" else []
-        contact, com = kind.startswith("proprio+contact"), kind.endswith("+com")
+        proprio, contact, com = SENSOR_READS[kind]
+        names = [f"q:{j}" for j in robot.actuated] + ["pitch", "pitch_rate"] if proprio else []
         if contact:
             names += [f"contact:{f}" for f in feet]
         if com:
