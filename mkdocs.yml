@@ -84,4 +84,5 @@ nav:
       - Transfer between engines: findings/transfer.md
       - The closed loop: findings/closed-loop.md
       - Robustness: findings/robustness.md
+      - What a four-engine gait costs: findings/efficiency.md
   - Changelog: changelog.md
