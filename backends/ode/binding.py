@@ -92,7 +92,7 @@ class AbandonFlag:
 _LIB = None
 CHECKS = {
     1: "more than 64 motors",
-    2: "more than 256 bodies or joints",
+    2: "more than 256 bodies, joints or link frames",
     3: "base body out of range",
     4: "a geom on a body out of range",
     5: "a joint's parent or child body out of range",
