@@ -101,14 +101,14 @@ class SensorMap:
         np.divide(sample.joint_pos - self.mid, self.half, out=out[:, :J])
         np.divide(pitch, np.pi / 2, out=out[:, J])
         np.divide(rate, PITCH_RATE_SCALE, out=out[:, J + 1])
-        if self.feet:
-            idx = list(self.feet)
+        idx = list(self.feet)
+        if idx:
             z = ground_heights(sample.link_pos[:, idx], sample.link_quat[:, idx], list(self.geometry))
             out[:, J + 2 : J + 2 + len(idx)] = np.where(z < CONTACT_HEIGHT, 1.0, -1.0)
         if self.leg:  # the centre of mass's set (it has the contacts' feet too)
-            c = J + 2 + len(self.feet)
+            c = J + 2 + len(idx)
             with np.errstate(invalid="ignore"):
                 speed = np.where(np.isfinite(prev[:, 1]), (x - prev[:, 1]) / dt, 0.0)
             out[:, c] = speed / self.speed_scale
-            out[:, c + 1 :] = (x[:, None] - sample.link_pos[:, list(self.feet), 0]) / self.leg
+            out[:, c + 1 :] = (x[:, None] - sample.link_pos[:, idx, 0]) / self.leg
         return np.clip(out, -1.0, 1.0, out=out), np.stack([pitch, x], axis=1)
