@@ -283,16 +283,22 @@ class OdeSimulation:
             for b in rows if posed is not None else ():
                 self._lib.gb_pose(eps[b], ptr(init_pos[b]), ptr(init_quat[b]))
 
+        # Read-out buffers and the handle array made once per batch, refilled while the same
+        # episodes run (all of them until one ends): per control step, only the two calls.
+        bufs = [np.empty((B, *shape)) for shape in ((3,), (4,), (3,), (J,), (L, 3), (L, 4))]
+        bptr = [ptr(a) for a in bufs]
+        held = {"rows": None, "handles": None}
+
         def handles(rows):
-            return (ctypes.c_void_p * len(rows))(*[eps[b] for b in rows])
+            if held["rows"] is None or not np.array_equal(held["rows"], rows):
+                held["rows"], held["handles"] = rows.copy(), (ctypes.c_void_p * len(rows))(*[eps[b] for b in rows])
+            return held["handles"]
 
         def read(rows, t):
             n = len(rows)
-            pos, quat, com, q = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3)), np.empty((n, J))
-            links, lquat = np.empty((n, L, 3)), np.empty((n, L, 4))
-            self._lib.gb_read_many(handles(rows), n, ptr(pos), ptr(quat), ptr(com), ptr(q), ptr(links), ptr(lquat))
-            rec.pos[rows, t], rec.quat[rows, t], rec.com[rows, t], rec.q[rows, t] = pos, quat, com, q
-            rec.links[rows, t], rec.lquat[rows, t] = links, lquat
+            self._lib.gb_read_many(handles(rows), n, *bptr)
+            for a, out in zip(bufs, (rec.pos, rec.quat, rec.com, rec.q, rec.links, rec.lquat)):
+                out[rows, t] = a[:n]
 
         def advance(rows, t, cmd):
             f = None if push is None else np.ascontiguousarray(push[rows, t])

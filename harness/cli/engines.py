@@ -158,7 +158,7 @@ def bench_cmd(backend, population, repeats, threads, sensors, with_scaling, addr
         f"{r['termination_speedup']:>14.2f}x{r['populations_per_s']:>8.3f}"
         + (
             f"  closed loop ({sensors}): {r['closed_loop_steps_per_s'] * r['substeps']:.0f} steps/s, "
-            f"{r['closed_loop_ratio']:.2f} of open loop"
+            f"{r['closed_loop_ratio']:.2f} of open loop (fastest rounds: {r['closed_loop_ratio_fastest']:.2f})"
             if r["closed_loop_ratio"] is not None
             else ""
         )

@@ -62,7 +62,10 @@ def bench(
     (generation 0, where most individuals fall). With ``sensors``, the same population
     through the closed loop (random sensor weights), full episodes: ``closed_loop_ratio``
     is its speed over the open loop's, the median of the ratios of rounds in which each is
-    timed once, one after the other. ``progress(text)``, when given, hears of every timed call.
+    timed once, one after the other; ``closed_loop_ratio_fastest`` the fastest round's over
+    the fastest round's (on a host that slows one core at a time, for seconds, the fastest
+    round is the one least slowed: Python's ``timeit`` takes the minimum for that reason).
+    ``progress(text)``, when given, hears of every timed call.
     """
     say = None if progress is None else (lambda text: progress(f"{backend}: {text}"))
     rng = np.random.default_rng(0)
@@ -91,6 +94,7 @@ def bench(
         full = statistics.median(rates[0])
         closed = None if len(rates) < 2 else statistics.median(rates[1])
         closed_ratio = None if len(rates) < 2 else statistics.median(c / o for o, c in zip(*rates))
+        fastest = None if len(rates) < 2 else max(rates[1]) / max(rates[0])
         ev.early_termination = True
         early = _median_rate(lambda: ev.evaluate_genes(genes, strategy, coef), steps, repeats, say, "ended at fall")
         net = _median_rate(lambda: ev.commands(nets), steps, repeats, say, "network")
@@ -117,6 +121,7 @@ def bench(
         "sensors": sensors,
         "closed_loop_steps_per_s": closed,
         "closed_loop_ratio": closed_ratio,
+        "closed_loop_ratio_fastest": fastest,
         "cores": cores,
         "sim_s_per_wall_s_per_core": full * cfg.world.dt / cores,
         "physics_steps_per_s_per_core": full * k / cores,

@@ -41,3 +41,5 @@ def test_bench_reports_progress_for_every_timed_call_and_its_ratios_are_its_rate
     rate = {(w, i): float(h.split(": ")[-1].split()[0]) for h in heard for w in order for i in "12" if f"{w} {i}/" in h}
     per_round = sorted(rate[(closed, i)] / rate[("evaluation", i)] for i in "12")
     assert per_round[0] * 0.99 <= r["closed_loop_ratio"] <= per_round[1] * 1.01  # the median of the rounds' ratios
+    fastest = max(rate[(closed, i)] for i in "12") / max(rate[("evaluation", i)] for i in "12")
+    assert r["closed_loop_ratio_fastest"] == pytest.approx(fastest, rel=0.01)  # the rates are printed rounded
