@@ -15,6 +15,7 @@ from robots import model as robot_model
 from robots.rigid import rigid_model
 
 from ..core import profiles
+from ..core.config import GAConfig
 from ..run.store import Store
 from ..studies import accuracy, bench, conformance, parting
 from .common import check_backend, check_engine_list, db_option, emit, load_genome, profile_option, sensors_option
@@ -179,6 +180,12 @@ def bench_cmd(backend, population, repeats, threads, sensors, with_scaling, addr
                 f"{s['workers']} actors {s['evaluations_per_s'][str(s['workers'])]:.1f} evaluations/s "
                 f"(episodes end at the fall): efficiency {s['efficiency']:.2f}"
             )
+    if sensors != "none" and population < GAConfig().population:
+        lines.append(
+            f"closed-loop ratio at population {population}: the policy's Python cost is per control step, shared by "
+            f"the episodes each worker steps side by side; at evolution's population: --population "
+            f"{GAConfig().population} (docs: verification, speed)"
+        )
     p = rows[0]["peer"]
     lines.append(
         "peer: Gymnasium not installed (pip install 'gymnasium[mujoco]'), comparison skipped"
