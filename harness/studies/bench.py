@@ -62,9 +62,11 @@ def bench(
     (generation 0, where most individuals fall). With ``sensors``, the same population
     through the closed loop (random sensor weights), full episodes: ``closed_loop_ratio``
     is its speed over the open loop's, the median of the ratios of rounds in which each is
-    timed once, one after the other; ``closed_loop_ratio_fastest`` the fastest round's over
-    the fastest round's (on a host that slows one core at a time, for seconds, the fastest
-    round is the one least slowed: Python's ``timeit`` takes the minimum for that reason).
+    timed once, one after the other; ``closed_loop_ratio_fastest`` the closed loop's fastest
+    round over the open loop's fastest (on a host that slows one core at a time, for seconds,
+    the fastest round is the one least slowed: Python's ``timeit`` takes the minimum for that
+    reason). The ratio depends on the population: the policy's cost is per control step,
+    shared by the episodes a worker steps side by side (docs: verification, speed).
     ``progress(text)``, when given, hears of every timed call.
     """
     say = None if progress is None else (lambda text: progress(f"{backend}: {text}"))
