@@ -180,11 +180,12 @@ def bench_cmd(backend, population, repeats, threads, sensors, with_scaling, addr
                 f"{s['workers']} actors {s['evaluations_per_s'][str(s['workers'])]:.1f} evaluations/s "
                 f"(episodes end at the fall): efficiency {s['efficiency']:.2f}"
             )
-    if sensors != "none" and population < GAConfig().population:
+    evolved = GAConfig().population  # what evolution evaluates at once
+    if sensors != "none" and population < evolved:
         lines.append(
             f"closed-loop ratio at population {population}: the policy's Python cost is per control step, shared by "
-            f"the episodes each worker steps side by side; at evolution's population: --population "
-            f"{GAConfig().population} (docs: verification, speed)"
+            f"the episodes each worker steps side by side; at evolution's population: --population {evolved} "
+            f"(docs: verification, speed)"
         )
     p = rows[0]["peer"]
     lines.append(
